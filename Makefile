@@ -1,0 +1,28 @@
+# Quick start: `make demo`, then `make test`. Either works first on a fresh clone.
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PKGS   := d2m2_description kb_common kb_tissue_sim kb_force_control kb_bringup kb_analysis
+STAMP  := $(VENV)/.installed
+
+.PHONY: venv demo test bench clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),src/$(p)/setup.py)
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip==23.2.1
+	$(PY) -m pip install --quiet -r requirements.txt -c constraints.txt
+	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PKGS),-e src/$(p))
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/kb_demo
+
+test: $(STAMP)
+	$(PY) -m pytest test
+
+bench: $(STAMP)
+	$(VENV)/bin/kb_bench
+
+clean:
+	rm -rf $(VENV) bags/demo_*

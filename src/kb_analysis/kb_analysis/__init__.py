@@ -1,0 +1,1 @@
+"""Analysis of recorded runs: metrics, the paper's figures and reports from rosbag2 bags."""

@@ -1,0 +1,208 @@
+"""The paper's figures (Fig. 4-9) and the fixed-vs-adaptive comparison, as PNG (matplotlib Agg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .metrics import force_error, last_window_mask, true_theta  # noqa: E402
+from .reading import BagData  # noqa: E402
+
+DPI = 110
+THETA_LABELS = (r"$\hat\theta_1$ (m/N)", r"$\hat\theta_2$ (m/(N·s))", r"$\hat\theta_3$ (1/s)")
+THETA_NAMES = (r"$\theta_1=\alpha/\beta$", r"$\theta_2=1/\beta$", r"$\theta_3=\gamma/\beta$")
+
+plt.rcParams.update({
+    "axes.grid": True, "grid.alpha": 0.3, "font.size": 10, "axes.titlesize": 11,
+    "legend.fontsize": 9, "figure.autolayout": False,
+})
+
+
+def run_label(data: BagData) -> str:
+    """Short label of a run: its controller (fixed/adaptive) if recorded, else the bag name."""
+    if data.run and data.run.get("controller"):
+        return f"{data.run['controller']} ({data.name})"
+    return data.name
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _suptitle(fig: plt.Figure, text: str, data: BagData) -> None:
+    fig.suptitle(f"{text} — {run_label(data)}", fontsize=12)
+
+
+def fig4_tissue_motion(data: BagData, path: Path) -> Path | None:
+    """Tissue point displacement from its first position, X/Y/Z in mm."""
+    s = data.series.get("tissue_pose")
+    if s is None:
+        return None
+    t = data.t("tissue_pose")
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
+    for ax, name, col, color in zip(axes, "XYZ", ("px", "py", "pz"), ("C0", "C1", "C2")):
+        d = (s.col(col) - s.col(col)[0]) * 1e3
+        ax.plot(t, d, color=color, lw=1.0, label=f"tissue {name} − {name}(0)")
+        ax.set_ylabel(f"{name} (mm)")
+        ax.legend(loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    _suptitle(fig, f"Fig. 4 — tissue motion ({s.topic}, world frame, z up)", data)
+    return _save(fig, path)
+
+
+def fig5_desired_force(data: BagData, path: Path) -> Path:
+    s = data.series["force_reference"]
+    t = data.t("force_reference")
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    ax.plot(t, s.col("fz"), color="C3", lw=1.2, label=r"$F_d$ (force_reference force.z)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("force (N)")
+    ax.legend(loc="upper right")
+    _suptitle(fig, "Fig. 5 — desired force", data)
+    return _save(fig, path)
+
+
+def fig6_7_force_tracking(data: BagData, path: Path, band: float, window_s: float = 10.0) -> Path:
+    """Desired vs actual force, force error, and the error zoomed on the last `window_s`."""
+    fe = force_error(data)
+    t, e = fe["t"], fe["e"]
+    controller = (data.run or {}).get("controller")
+    num = {"fixed": "Fig. 6", "adaptive": "Fig. 7"}.get(str(controller), "Fig. 6/7")
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5))
+    ax = axes[0]
+    ax.plot(t, fe["fd"], color="C3", lw=1.4, label=r"desired $F_d$")
+    ax.plot(t, fe["fe"], color="C0", lw=1.0, ls="--", label=r"actual $F_e$ (true contact force)")
+    ax.set_ylabel("force (N)")
+    ax.set_xlabel("time (s)")
+    ax.set_title("desired vs actual contact force (Z)")
+    ax.legend(loc="upper right")
+    ax = axes[1]
+    ax.plot(t, e, color="C2", lw=1.0, label=r"$\Delta F = F_e - F_d$")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_ylabel("force error (N)")
+    ax.set_xlabel("time (s)")
+    ax.set_title("force error")
+    ax.legend(loc="upper right")
+    ax = axes[2]
+    last = last_window_mask(fe["stamp_ns"], window_s)
+    ax.plot(t[last], e[last], color="C2", lw=1.0, label=r"$\Delta F$")
+    ax.axhline(band, color="C7", lw=0.9, ls=":", label=f"band ±{band:g} N")
+    ax.axhline(-band, color="C7", lw=0.9, ls=":")
+    ax.set_ylabel("force error (N)")
+    ax.set_xlabel("time (s)")
+    ax.set_title(f"force error, zoom on the last {window_s:g} s")
+    ax.legend(loc="upper right")
+    _suptitle(fig, f"{num} — force tracking", data)
+    return _save(fig, path)
+
+
+def fig8_parameter_estimates(data: BagData, path: Path) -> Path | None:
+    s = data.series.get("parameter_estimates")
+    if s is None:
+        return None
+    theta = true_theta(data.parameters)
+    t = data.t("parameter_estimates")
+    k = s.values.shape[1]
+    fig, axes = plt.subplots(k, 1, figsize=(8, 2.3 * k + 0.6), sharex=True, squeeze=False)
+    for i in range(k):
+        ax = axes[i, 0]
+        label = THETA_LABELS[i] if i < 3 else f"θ̂{i + 1}"
+        ax.plot(t, s.values[:, i], color=f"C{i}", lw=1.2, label=f"estimate {label.split(' (')[0]}")
+        if theta is not None and i < len(theta):
+            ax.axhline(theta[i], color="k", lw=1.0, ls="--",
+                       label=f"true {THETA_NAMES[i]} = {theta[i]:.4g}")
+        ax.set_ylabel(label)
+        ax.legend(loc="best")
+    axes[-1, 0].set_xlabel("time (s)")
+    note = "" if theta is not None else " (true values unknown: no tissue_sim parameters)"
+    _suptitle(fig, f"Fig. 8 — parameter estimates{note}", data)
+    return _save(fig, path)
+
+
+def fig9_control_input(data: BagData, path: Path) -> Path | None:
+    s = data.series.get("control_input")
+    if s is None:
+        return None
+    t = data.t("control_input")
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    ax.plot(t, -s.col("az"), color="C4", lw=1.0,
+            label=r"$u$ (along inward normal = $-$linear.z)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(r"$u$ (m/s$^2$)")
+    ax.legend(loc="upper right")
+    _suptitle(fig, "Fig. 9 — control input", data)
+    return _save(fig, path)
+
+
+def write_figures(data: BagData, out: Path, band: float) -> dict[str, Path]:
+    """Write all figures the bag allows; returns name -> path."""
+    out.mkdir(parents=True, exist_ok=True)
+    made = {
+        "fig4": fig4_tissue_motion(data, out / "fig4_tissue_motion.png"),
+        "fig5": fig5_desired_force(data, out / "fig5_desired_force.png"),
+        "fig6_7": fig6_7_force_tracking(data, out / "fig6_7_force_tracking.png", band),
+        "fig8": fig8_parameter_estimates(data, out / "fig8_parameter_estimates.png"),
+        "fig9": fig9_control_input(data, out / "fig9_control_input.png"),
+    }
+    return {k: v for k, v in made.items() if v is not None}
+
+
+def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: float = 10.0) -> Path:
+    """Force errors of several runs on one time axis (whole run and last `window_s`)."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7))
+    for i, data in enumerate(runs):
+        fe = force_error(data)
+        axes[0].plot(fe["t"], fe["e"], color=f"C{i}", lw=1.0, label=run_label(data))
+        last = last_window_mask(fe["stamp_ns"], window_s)
+        axes[1].plot(fe["t"][last], fe["e"][last], color=f"C{i}", lw=1.0, label=run_label(data))
+    axes[0].set_title(r"force error $\Delta F = F_e - F_d$")
+    axes[1].set_title(f"force error, last {window_s:g} s of each run")
+    for ax in axes:
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("force error (N)")
+    axes[1].axhline(band, color="C7", lw=0.9, ls=":", label=f"band ±{band:g} N")
+    axes[1].axhline(-band, color="C7", lw=0.9, ls=":")
+    for ax in axes:
+        ax.legend(loc="upper right")
+    fig.suptitle("Fig. 6 vs Fig. 7 — fixed vs adaptive force error", fontsize=12)
+    return _save(fig, path)
+
+
+def compare_estimates(runs: Sequence[BagData], path: Path) -> Path | None:
+    """θ̂ of several runs on one time axis, with the true values."""
+    have = [d for d in runs if "parameter_estimates" in d.series]
+    if not have:
+        return None
+    k = max(d.series["parameter_estimates"].values.shape[1] for d in have)
+    fig, axes = plt.subplots(k, 1, figsize=(9, 2.3 * k + 0.6), sharex=True, squeeze=False)
+    theta = next((true_theta(d.parameters) for d in have if true_theta(d.parameters)), None)
+    for j, data in enumerate(have):
+        v = data.series["parameter_estimates"].values
+        t = data.t("parameter_estimates")
+        for i in range(v.shape[1]):
+            axes[i, 0].plot(t, v[:, i], color=f"C{j}", lw=1.1, label=run_label(data))
+    for i in range(k):
+        ax = axes[i, 0]
+        if theta is not None and i < len(theta):
+            ax.axhline(theta[i], color="k", lw=1.0, ls="--", label=f"true = {theta[i]:.4g}")
+        ax.set_ylabel(THETA_LABELS[i] if i < 3 else f"θ̂{i + 1}")
+        ax.legend(loc="best")
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle("Fig. 8 — parameter estimates, all runs", fontsize=12)
+    return _save(fig, path)
+
+
+def image_stats(path: Path) -> dict[str, Any]:
+    """Size and pixel variance of a PNG (used by the tests to check a figure is not blank)."""
+    img = plt.imread(path)
+    return {"bytes": Path(path).stat().st_size, "shape": img.shape, "variance": float(np.var(img))}

@@ -1,0 +1,380 @@
+"""Read a rosbag2 bag of the suite into numpy series, one per topic role.
+
+Only `rosbags` is used (no rclpy), so bags recorded on any machine, in MCAP or sqlite3 storage,
+can be read. Every problem with the input is raised as :class:`BagError` with a one-line message
+meant for the user.
+
+Times are kept as integer nanoseconds (``stamp_ns``, from ``header.stamp``; ``log_ns``, the bag's
+log time) so that series can be aligned exactly by stamp.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+PARAMETERS_KEY = "kb.parameters"
+RUN_KEY = "kb.run"
+
+
+class BagError(Exception):
+    """Any problem with the input bag or the command line, with a user-facing message."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicSpec:
+    """What one role of the analysis expects: default topic name, message type, whether needed."""
+
+    role: str
+    topic: str
+    msgtype: str
+    required: bool = False
+    purpose: str = ""
+
+
+# Roles read from the bag. Only the force topics are required: every other figure or metric is
+# skipped (and the report says so) when its topic is absent.
+TOPIC_SPECS: tuple[TopicSpec, ...] = (
+    TopicSpec("contact_wrench", "/tissue/contact_wrench", "geometry_msgs/msg/WrenchStamped",
+              True, "true contact force Fe (force error, Fig. 6/7)"),
+    TopicSpec("force_reference", "/force_reference", "geometry_msgs/msg/WrenchStamped",
+              True, "desired force Fd (force error, Fig. 5-7)"),
+    TopicSpec("tissue_pose", "/tissue/pose", "geometry_msgs/msg/PoseStamped",
+              False, "tissue motion (Fig. 4)"),
+    TopicSpec("parameter_estimates", "/adaptive_force_controller/parameter_estimates",
+              "std_msgs/msg/Float64MultiArray", False, "parameter estimates (Fig. 8)"),
+    TopicSpec("control_input", "/adaptive_force_controller/control_input",
+              "geometry_msgs/msg/AccelStamped", False, "control input u (Fig. 9)"),
+    TopicSpec("wrench_command", "/d2m2/wrench_command", "geometry_msgs/msg/WrenchStamped",
+              False, "commanded wrench Fa (loop timing)"),
+    TopicSpec("wrench_filtered", "/force_sensor/wrench_filtered", "geometry_msgs/msg/WrenchStamped",
+              False, "filtered measured force (loop timing)"),
+    TopicSpec("ee_pose", "/d2m2/ee_pose", "geometry_msgs/msg/PoseStamped",
+              False, "tool-tip pose (loop timing)"),
+)
+SPECS_BY_ROLE = {s.role: s for s in TOPIC_SPECS}
+
+# Layout of the numeric columns extracted per message type.
+_FIELDS: dict[str, tuple[str, ...]] = {
+    "geometry_msgs/msg/WrenchStamped": ("fx", "fy", "fz", "tx", "ty", "tz"),
+    "geometry_msgs/msg/PoseStamped": ("px", "py", "pz", "qx", "qy", "qz", "qw"),
+    "geometry_msgs/msg/AccelStamped": ("ax", "ay", "az", "alx", "aly", "alz"),
+}
+
+
+def _normalize_type(msgtype: str) -> str:
+    """'pkg/Type' and 'pkg/msg/Type' name the same ROS 2 message type."""
+    parts = msgtype.split("/")
+    if len(parts) == 2:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return msgtype
+
+
+@dataclasses.dataclass
+class Series:
+    """Samples of one topic.
+
+    ``stamp_ns`` is ``header.stamp`` (for header-less messages: the paired stamp, see
+    :func:`read_bag`), ``log_ns`` the bag's log time, ``values`` an (N, k) array whose columns are
+    named by ``fields``.
+    """
+
+    topic: str
+    msgtype: str
+    stamp_ns: np.ndarray
+    log_ns: np.ndarray
+    values: np.ndarray
+    fields: tuple[str, ...]
+    time_source: str = "header.stamp"
+
+    def __len__(self) -> int:
+        return int(self.stamp_ns.shape[0])
+
+    def col(self, name: str) -> np.ndarray:
+        return self.values[:, self.fields.index(name)]
+
+
+@dataclasses.dataclass
+class BagData:
+    """Everything the analysis needs from one bag."""
+
+    path: Path
+    storage: str
+    topics: dict[str, tuple[str, int]]          # topic -> (msgtype, message count)
+    roles: dict[str, str]                       # role -> topic name used
+    series: dict[str, Series]                   # role -> series (only present topics)
+    missing: dict[str, str]                     # role -> topic name that was absent
+    parameters: dict[str, dict[str, Any]] | None
+    run: dict[str, Any] | None
+    custom_data: dict[str, str]
+    notes: list[str]
+    t0_ns: int                                  # time origin of all plots (earliest stamp)
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    def t(self, role: str) -> np.ndarray:
+        """Stamps of a role in seconds relative to the bag's time origin."""
+        return (self.series[role].stamp_ns - self.t0_ns) * 1e-9
+
+
+def resolve_bag_path(path: str | Path) -> Path:
+    """Return the bag directory for `path` (a bag directory, its metadata.yaml or a storage file).
+
+    Raises BagError if the path does not exist or is not a rosbag2 bag.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f"{p}: no such file or directory")
+    if p.is_file():
+        if p.name == "metadata.yaml" or p.suffix in (".mcap", ".db3"):
+            parent = p.parent
+            if (parent / "metadata.yaml").is_file():
+                return parent
+            raise BagError(f"{p}: bag has no metadata.yaml next to it (truncated or incomplete bag)")
+        raise BagError(f"{p}: not a rosbag2 bag (expected a bag directory containing metadata.yaml)")
+    if not (p / "metadata.yaml").is_file():
+        storage = sorted(x.name for x in p.iterdir() if x.suffix in (".mcap", ".db3"))
+        if storage:
+            raise BagError(f"{p}: metadata.yaml is missing (truncated or incomplete bag; "
+                           f"storage files present: {', '.join(storage)})")
+        raise BagError(f"{p}: not a rosbag2 bag (no metadata.yaml)")
+    return p
+
+
+def _load_yaml_custom(custom: dict[str, str], key: str, notes: list[str]) -> Any:
+    text = custom.get(key)
+    if text is None:
+        notes.append(f"bag metadata has no custom_data '{key}'")
+        return None
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        notes.append(f"custom_data '{key}' is not valid YAML ({first}); ignored")
+        return None
+    if not isinstance(value, dict):
+        notes.append(f"custom_data '{key}' is not a YAML mapping; ignored")
+        return None
+    return value
+
+
+def _extract(msg: Any, msgtype: str) -> list[float]:
+    if msgtype == "geometry_msgs/msg/WrenchStamped":
+        f, t = msg.wrench.force, msg.wrench.torque
+        return [f.x, f.y, f.z, t.x, t.y, t.z]
+    if msgtype == "geometry_msgs/msg/PoseStamped":
+        p, q = msg.pose.position, msg.pose.orientation
+        return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+    if msgtype == "geometry_msgs/msg/AccelStamped":
+        a, w = msg.accel.linear, msg.accel.angular
+        return [a.x, a.y, a.z, w.x, w.y, w.z]
+    raise AssertionError(msgtype)
+
+
+_NDOUBLES = {"geometry_msgs/msg/WrenchStamped": 6, "geometry_msgs/msg/PoseStamped": 7,
+             "geometry_msgs/msg/AccelStamped": 6}
+_STRUCTS = {(n, e): struct.Struct(("<" if e else ">") + "d" * n)
+            for n in set(_NDOUBLES.values()) for e in (True, False)}
+
+
+def fast_decode_stamped(raw: bytes | memoryview, msgtype: str) -> tuple[int, list[float]] | None:
+    """Decode a CDR message made of a std_msgs/Header and then only float64 fields.
+
+    Returns (stamp_ns, values), or None when the bytes do not have the expected layout (the
+    caller then uses the full deserializer). About 20x faster than generic deserialization.
+    """
+    n = _NDOUBLES[msgtype]
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    little = raw[1] == 1
+    e = "<" if little else ">"
+    sec, nsec, slen = struct.unpack_from(e + "iII", raw, 4)
+    rel = 12 + slen                          # CDR alignment is relative to the payload (offset 4)
+    rel += (-rel) % 8
+    end = 4 + rel + 8 * n
+    if not end <= len(raw) <= end + 7:          # allow trailing alignment padding only
+        return None
+    return sec * 1_000_000_000 + nsec, list(_STRUCTS[(n, little)].unpack_from(raw, 4 + rel))
+
+
+def parse_topic_overrides(items: list[str] | None) -> dict[str, str]:
+    """Parse ``ROLE=/topic`` (or ``/default/topic=/topic``) items into role -> topic."""
+    out: dict[str, str] = {}
+    by_topic = {s.topic: s.role for s in TOPIC_SPECS}
+    for item in items or []:
+        key, sep, topic = item.partition("=")
+        key, topic = key.strip(), topic.strip()
+        if not sep or not key or not topic:
+            raise BagError(f"--topic expects NAME=/topic, got {item!r}")
+        role = key if key in SPECS_BY_ROLE else by_topic.get(key)
+        if role is None:
+            raise BagError(f"--topic: unknown name {key!r}; known: {', '.join(SPECS_BY_ROLE)}")
+        if not topic.startswith("/"):
+            topic = "/" + topic
+        out[role] = topic
+    return out
+
+
+def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) -> BagData:
+    """Read the suite's topics from a bag.
+
+    Header-less parameter estimates are paired by order with the control-input messages (the k-th
+    estimate belongs to the k-th control input); if their counts differ, their log time is used,
+    shifted by the median (stamp - log time) offset of the control input when available.
+    """
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.typesys import Stores, get_typestore
+
+    bag = resolve_bag_path(path)
+    overrides = topic_overrides or {}
+    roles = {s.role: overrides.get(s.role, s.topic) for s in TOPIC_SPECS}
+    notes: list[str] = []
+    try:
+        reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
+        reader.open()
+    except (AnyReaderError, FileNotFoundError) as exc:
+        raise BagError(f"{bag}: cannot open bag: {_oneline(exc)}") from None
+    except Exception as exc:  # noqa: BLE001 - corrupt input can fail anywhere in the parser
+        raise BagError(f"{bag}: cannot open bag (corrupt or truncated?): {_oneline(exc)}") from None
+
+    try:
+        storage = "unknown"
+        custom: dict[str, str] = {}
+        if reader.readers:
+            dirreader = getattr(reader.readers[0], "storage", None)
+            meta = getattr(dirreader, "metadata", None)
+            custom = dict(getattr(meta, "custom", None) or {})
+            plugins = getattr(dirreader, "storages", None) or [None]
+            storage = type(plugins[0]).__name__
+            storage = {"McapReader": "mcap", "Sqlite3Reader": "sqlite3"}.get(storage, storage)
+        topics = {name: (_normalize_type(info.msgtype or "?"), int(info.msgcount))
+                  for name, info in reader.topics.items()}
+
+        wanted: dict[str, TopicSpec] = {}
+        missing: dict[str, str] = {}
+        for spec in TOPIC_SPECS:
+            topic = roles[spec.role]
+            if topic not in topics:
+                if spec.required:
+                    hint = "" if spec.role in overrides else \
+                        f"; if it is recorded under another name use --topic {spec.role}=/name"
+                    raise BagError(f"{bag}: bag lacks topic {topic} ({spec.msgtype}), needed for "
+                                   f"the {spec.purpose}{hint}")
+                missing[spec.role] = topic
+                continue
+            have = topics[topic][0]
+            if have != spec.msgtype:
+                raise BagError(f"{bag}: topic {topic} has type {have}, expected {spec.msgtype}")
+            wanted[topic] = spec
+
+        rows: dict[str, list] = {s.role: [] for s in wanted.values()}
+        conns = [c for c in reader.connections if c.topic in wanted]
+        for conn, log_ns, raw in reader.messages(connections=conns):
+            spec = wanted[conn.topic]
+            if spec.msgtype == "std_msgs/msg/Float64MultiArray":
+                msg = reader.deserialize(raw, conn.msgtype)
+                rows[spec.role].append((0, log_ns, list(msg.data)))
+            else:
+                fast = fast_decode_stamped(raw, spec.msgtype)
+                if fast is None:
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    st = msg.header.stamp
+                    fast = (st.sec * 1_000_000_000 + st.nanosec, _extract(msg, spec.msgtype))
+                rows[spec.role].append((fast[0], log_ns, fast[1]))
+    except BagError:
+        raise
+    except (AnyReaderError, struct.error, EOFError, OSError, ValueError, KeyError, IndexError,
+            AssertionError) as exc:
+        raise BagError(f"{bag}: cannot read messages (corrupt or truncated bag?): "
+                       f"{_oneline(exc)}") from None
+    except Exception as exc:  # noqa: BLE001 - e.g. rosbags ReaderError subclasses, zstd errors
+        raise BagError(f"{bag}: cannot read messages (corrupt or truncated bag?): "
+                       f"{type(exc).__name__}: {_oneline(exc)}") from None
+    finally:
+        try:
+            reader.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+    series: dict[str, Series] = {}
+    for role, data in rows.items():
+        spec = SPECS_BY_ROLE[role]
+        topic = roles[role]
+        if not data:
+            if spec.required:
+                raise BagError(f"{bag}: topic {topic} has no messages, needed for the {spec.purpose}")
+            missing[role] = topic
+            notes.append(f"topic {topic} is present but empty")
+            continue
+        stamp = np.array([d[0] for d in data], dtype=np.int64)
+        log = np.array([d[1] for d in data], dtype=np.int64)
+        if spec.msgtype == "std_msgs/msg/Float64MultiArray":
+            width = max(len(d[2]) for d in data)
+            vals = np.full((len(data), width), np.nan)
+            for i, d in enumerate(data):
+                vals[i, :len(d[2])] = d[2]
+            fields = tuple(f"theta{i + 1}" for i in range(width))
+        else:
+            vals = np.array([d[2] for d in data], dtype=float)
+            fields = _FIELDS[spec.msgtype]
+        order = np.argsort(stamp, kind="stable") if spec.msgtype != \
+            "std_msgs/msg/Float64MultiArray" else np.argsort(log, kind="stable")
+        series[role] = Series(topic, spec.msgtype, stamp[order], log[order], vals[order], fields)
+
+    est = series.get("parameter_estimates")
+    if est is not None:
+        ctrl = series.get("control_input")
+        if ctrl is not None and len(ctrl) == len(est):
+            # k-th estimate <-> k-th control input, both in publication (log) order
+            ctrl_by_log = ctrl.stamp_ns[np.argsort(ctrl.log_ns, kind="stable")]
+            est.stamp_ns = ctrl_by_log.copy()
+            est.time_source = f"paired by order with {ctrl.topic}"
+        else:
+            offset = 0
+            if ctrl is not None:
+                offset = int(np.median(ctrl.stamp_ns - ctrl.log_ns))
+                notes.append(f"{est.topic} has {len(est)} messages but {ctrl.topic} has "
+                             f"{len(ctrl)}: estimates timed by log time")
+            else:
+                notes.append(f"{est.topic} timed by log time (no control-input topic)")
+            est.stamp_ns = est.log_ns + offset
+            est.time_source = "log time" + (f" + {offset * 1e-9:.6g} s" if offset else "")
+
+    parameters = _load_yaml_custom(custom, PARAMETERS_KEY, notes)
+    run = _load_yaml_custom(custom, RUN_KEY, notes)
+    for role, topic in missing.items():
+        if topic not in topics:
+            notes.append(f"topic {topic} absent: {SPECS_BY_ROLE[role].purpose} skipped")
+
+    stamped = [s.stamp_ns[0] for r, s in series.items()]
+    t0 = int(min(stamped))
+    return BagData(path=bag, storage=storage, topics=topics, roles=roles, series=series,
+                   missing=missing, parameters=parameters, run=run, custom_data=custom,
+                   notes=notes, t0_ns=t0)
+
+
+def _oneline(exc: BaseException) -> str:
+    text = " ".join(str(a) for a in exc.args) if exc.args else type(exc).__name__
+    text = " ".join(text.split())
+    return text if len(text) <= 300 else text[:297] + "..."
+
+
+def find_node(parameters: dict[str, dict[str, Any]] | None, name: str) -> dict[str, Any] | None:
+    """Parameters of node `name` ('tissue_sim' matches '/tissue_sim', '/ns/tissue_sim', ...)."""
+    if not parameters:
+        return None
+    candidates = [name, "/" + name]
+    for c in candidates:
+        if isinstance(parameters.get(c), dict):
+            return parameters[c]
+    for key, val in parameters.items():
+        if isinstance(val, dict) and str(key).rstrip("/").split("/")[-1] == name:
+            return val
+    return None

@@ -1,0 +1,192 @@
+"""Markdown reports: one per bag (figures, metrics, the scenario's parameters) and a comparison."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Sequence
+
+from .reading import BagData, SPECS_BY_ROLE
+
+# Headline metrics: (key, label, unit)
+KEY_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("force_error_rms_N", "force error RMS, whole run", "N"),
+    ("force_error_rms_last10s_N", "force error RMS, last 10 s", "N"),
+    ("force_error_peak_last10s_N", "force error peak |ΔF|, last 10 s", "N"),
+    ("force_error_abs_max_N", "force error peak |ΔF|, whole run", "N"),
+    ("force_error_band_time_s", "time after which |ΔF| stays within the band", "s"),
+    ("force_error_band_N", "band", "N"),
+    ("theta_hat_final", "θ̂ final [θ̂1, θ̂2, θ̂3]", "m/N, m/(N·s), 1/s"),
+    ("theta_hat_min", "θ̂ minimum", ""),
+    ("theta_hat_max", "θ̂ maximum", ""),
+    ("theta_true", "true θ (from tissue_sim α, β, γ)", ""),
+    ("control_input_abs_max", "max |u|", "m/s²"),
+    ("control_period_s", "control period", "s"),
+    ("loop_msgs_per_period_min", "messages per period (worst control-loop topic)", ""),
+    ("loop_missed_periods_total", "missed periods (control-loop topics)", ""),
+    ("loop_max_stamp_gap_s", "largest stamp gap (control-loop topics)", "s"),
+    ("force_samples_matched", "force samples aligned by stamp", ""),
+    ("contact_wrench_unmatched", "contact-force samples without a reference stamp", ""),
+    ("force_reference_unmatched", "reference samples without a contact-force stamp", ""),
+)
+
+FIGURE_CAPTIONS = {
+    "fig4": "Fig. 4 — tissue motion on X, Y, Z (displacement from the first sample)",
+    "fig5": "Fig. 5 — desired force",
+    "fig6_7": "Fig. 6/7 — desired vs actual force, force error, zoomed error",
+    "fig8": "Fig. 8 — parameter estimates against their true values",
+    "fig9": "Fig. 9 — control input u",
+    "compare_error": "Fixed vs adaptive force error on one time axis",
+    "compare_estimates": "Parameter estimates of all runs",
+}
+
+
+def fmt(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(fmt(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return json.dumps(v, default=str)
+    return str(v).replace("|", "\\|").replace("\n", " ")
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(fmt(c) if not isinstance(c, str) else c.replace("|", "\\|")
+                              for c in r) + " |" for r in rows]
+    return out
+
+
+def _rel(path: Path, start: Path) -> str:
+    return Path(os.path.relpath(path, start)).as_posix()
+
+
+def parameters_section(data: BagData) -> list[str]:
+    lines = ["## Scenario parameters (as recorded in the bag)", ""]
+    if data.run is None:
+        lines += ["Run options: **not recorded** (bag metadata has no `kb.run`).", ""]
+    else:
+        lines += ["Run options (`kb.run`):", ""]
+        lines += _table(["option", "value"], [[k, v] for k, v in data.run.items()]) + [""]
+    if data.parameters is None:
+        lines += ["Node parameters: **not recorded** (bag metadata has no `kb.parameters`); "
+                  "true θ and the control rate are then unknown (the period is taken from the "
+                  "stamps' median spacing unless `--rate` is given).", ""]
+    else:
+        lines += ["Node parameters at start (`kb.parameters`):", ""]
+        rows = []
+        for node, params in data.parameters.items():
+            if isinstance(params, dict):
+                rows += [[str(node), str(k), v] for k, v in params.items()]
+            else:
+                rows.append([str(node), "", params])
+        lines += _table(["node", "parameter", "value"], rows) + [""]
+    return lines
+
+
+def topics_section(data: BagData) -> list[str]:
+    used = {topic: role for role, topic in data.roles.items()}
+    rows = []
+    for topic, (msgtype, count) in sorted(data.topics.items()):
+        role = used.get(topic)
+        rows.append([f"`{topic}`", msgtype, count,
+                     f"{role}: {SPECS_BY_ROLE[role].purpose}" if role else ""])
+    for role, topic in data.missing.items():
+        if topic not in data.topics:
+            rows.append([f"`{topic}`", SPECS_BY_ROLE[role].msgtype, "absent",
+                         f"{role}: {SPECS_BY_ROLE[role].purpose}"])
+    return ["## Topics", ""] + _table(["topic", "type", "messages", "used as"], rows) + [""]
+
+
+def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path],
+                 out: Path) -> Path:
+    """Write out/report.md and return its path."""
+    lines = [f"# Run report: `{data.name}`", ""]
+    lines += [f"- bag: `{data.path}` ({data.storage})",
+              f"- duration (aligned force samples): {fmt(metrics.get('duration_s'))} s; "
+              f"time origin {data.t0_ns * 1e-9:.9g} s (earliest header stamp)",
+              f"- controller: {fmt((data.run or {}).get('controller'))}, "
+              f"scenario: {fmt((data.run or {}).get('scenario'))}",
+              f"- control period: {fmt(metrics.get('control_period_s'))} s "
+              f"(from {metrics.get('control_period_source')})",
+              "- force error ΔF = Fe − Fd, Fe = true contact force "
+              f"(`{data.roles['contact_wrench']}` force.z), Fd = `{data.roles['force_reference']}` "
+              "force.z, aligned by header stamp; u = −linear.z of "
+              f"`{data.roles['control_input']}`", ""]
+    lines += ["## Key metrics", ""]
+    lines += _table(["metric", "value", "unit"],
+                    [[label, metrics.get(k), unit] for k, label, unit in KEY_METRICS if k in metrics])
+    lines += ["", "## Figures", ""]
+    for name, path in figures.items():
+        cap = FIGURE_CAPTIONS.get(name, name)
+        lines += [f"### {cap}", "", f"![{cap}]({_rel(path, out)})", ""]
+    skipped = [FIGURE_CAPTIONS[k] for k in ("fig4", "fig8", "fig9") if k not in figures]
+    if skipped:
+        lines += ["Not drawn (topic absent): " + "; ".join(skipped) + ".", ""]
+    lines += parameters_section(data)
+    lines += ["## All metrics (`metrics.json`)", ""]
+    lines += _table(["key", "value"], [[f"`{k}`", v] for k, v in metrics.items()]) + [""]
+    lines += topics_section(data)
+    lines += ["## Notes", ""]
+    lines += [f"- {n}" for n in data.notes] or ["- none"]
+    if "parameter_estimates" in data.series:
+        s = data.series["parameter_estimates"]
+        lines.append(f"- parameter estimates ({s.topic}) timed by {s.time_source}")
+    lines.append("")
+    path = out / "report.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
+def _param_diffs(runs: Sequence[BagData]) -> list[list[Any]]:
+    flat: list[dict[str, Any]] = []
+    for d in runs:
+        f: dict[str, Any] = {}
+        for k, v in (d.run or {}).items():
+            f[f"kb.run/{k}"] = v
+        for node, params in (d.parameters or {}).items():
+            if isinstance(params, dict):
+                for k, v in params.items():
+                    f[f"{node}/{k}"] = v
+        flat.append(f)
+    keys = sorted(set().union(*flat)) if flat else []
+    return [[k] + [f.get(k) for f in flat] for k in keys
+            if len({json.dumps(f.get(k), sort_keys=True, default=str) for f in flat}) > 1]
+
+
+def write_comparison(runs: Sequence[BagData], metrics: Sequence[dict[str, Any]],
+                     labels: Sequence[str], figures: dict[str, Path],
+                     reports: Sequence[Path], out: Path) -> Path:
+    """Write out/comparison.md: side-by-side metrics, differing parameters, shared-axis figures."""
+    lines = ["# Comparison: " + " vs ".join(f"`{lab}`" for lab in labels), ""]
+    for lab, d, rep in zip(labels, runs, reports):
+        lines.append(f"- **{lab}**: `{d.path}` — [report]({_rel(rep, out)})")
+    lines += ["", "## Metrics side by side", ""]
+    rows = []
+    for k, label, unit in KEY_METRICS:
+        if any(k in m for m in metrics):
+            rows.append([label + (f" ({unit})" if unit else "")] + [m.get(k) for m in metrics])
+    lines += _table(["metric"] + list(labels), rows)
+    lines += ["", "## Figures", ""]
+    for name, path in figures.items():
+        cap = FIGURE_CAPTIONS.get(name, name)
+        lines += [f"### {cap}", "", f"![{cap}]({_rel(path, out)})", ""]
+    lines += ["## Parameters that differ between the runs", ""]
+    diffs = _param_diffs(runs)
+    if diffs:
+        lines += _table(["parameter"] + list(labels), diffs)
+    else:
+        lines.append("None recorded (identical or not recorded).")
+    missing = [lab for lab, d in zip(labels, runs) if d.parameters is None]
+    if missing:
+        lines += ["", "Parameters not recorded in: " + ", ".join(missing) + "."]
+    lines.append("")
+    path = out / "comparison.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path

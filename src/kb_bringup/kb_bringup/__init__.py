@@ -1,0 +1,1 @@
+"""Runner (kb_run), ros2run, recorder and command-line tools of the suite."""

@@ -1,0 +1,1 @@
+"""Shared ROS plumbing of the suite: QoS, parameter declaration and validation, message conversions, node entry points."""

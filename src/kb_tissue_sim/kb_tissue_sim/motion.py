@@ -1,0 +1,87 @@
+"""Physiological motion of the tracked tissue point: respiration plus heartbeat (Fig. 4), or a replay.
+
+A motion maps time t (s) to position, velocity and acceleration (each a 3-vector in m, m/s,
+m/s², world frame), all zero-position at t = 0: the tissue is at rest position at first contact.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MotionSample:
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+@dataclass(frozen=True)
+class PhysiologicalMotion:
+    """Sum of a respiration sinusoid and a heartbeat with harmonics, per axis.
+
+    x(t) = Σ_i A_i·sin(2π·f_i·t + φ_i) − x(0), with one respiration term and, for the heart,
+    harmonic n at frequency n·f_heart with amplitude heart_amplitude·heart_harmonics[n-1].
+    """
+    respiration_frequency: float  # Hz
+    respiration_amplitude: tuple  # m, per axis (x, y, z)
+    respiration_phase: tuple  # rad, per axis
+    heart_frequency: float  # Hz
+    heart_amplitude: tuple  # m, per axis
+    heart_phase: tuple  # rad, per axis
+    heart_harmonics: tuple  # relative amplitude of harmonics 1, 2, ...
+
+    def _terms(self):
+        """(angular frequency, amplitude per axis, phase per axis) of every sinusoid."""
+        yield (2 * np.pi * self.respiration_frequency,
+               np.asarray(self.respiration_amplitude, float), np.asarray(self.respiration_phase, float))
+        for n, weight in enumerate(self.heart_harmonics, start=1):
+            yield (2 * np.pi * n * self.heart_frequency,
+                   weight * np.asarray(self.heart_amplitude, float),
+                   n * np.asarray(self.heart_phase, float))
+
+    def sample(self, t: float) -> MotionSample:
+        p, v, a = np.zeros(3), np.zeros(3), np.zeros(3)
+        for w, amp, phase in self._terms():
+            p += amp * (np.sin(w * t + phase) - np.sin(phase))
+            v += amp * w * np.cos(w * t + phase)
+            a -= amp * w * w * np.sin(w * t + phase)
+        return MotionSample(p, v, a)
+
+
+class ReplayedMotion:
+    """A user's recorded motion (CSV of t,x,y,z in s and m), interpolated by a C2 cubic spline.
+
+    Positions are taken relative to the first sample. Past the last sample the point holds still.
+    """
+
+    def __init__(self, t: np.ndarray, xyz: np.ndarray):
+        from scipy.interpolate import CubicSpline
+
+        t = np.asarray(t, float)
+        xyz = np.asarray(xyz, float)
+        if t.ndim != 1 or xyz.shape != (t.size, 3) or t.size < 4:
+            raise ValueError("motion replay needs at least 4 rows of t,x,y,z")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(xyz))):
+            raise ValueError("motion replay has non-finite values")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("motion replay times must increase strictly")
+        self._t0, self._t1 = t[0], t[-1]
+        self._spline = CubicSpline(t - t[0], xyz - xyz[0])
+        self._end = self._spline(self._t1 - self._t0)
+
+    @classmethod
+    def from_csv(cls, path: str) -> "ReplayedMotion":
+        try:
+            rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+        except (OSError, ValueError) as err:
+            raise ValueError(f"cannot read motion CSV {path}: {err}") from None
+        if rows.shape[1] != 4:
+            raise ValueError(f"motion CSV {path} must have 4 columns t,x,y,z, has {rows.shape[1]}")
+        return cls(rows[:, 0], rows[:, 1:])
+
+    def sample(self, t: float) -> MotionSample:
+        if t >= self._t1 - self._t0:
+            return MotionSample(self._end.copy(), np.zeros(3), np.zeros(3))
+        return MotionSample(self._spline(t), self._spline(t, 1), self._spline(t, 2))

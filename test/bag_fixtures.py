@@ -1,0 +1,159 @@
+"""Write small synthetic rosbag2 bags in the suite's layout, with rosbags (no rclpy).
+
+The force error is chosen by the caller, so metrics can be checked against values computed by
+hand. Fd follows the paper's eq. 26 and Fe = Fd + error(t).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+import yaml
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+U_SPIKE = -12.5
+
+PARAMETERS = {
+    "tissue_sim": {"alpha": 0.0567, "beta": 30.705, "gamma": 100.65},
+    "d2m2_plant": {"control_rate": 100.0},
+    "adaptive_force_controller": {"k": 3.0, "a": 0.5, "L1": 0.2, "L2": 0.2, "L3": 1.5,
+                                  "theta_hat_0": [0.04, 0.5, 50.0]},
+}
+
+
+def default_error(t: float) -> float:
+    """0.1 N before 10 s, 0.01 N after, except -0.04 N at exactly t = 15 s."""
+    if abs(t - 15.0) < 1e-9:
+        return -0.04
+    return 0.1 if t < 10.0 - 1e-9 else 0.01
+
+
+def fd_of(t: float) -> float:
+    return 3 + 1.2 * np.sin(1.5 * t) + 0.5 * np.sin(t) + 0.8 * np.sin(2 * t)
+
+
+def _header(ns: int):
+    Header = TS.types["std_msgs/msg/Header"]
+    Time = TS.types["builtin_interfaces/msg/Time"]
+    return Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="world")
+
+
+def _vec(x=0.0, y=0.0, z=0.0):
+    return TS.types["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
+
+
+def _wrench(ns: int, fz: float, fx: float = 0.0):
+    T = TS.types
+    return T["geometry_msgs/msg/WrenchStamped"](
+        header=_header(ns), wrench=T["geometry_msgs/msg/Wrench"](force=_vec(fx, 0, fz), torque=_vec()))
+
+
+def _pose(ns: int, x: float, y: float, z: float):
+    T = TS.types
+    return T["geometry_msgs/msg/PoseStamped"](
+        header=_header(ns),
+        pose=T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z)),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)))
+
+
+def _accel(ns: int, az: float):
+    T = TS.types
+    return T["geometry_msgs/msg/AccelStamped"](
+        header=_header(ns), accel=T["geometry_msgs/msg/Accel"](linear=_vec(0, 0, az), angular=_vec()))
+
+
+def _f64array(values: Iterable[float]):
+    T = TS.types
+    layout = T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+    return T["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array(list(values), dtype=np.float64))
+
+
+def _clock(ns: int):
+    T = TS.types
+    return T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](
+        sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+
+
+def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
+              storage: str = "mcap",
+              error: Callable[[float], float] = default_error,
+              omit: Iterable[str] = (),
+              wrong_type: dict[str, str] | None = None,
+              rename: dict[str, str] | None = None,
+              drop_reference: Iterable[int] = (),
+              drop_control: Iterable[int] = (),
+              custom: bool = True,
+              controller: str = "adaptive",
+              parameters: dict | None = None) -> Path:
+    """Write a bag at `path` and return it.
+
+    omit: topics not written; wrong_type: topic -> message type written instead (std_msgs Float64);
+    rename: topic -> name under which it is written; drop_reference / drop_control: sample indices
+    left out of /force_reference / of the control input (missed periods; stamps then unmatched).
+    """
+    omit, wrong_type, rename = set(omit), dict(wrong_type or {}), dict(rename or {})
+    drop_reference, drop_control = set(drop_reference), set(drop_control)
+    n = int(round(duration * rate))
+    period_ns = int(round(1e9 / rate))
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    topics = {
+        "/clock": "rosgraph_msgs/msg/Clock",
+        "/tissue/pose": "geometry_msgs/msg/PoseStamped",
+        "/tissue/contact_wrench": "geometry_msgs/msg/WrenchStamped",
+        "/force_reference": "geometry_msgs/msg/WrenchStamped",
+        "/d2m2/wrench_command": "geometry_msgs/msg/WrenchStamped",
+        "/adaptive_force_controller/parameter_estimates": "std_msgs/msg/Float64MultiArray",
+        "/adaptive_force_controller/control_input": "geometry_msgs/msg/AccelStamped",
+    }
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        conns = {}
+        for topic, msgtype in topics.items():
+            if topic in omit:
+                continue
+            msgtype = wrong_type.get(topic, msgtype)
+            conns[topic] = writer.add_connection(rename.get(topic, topic), msgtype, typestore=TS)
+        if custom:
+            writer.set_custom_data("kb.parameters", yaml.safe_dump(parameters or PARAMETERS))
+            writer.set_custom_data("kb.run", yaml.safe_dump(
+                {"scenario": "synthetic", "controller": controller, "duration": duration,
+                 "rate": rate, "seed": 1}))
+
+        def put(topic: str, ns: int, msg) -> None:
+            if topic not in conns:
+                return
+            if topic in wrong_type:
+                msg = TS.types["std_msgs/msg/Float64"](data=0.0)
+                writer.write(conns[topic], ns, TS.serialize_cdr(msg, wrong_type[topic]))
+                return
+            writer.write(conns[topic], ns, TS.serialize_cdr(msg, conns[topic].msgtype))
+
+        th0 = np.array([0.04, 0.5, 50.0])
+        th_end = np.array([-0.1, 0.8, 20.0])
+        for k in range(n):
+            ns = k * period_ns
+            t = ns * 1e-9
+            fd = float(fd_of(t))
+            fe = fd + error(t)
+            put("/clock", ns, _clock(ns))
+            put("/tissue/pose", ns, _pose(ns, 0.1 + 0.005 * np.sin(2 * np.pi * 1.2 * t),
+                                          -0.002 + 0.0015 * np.sin(2 * np.pi * 0.25 * t),
+                                          0.05 + 0.005 * np.sin(2 * np.pi * 1.2 * t + 1.0)
+                                          + 0.002 * np.sin(2 * np.pi * 0.25 * t)))
+            put("/tissue/contact_wrench", ns, _wrench(ns, fe))
+            if k not in drop_reference:
+                put("/force_reference", ns, _wrench(ns, fd))
+            put("/d2m2/wrench_command", ns, _wrench(ns, -fe))
+            if k not in drop_control:
+                frac = 1.0 - np.exp(-t / 5.0)
+                u = 8.0 * np.sin(2 * np.pi * 1.2 * t) * np.exp(-t / 20) + 1.0
+                if k == n // 4:
+                    u = U_SPIKE  # the largest |u| of the run, known by hand
+                put("/adaptive_force_controller/control_input", ns, _accel(ns, -u))
+                put("/adaptive_force_controller/parameter_estimates", ns,
+                    _f64array(th0 + (th_end - th0) * frac))
+    return path
