@@ -79,6 +79,19 @@ def _clock(ns: int):
         sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
 
 
+def _param_event(ns: int, node: str, name: str, value: float, new: bool = False):
+    T = TS.types
+    prm = T["rcl_interfaces/msg/Parameter"](name=name, value=T["rcl_interfaces/msg/ParameterValue"](
+        type=3, bool_value=False, integer_value=0, double_value=float(value), string_value="",
+        byte_array_value=np.array([], dtype=np.uint8),
+        bool_array_value=np.array([], dtype=bool), integer_array_value=np.array([], dtype=np.int64),
+        double_array_value=np.array([], dtype=np.float64), string_array_value=[]))
+    return T["rcl_interfaces/msg/ParameterEvent"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), node=node,
+        new_parameters=[prm] if new else [], changed_parameters=[] if new else [prm],
+        deleted_parameters=[])
+
+
 def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
               storage: str = "mcap",
               error: Callable[[float], float] = default_error,
@@ -87,6 +100,7 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
               rename: dict[str, str] | None = None,
               drop_reference: Iterable[int] = (),
               drop_control: Iterable[int] = (),
+              drop_estimates: Iterable[int] = (),
               custom: bool = True,
               controller: str = "adaptive",
               parameters: dict | None = None) -> Path:
@@ -94,10 +108,12 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
 
     omit: topics not written; wrong_type: topic -> message type written instead (std_msgs Float64);
     rename: topic -> name under which it is written; drop_reference / drop_control: sample indices
-    left out of /force_reference / of the control input (missed periods; stamps then unmatched).
+    left out of /force_reference / of the control input and estimates (missed periods; stamps
+    then unmatched); drop_estimates: indices left out of the parameter estimates only.
     """
     omit, wrong_type, rename = set(omit), dict(wrong_type or {}), dict(rename or {})
     drop_reference, drop_control = set(drop_reference), set(drop_control)
+    drop_estimates = set(drop_estimates)
     n = int(round(duration * rate))
     period_ns = int(round(1e9 / rate))
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
@@ -109,6 +125,7 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
         "/d2m2/wrench_command": "geometry_msgs/msg/WrenchStamped",
         "/adaptive_force_controller/parameter_estimates": "std_msgs/msg/Float64MultiArray",
         "/adaptive_force_controller/control_input": "geometry_msgs/msg/AccelStamped",
+        "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
     }
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         conns = {}
@@ -140,6 +157,12 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
             fd = float(fd_of(t))
             fe = fd + error(t)
             put("/clock", ns, _clock(ns))
+            if k == 0:
+                put("/parameter_events", ns, _param_event(ns, "/tissue_sim", "alpha", 0.0567,
+                                                          new=True))
+            if k == n // 2:   # a live change half way, as `ros2 param set` would make
+                put("/parameter_events", ns, _param_event(ns, "/adaptive_force_controller",
+                                                          "k", 2.5))
             put("/tissue/pose", ns, _pose(ns, 0.1 + 0.005 * np.sin(2 * np.pi * 1.2 * t),
                                           -0.002 + 0.0015 * np.sin(2 * np.pi * 0.25 * t),
                                           0.05 + 0.005 * np.sin(2 * np.pi * 1.2 * t + 1.0)
@@ -154,6 +177,7 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
                 if k == n // 4:
                     u = U_SPIKE  # the largest |u| of the run, known by hand
                 put("/adaptive_force_controller/control_input", ns, _accel(ns, -u))
-                put("/adaptive_force_controller/parameter_estimates", ns,
-                    _f64array(th0 + (th_end - th0) * frac))
+                if k not in drop_estimates:
+                    put("/adaptive_force_controller/parameter_estimates", ns,
+                        _f64array(th0 + (th_end - th0) * frac))
     return path

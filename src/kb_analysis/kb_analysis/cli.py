@@ -136,7 +136,9 @@ def _summary(label: str, m: dict[str, Any]) -> None:
         return "n/a" if v is None else f"{v:.4g}"
     print(f"{label}: RMS error {f('force_error_rms_N')} N, last {m.get('last_window_s'):g} s "
           f"RMS {f('force_error_rms_last10s_N')} N / peak {f('force_error_peak_last10s_N')} N, "
-          f"within ±{m.get('force_error_band_N'):g} N after {f('force_error_band_time_s')} s")
+          + (f"within ±{m.get('force_error_band_N'):g} N after {f('force_error_band_time_s')} s"
+             if m.get("force_error_band_time_s") is not None
+             else f"not settled within ±{m.get('force_error_band_N'):g} N"))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -174,7 +174,9 @@ def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: fl
     axes[1].axhline(-band, color="C7", lw=0.9, ls=":")
     for ax in axes:
         ax.legend(loc="upper right")
-    fig.suptitle("Fig. 6 vs Fig. 7 — fixed vs adaptive force error", fontsize=12)
+    fig.suptitle("Force error compared (Fig. 6 vs Fig. 7): "
+                 + " vs ".join(str((d.run or {}).get("controller") or d.name) for d in runs),
+                 fontsize=12)
     return _save(fig, path)
 
 

@@ -198,6 +198,9 @@ def compute_metrics(data: BagData, band: float = 0.05, rate_override: float | No
     else:
         m["control_input_abs_max"] = None
 
+    m["parameter_changes_count"] = (None if "parameter_events" in data.missing
+                                    else len(data.parameter_changes))
+
     period, source = control_period(data, rate_override)
     m["control_period_s"] = period
     m["control_period_source"] = source

@@ -56,7 +56,10 @@ TOPIC_SPECS: tuple[TopicSpec, ...] = (
               False, "filtered measured force (loop timing)"),
     TopicSpec("ee_pose", "/d2m2/ee_pose", "geometry_msgs/msg/PoseStamped",
               False, "tool-tip pose (loop timing)"),
+    TopicSpec("parameter_events", "/parameter_events", "rcl_interfaces/msg/ParameterEvent",
+              False, "parameter changes during the run (report)"),
 )
+EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 SPECS_BY_ROLE = {s.role: s for s in TOPIC_SPECS}
 
 # Layout of the numeric columns extracted per message type.
@@ -114,6 +117,8 @@ class BagData:
     custom_data: dict[str, str]
     notes: list[str]
     t0_ns: int                                  # time origin of all plots (earliest stamp)
+    parameter_changes: list[tuple[int, str, str, Any]] = dataclasses.field(default_factory=list)
+    # (stamp_ns, node, parameter, new value) of every changed parameter in /parameter_events
 
     @property
     def name(self) -> str:
@@ -240,7 +245,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
         reader.open()
     except (AnyReaderError, FileNotFoundError) as exc:
-        raise BagError(f"{bag}: cannot open bag: {_oneline(exc)}") from None
+        raise BagError(f"{bag}: cannot open bag (truncated or corrupt?): {_oneline(exc)}") from None
     except Exception as exc:  # noqa: BLE001 - corrupt input can fail anywhere in the parser
         raise BagError(f"{bag}: cannot open bag (corrupt or truncated?): {_oneline(exc)}") from None
 
@@ -257,7 +262,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
         topics = {name: (_normalize_type(info.msgtype or "?"), int(info.msgcount))
                   for name, info in reader.topics.items()}
 
-        wanted: dict[str, TopicSpec] = {}
+        wanted: dict[str, list[TopicSpec]] = {}      # topic -> roles read from it
         missing: dict[str, str] = {}
         for spec in TOPIC_SPECS:
             topic = roles[spec.role]
@@ -272,22 +277,34 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             have = topics[topic][0]
             if have != spec.msgtype:
                 raise BagError(f"{bag}: topic {topic} has type {have}, expected {spec.msgtype}")
-            wanted[topic] = spec
+            wanted.setdefault(topic, []).append(spec)
 
-        rows: dict[str, list] = {s.role: [] for s in wanted.values()}
+        rows: dict[str, list] = {s.role: [] for specs in wanted.values() for s in specs
+                                 if s.msgtype != EVENT_TYPE}
+        changes: list[tuple[int, str, str, Any]] = []
         conns = [c for c in reader.connections if c.topic in wanted]
         for conn, log_ns, raw in reader.messages(connections=conns):
-            spec = wanted[conn.topic]
+            specs = wanted[conn.topic]
+            spec = specs[0]                     # roles sharing a topic share its type
+            if spec.msgtype == EVENT_TYPE:
+                msg = reader.deserialize(raw, conn.msgtype)
+                ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+                for prm in msg.changed_parameters:
+                    changes.append((ns or log_ns, str(msg.node), str(prm.name),
+                                    parameter_value(prm.value)))
+                continue
             if spec.msgtype == "std_msgs/msg/Float64MultiArray":
                 msg = reader.deserialize(raw, conn.msgtype)
-                rows[spec.role].append((0, log_ns, list(msg.data)))
+                row = (0, log_ns, list(msg.data))
             else:
                 fast = fast_decode_stamped(raw, spec.msgtype)
                 if fast is None:
                     msg = reader.deserialize(raw, conn.msgtype)
                     st = msg.header.stamp
                     fast = (st.sec * 1_000_000_000 + st.nanosec, _extract(msg, spec.msgtype))
-                rows[spec.role].append((fast[0], log_ns, fast[1]))
+                row = (fast[0], log_ns, fast[1])
+            for sp in specs:
+                rows[sp.role].append(row)
     except BagError:
         raise
     except (AnyReaderError, struct.error, EOFError, OSError, ValueError, KeyError, IndexError,
@@ -317,6 +334,10 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
         log = np.array([d[1] for d in data], dtype=np.int64)
         if spec.msgtype == "std_msgs/msg/Float64MultiArray":
             width = max(len(d[2]) for d in data)
+            if width == 0:
+                missing[role] = topic
+                notes.append(f"topic {topic}: every message has an empty data array; ignored")
+                continue
             vals = np.full((len(data), width), np.nan)
             for i, d in enumerate(data):
                 vals[i, :len(d[2])] = d[2]
@@ -324,6 +345,10 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
         else:
             vals = np.array([d[2] for d in data], dtype=float)
             fields = _FIELDS[spec.msgtype]
+        if spec.msgtype != "std_msgs/msg/Float64MultiArray" and len(stamp) > 1 and \
+                np.unique(stamp).size < 0.5 * len(stamp):
+            notes.append(f"{topic}: header stamps are mostly repeated (unset?); log time used")
+            stamp = log.copy()
         order = np.argsort(stamp, kind="stable") if spec.msgtype != \
             "std_msgs/msg/Float64MultiArray" else np.argsort(log, kind="stable")
         series[role] = Series(topic, spec.msgtype, stamp[order], log[order], vals[order], fields)
@@ -357,7 +382,23 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
     t0 = int(min(stamped))
     return BagData(path=bag, storage=storage, topics=topics, roles=roles, series=series,
                    missing=missing, parameters=parameters, run=run, custom_data=custom,
-                   notes=notes, t0_ns=t0)
+                   notes=notes, t0_ns=t0, parameter_changes=sorted(changes))
+
+
+def parameter_value(v: Any) -> Any:
+    """Python value of an rcl_interfaces/msg/ParameterValue."""
+    kind = int(v.type)
+    fields = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
+              5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
+              8: "double_array_value", 9: "string_array_value"}
+    if kind not in fields:
+        return None
+    val = getattr(v, fields[kind])
+    if isinstance(val, np.ndarray):
+        return val.tolist()
+    if isinstance(val, (list, tuple)):
+        return list(val)
+    return val.item() if isinstance(val, np.generic) else val
 
 
 def _oneline(exc: BaseException) -> str:

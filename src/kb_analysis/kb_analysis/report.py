@@ -26,10 +26,13 @@ KEY_METRICS: tuple[tuple[str, str, str], ...] = (
     ("loop_msgs_per_period_min", "messages per period (worst control-loop topic)", ""),
     ("loop_missed_periods_total", "missed periods (control-loop topics)", ""),
     ("loop_max_stamp_gap_s", "largest stamp gap (control-loop topics)", "s"),
+    ("parameter_changes_count", "live parameter changes (/parameter_events)", ""),
     ("force_samples_matched", "force samples aligned by stamp", ""),
     ("contact_wrench_unmatched", "contact-force samples without a reference stamp", ""),
     ("force_reference_unmatched", "reference samples without a contact-force stamp", ""),
 )
+
+MAX_CHANGES = 50
 
 FIGURE_CAPTIONS = {
     "fig4": "Fig. 4 — tissue motion on X, Y, Z (displacement from the first sample)",
@@ -87,16 +90,31 @@ def parameters_section(data: BagData) -> list[str]:
             else:
                 rows.append([str(node), "", params])
         lines += _table(["node", "parameter", "value"], rows) + [""]
+    if "parameter_events" in data.missing:
+        lines += [f"Live parameter changes: not known (`{data.missing['parameter_events']}` "
+                  "not recorded).", ""]
+    elif not data.parameter_changes:
+        lines += ["Live parameter changes: none during the run.", ""]
+    else:
+        shown = data.parameter_changes[:MAX_CHANGES]
+        lines += [f"Live parameter changes during the run (`{data.roles['parameter_events']}`, "
+                  f"{len(data.parameter_changes)} in all"
+                  + (f", first {MAX_CHANGES} shown" if len(shown) < len(data.parameter_changes)
+                     else "") + "):", ""]
+        lines += _table(["time (s)", "node", "parameter", "new value"],
+                        [[(ns - data.t0_ns) * 1e-9, node, name, val]
+                         for ns, node, name, val in shown]) + [""]
     return lines
 
 
 def topics_section(data: BagData) -> list[str]:
-    used = {topic: role for role, topic in data.roles.items()}
+    used: dict[str, list[str]] = {}
+    for role, topic in data.roles.items():
+        used.setdefault(topic, []).append(role)
     rows = []
     for topic, (msgtype, count) in sorted(data.topics.items()):
-        role = used.get(topic)
         rows.append([f"`{topic}`", msgtype, count,
-                     f"{role}: {SPECS_BY_ROLE[role].purpose}" if role else ""])
+                     "; ".join(f"{r}: {SPECS_BY_ROLE[r].purpose}" for r in used.get(topic, []))])
     for role, topic in data.missing.items():
         if topic not in data.topics:
             rows.append([f"`{topic}`", SPECS_BY_ROLE[role].msgtype, "absent",
@@ -137,7 +155,7 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
     lines += [f"- {n}" for n in data.notes] or ["- none"]
     if "parameter_estimates" in data.series:
         s = data.series["parameter_estimates"]
-        lines.append(f"- parameter estimates ({s.topic}) timed by {s.time_source}")
+        lines.append(f"- parameter estimates ({s.topic}) timing: {s.time_source}")
     lines.append("")
     path = out / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")

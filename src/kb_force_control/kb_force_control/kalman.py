@@ -1,8 +1,8 @@
-"""Kalman filter of the measured contact force, estimating Fe, Ḟe and F̈e (filterpy).
+"""Kalman filter of the measured contact force, estimating F, Ḟ and F̈ per axis (filterpy).
 
-Constant-acceleration model: state [F, Ḟ, F̈], driven by white jerk of spectral density q
-(continuous white noise of spectral density q, N²/s⁵, so tuning
-does not depend on the rate), measurement z = F + v, var(v) = r.
+Constant-acceleration model per force axis: state [F, Ḟ, F̈], driven by continuous white jerk of
+spectral density q (N²/s⁵; a rate-independent tuning), measurement z = F + v with var(v) = r.
+The three axes are independent blocks of one filter (state of 9), one predict/update per period.
 """
 from __future__ import annotations
 
@@ -10,30 +10,35 @@ import numpy as np
 from filterpy.common import Q_continuous_white_noise
 from filterpy.kalman import KalmanFilter
 
-
-def make_force_filter(period: float, jerk_density: float, measurement_std: float) -> KalmanFilter:
-    """A 3-state filter for one force axis, sampled every `period` s."""
-    if not period > 0:
-        raise ValueError(f"filter period must be > 0, got {period}")
-    kf = KalmanFilter(dim_x=3, dim_z=1)
-    dt = period
-    kf.F = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    kf.H = np.array([[1.0, 0.0, 0.0]])
-    tune_force_filter(kf, period, jerk_density, measurement_std)
-    kf.P = np.diag([measurement_std**2 + 1e-12, 1.0, 100.0])
-    return kf
+AXES = 3
+ORDER = 3  # F, Ḟ, F̈
 
 
-def tune_force_filter(kf: KalmanFilter, period: float, jerk_density: float, measurement_std: float):
-    """Set Q and R in place (live retuning keeps the state and covariance)."""
-    if not (jerk_density > 0 and measurement_std > 0):
-        raise ValueError("jerk_density and measurement_std must be > 0")
-    kf.Q = Q_continuous_white_noise(dim=3, dt=period, spectral_density=jerk_density)
-    kf.R = np.array([[measurement_std**2]])
+class ForceFilter:
+    """update(z (3,)) -> (F̂ (3,), dF̂/dt (3,)); retune(q, std) keeps the state."""
 
+    def __init__(self, period: float, jerk_density: float, measurement_std: float):
+        if not period > 0:
+            raise ValueError(f"filter period must be > 0, got {period}")
+        self.period = period
+        kf = KalmanFilter(dim_x=AXES * ORDER, dim_z=AXES)
+        block = np.array([[1.0, period, period * period / 2], [0.0, 1.0, period], [0.0, 0.0, 1.0]])
+        kf.F = np.kron(np.eye(AXES), block)
+        kf.H = np.kron(np.eye(AXES), np.array([[1.0, 0.0, 0.0]]))
+        self.kf = kf
+        self.retune(jerk_density, measurement_std)
+        kf.P = np.kron(np.eye(AXES), np.diag([measurement_std**2, 1.0, 100.0]))
 
-def filter_step(kf: KalmanFilter, z: float) -> tuple[float, float]:
-    """Predict to this sample, correct with measurement z; returns (F̂e, dF̂e/dt)."""
-    kf.predict()
-    kf.update(np.array([z]))
-    return float(kf.x[0, 0]), float(kf.x[1, 0])
+    def retune(self, jerk_density: float, measurement_std: float):
+        if not (jerk_density > 0 and measurement_std > 0):
+            raise ValueError("jerk_density and measurement_std must be > 0")
+        q = Q_continuous_white_noise(dim=ORDER, dt=self.period, spectral_density=jerk_density)
+        self.kf.Q = np.kron(np.eye(AXES), q)
+        self.kf.R = np.eye(AXES) * measurement_std**2
+
+    def update(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predict to this sample and correct with the measured force z (N, 3 axes)."""
+        self.kf.predict()
+        self.kf.update(np.asarray(z, float))
+        x = self.kf.x.reshape(AXES, ORDER)
+        return x[:, 0].copy(), x[:, 1].copy()

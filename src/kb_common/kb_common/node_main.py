@@ -1,0 +1,52 @@
+"""The entry point every node of the suite shares: init, build, spin, shut down cleanly.
+
+A node that cannot start (bad parameter file, bad value) prints one line naming the node and
+the problem and exits with status 2; Ctrl-C and SIGTERM (rclpy's signal handlers) end it with
+status 0; a RuntimeFailure while running exits 1 with a one-line message.
+"""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from kb_common.params import ConfigError
+
+EXIT_CONFIG = 2
+EXIT_RUNTIME = 1
+
+
+class RuntimeFailure(Exception):
+    """A node found it cannot go on (e.g. an input stopped coming); the message says why."""
+
+
+def _fail(name: str, message: str, code: int):
+    print(f"{name}: error: {message}", file=sys.stderr, flush=True)
+    return code
+
+
+def run(node_class, args=None) -> int:
+    """Create node_class() in a fresh context and spin it until shutdown."""
+    name = getattr(node_class, "NODE_NAME", node_class.__name__)
+    try:
+        rclpy.init(args=args)
+    except Exception as err:  # rcl reports a malformed --params-file here  # noqa: BLE001
+        return _fail(name, f"cannot start: {err}".replace("\n", " "), EXIT_CONFIG)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+        return 0
+    except ConfigError as err:
+        return _fail(name, str(err), EXIT_CONFIG)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    except RuntimeFailure as err:
+        return _fail(name, str(err), EXIT_RUNTIME)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+

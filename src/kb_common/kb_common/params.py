@@ -1,0 +1,108 @@
+"""Parameters declared once per node, with descriptors, validation and no silent defaults.
+
+A node lists its parameters as `Param` specs; `declare(node, specs, check)` declares them all
+with a ParameterDescriptor (description with units, range, read_only), installs one validation
+callback (finite, in range, one of the choices, then the node's own cross-check), and refuses
+a parameter file that names a parameter the node does not have.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.parameter import Parameter
+
+from kb_common.spec import ConfigError, Param
+
+
+def descriptor(p: Param) -> ParameterDescriptor:
+    """The ParameterDescriptor a user sees with kb_param describe / ros2 param describe."""
+    d = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
+    if p.choices:
+        d.additional_constraints = "one of: " + ", ".join(map(str, p.choices))
+    scalar = not isinstance(p.default, (list, tuple, bool, str))
+    if scalar and p.lo is not None and p.hi is not None:
+        if isinstance(p.default, int):
+            d.integer_range = [IntegerRange(from_value=int(p.lo), to_value=int(p.hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=p.lo, to_value=p.hi, step=0.0)]
+    return d
+
+
+def params_files(argv=None) -> list[str]:
+    """The --params-file arguments this process was started with (for error messages)."""
+    argv = sys.argv if argv is None else argv
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+
+
+class LiveParams:
+    """The node's parameter values; `version` grows by one with every accepted change, so a
+    node applies a live change at its next period by comparing versions."""
+
+    def __init__(self, values: dict):
+        self.values = values
+        self.version = 0
+
+    def __getitem__(self, name):
+        return self.values[name]
+
+
+def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> LiveParams:
+    """Declare every spec on node and return its LiveParams. Raises ConfigError on a bad value.
+
+    `check(values)` is the node's cross-parameter validation: it gets the values as they would
+    be after a change and returns a reason to refuse, or None.
+    """
+    by_name = {p.name: p for p in specs}
+    _refuse_unknown(node, by_name)
+    values = {}
+    for p in specs:
+        try:
+            param = node.declare_parameter(p.name, p.default, descriptor(p))
+        except (InvalidParameterValueException, ParameterException, TypeError) as err:
+            raise ConfigError(f"parameter {p.name}: {err}{_where()}") from None
+        values[p.name] = param.value
+        reason = p.problem(param.value)
+        if reason:
+            raise ConfigError(reason + _where())
+    reason = check(values) if check else None
+    if reason:
+        raise ConfigError(reason + _where())
+
+    live = LiveParams(values)
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        proposed = dict(live.values)
+        for prm in params:
+            spec = by_name.get(prm.name)
+            if spec is None:
+                continue  # e.g. use_sim_time: rclpy's own
+            reason = spec.problem(prm.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            proposed[prm.name] = prm.value
+        reason = check(proposed) if check else None
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        live.values = proposed
+        live.version += 1
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return live
+
+
+def _refuse_unknown(node, by_name):
+    known = set(by_name) | {"use_sim_time", "start_type_description_service"}
+    unknown = sorted(set(node._parameter_overrides) - known)  # rclpy keeps the file's keys here
+    if unknown:
+        raise ConfigError(
+            f"unknown parameter(s) for node {node.get_name()}: {', '.join(unknown)}{_where()}; "
+            f"known: {', '.join(sorted(by_name))}")
+
+
+def _where() -> str:
+    files = params_files()
+    return f" (parameter file: {', '.join(files)})" if files else ""

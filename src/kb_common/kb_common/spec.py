@@ -1,0 +1,71 @@
+"""Parameter specs of the suite's nodes, free of rclpy so that any engine can read them.
+
+A node's parameters are a tuple of Param; `resolve(specs, overrides)` gives the values a node
+would run with (defaults, then the overrides), refusing unknown names and bad values.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+
+class ConfigError(Exception):
+    """A bad parameter or parameter file: nothing can start. The message says what and where."""
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: Any
+    description: str  # say the unit
+    lo: float | None = None  # inclusive range for numbers (each element of an array)
+    hi: float | None = None
+    read_only: bool = False
+    choices: tuple = ()
+
+    def problem(self, value) -> str | None:
+        """Why value is not acceptable, or None."""
+        if not _same_type(self.default, value):
+            return f"{self.name}={value!r} has the wrong type: expected {_type_name(self.default)}"
+        if self.choices and value not in self.choices:
+            return f"{self.name}={value!r} is not one of {list(self.choices)}"
+        numbers = value if isinstance(value, (list, tuple)) else [value]
+        for v in numbers:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            if not math.isfinite(v):
+                return f"{self.name}={value!r} must be finite"
+            if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
+                return f"{self.name}={value!r} is outside [{self.lo}, {self.hi}]"
+        return None
+
+
+def _type_name(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return "a list of " + (_type_name(value[0]) if value else "values")
+    return {bool: "bool", int: "integer", float: "number", str: "string"}.get(type(value), type(value).__name__)
+
+
+def _same_type(default, value) -> bool:
+    if isinstance(default, (list, tuple)):
+        return isinstance(value, (list, tuple)) and all(_same_type(default[0], v) for v in value) if default else True
+    if isinstance(default, bool) or isinstance(value, bool):
+        return isinstance(default, bool) and isinstance(value, bool)
+    if isinstance(default, float):
+        return isinstance(value, (int, float))
+    return type(value) is type(default)
+
+
+def resolve(specs, overrides: dict, where: str = "") -> dict:
+    """Defaults of specs updated by overrides, each checked; raises ConfigError."""
+    names = {p.name for p in specs}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) {', '.join(unknown)}{where}; known: {', '.join(sorted(names))}")
+    values = {p.name: overrides.get(p.name, p.default) for p in specs}
+    for p in specs:
+        reason = p.problem(values[p.name])
+        if reason:
+            raise ConfigError(reason + where)
+    return values

@@ -1,0 +1,77 @@
+"""Cartesian controller of the D2M2 tool tip: force on Z, tissue tracking on X/Y, tool axis down.
+
+Composes the 5-D task acceleration u (tip x, y, z; world ωx, ωy tilting the tool axis) and turns
+it into the actuated wrench by feedback linearization on the controller's own model (eq. 4):
+Fa = −f_tissue + Mx·u + Cx·ẋ + gx, so that ẍ = u (eq. 5). Along Z the force law (eq. 14) gives u;
+the inward contact normal is −Z, hence u_z = −u_force and x_dot = −ż_tool.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from d2m2_description.model import TASK_ROWS, TOOL_DOWN, dynamics_terms, operational_space, tool_kinematics
+from kb_force_control.controller import AdaptiveForceLaw, ForceInputs, ForceOutput
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    kp: float  # 1/s², tissue-point tracking on X, Y
+    kd: float  # 1/s
+    kp_axis: float  # 1/s², tool-axis alignment
+    kd_axis: float  # 1/s
+
+
+@dataclass(frozen=True)
+class Measurement:
+    q: np.ndarray  # joint positions (5,), rad
+    v: np.ndarray  # joint velocities (5,), rad/s
+    tissue_p: np.ndarray  # tracked tissue point, m, world
+    tissue_v: np.ndarray
+    tissue_a: np.ndarray
+    force: np.ndarray  # filtered force of the tissue on the tool, N, world
+    force_rate: np.ndarray  # its time derivative, N/s
+    reference: tuple  # (Fd, Ḟd, F̈d)
+
+
+@dataclass(frozen=True)
+class Command:
+    wrench: np.ndarray  # (6,) actuated force (N) and torque (N·m) at the tool tip, world axes
+    u_task: np.ndarray  # (5,) task acceleration: m/s² (x, y, z), rad/s² (ωx, ωy)
+    force: ForceOutput  # the force law's internals (u, s, ΔF, θ̂)
+
+
+class CartesianController:
+    """update(measurement, period) -> Command; the force law is `self.law` (configure/reset)."""
+
+    def __init__(self, model, law: AdaptiveForceLaw, tracking: TrackingGains):
+        self.model = model
+        self.data = model.createData()
+        self.law = law
+        self.tracking = tracking
+
+    def update(self, m: Measurement, period: float) -> Command:
+        M, h = dynamics_terms(self.model, self.data, m.q, m.v)
+        tool = tool_kinematics(self.model, self.data, m.q, m.v)
+        f_d, f_d_dot, f_d_ddot = m.reference
+        force = self.law.update(ForceInputs(
+            f_e=m.force[2], f_e_dot=m.force_rate[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
+            x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2]), period)
+        u_task = self._task_acceleration(tool, m, force.u)
+        rows = list(TASK_ROWS)
+        Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
+        f_task = Mx @ u_task + bias
+        f_task[:3] -= m.force  # cancel the measured contact force (eq. 4)
+        wrench = np.zeros(6)
+        wrench[rows] = f_task
+        return Command(wrench=wrench, u_task=u_task, force=force)
+
+    def _task_acceleration(self, tool, m: Measurement, u_force: float) -> np.ndarray:
+        g = self.tracking
+        u = np.empty(5)
+        u[:2] = m.tissue_a[:2] + g.kd * (m.tissue_v[:2] - tool.v_lin[:2]) + g.kp * (m.tissue_p[:2] - tool.p[:2])
+        u[2] = -u_force
+        axis = tool.R[:, 2]  # tool +z, out of the tool
+        u[3:] = g.kp_axis * np.cross(axis, TOOL_DOWN)[:2] - g.kd_axis * tool.omega[:2]
+        return u

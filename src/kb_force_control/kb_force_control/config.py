@@ -1,0 +1,84 @@
+"""Parameters of the force-control nodes (names, defaults, units, ranges) and builders.
+
+Shared by the ROS nodes and the in-process engine. Defaults: the paper's scenario with the
+departures documented in docs/DEPARTURES.md (k = 0.5, fast Kalman filter, reference regressor).
+"""
+from __future__ import annotations
+
+import math
+
+from d2m2_description.model import load_model
+from kb_common.spec import Param
+from kb_force_control.cartesian import CartesianController, TrackingGains
+from kb_force_control.controller import REGRESSORS, AdaptiveForceLaw, ForceGains
+from kb_force_control.kalman import ForceFilter
+from kb_force_control.reference import ForceReference
+from kb_tissue_sim.config import CONTROL_RATE, FRAME_ID
+
+FILTER_PARAMS = (
+    CONTROL_RATE,
+    FRAME_ID,
+    Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
+    Param("measurement_std", 0.01 / math.sqrt(3.0), "Kalman measurement noise standard deviation, N", 1e-9, 100.0),
+)
+
+REFERENCE_PARAMS = (
+    FRAME_ID,
+    Param("offset", 3.0, "constant part of Fd, N (eq. 26)", -100.0, 100.0),
+    Param("amplitudes", [1.2, 0.5, 0.8], "amplitude of each sinusoid of Fd, N (eq. 26)", -100.0, 100.0),
+    Param("frequencies", [1.5, 1.0, 2.0], "angular frequency of each sinusoid, rad/s (eq. 26)", 0.0, 1000.0),
+    Param("phases", [0.0, 0.0, 0.0], "phase of each sinusoid, rad", -7.0, 7.0),
+)
+
+CONTROLLER_PARAMS = (
+    CONTROL_RATE,
+    FRAME_ID,
+    Param("k", 0.5, "gain on the sliding variable s in u (eq. 14), s", 0.0, 100.0),
+    Param("a", 0.5, "force-error gain in Ḟs = Ḟd − a·ΔF (eq. 11), 1/s", 0.0, 1000.0),
+    Param("L1", 0.2, "adaptation gain of θ̂1 (eq. 15); 0 with L2, L3: fixed parameters", 0.0, 1e6),
+    Param("L2", 0.2, "adaptation gain of θ̂2 (eq. 16)", 0.0, 1e6),
+    Param("L3", 1.5, "adaptation gain of θ̂3 (eq. 17)", 0.0, 1e6),
+    Param("theta_hat_0", [0.04, 0.5, 50.0], "initial estimates θ̂1 = α/β (m/N), θ̂2 = 1/β (m/(N·s)), θ̂3 = γ/β (1/s) (eq. 9)", -1e6, 1e6,
+          read_only=True),
+    Param("regressor", "reference", "adaptation regressor: 'reference' uses F̈d, Ḟd (desired compensation), "
+          "'sliding' uses F̈s, Ḟs as printed in eq. 15-16", choices=REGRESSORS),
+    Param("tracking_kp", 400.0, "stiffness of tissue-point tracking on X, Y, 1/s²", 0.0, 1e6),
+    Param("tracking_kd", 40.0, "damping of tissue-point tracking on X, Y, 1/s", 0.0, 1e4),
+    Param("axis_kp", 400.0, "stiffness of keeping the tool axis down, 1/s²", 0.0, 1e6),
+    Param("axis_kd", 40.0, "damping of keeping the tool axis down, 1/s", 0.0, 1e4),
+    Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
+          0.1, 10.0, read_only=True),
+)
+
+
+def check_controller(v: dict) -> str | None:
+    if len(v["theta_hat_0"]) != 3:
+        return "theta_hat_0 must have 3 values (θ̂1, θ̂2, θ̂3)"
+    return None
+
+
+def check_reference(v: dict) -> str | None:
+    if not len(v["amplitudes"]) == len(v["frequencies"]) == len(v["phases"]):
+        return "amplitudes, frequencies and phases must have the same length"
+    return None
+
+
+def make_filter(v: dict) -> ForceFilter:
+    return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"])
+
+
+def make_reference(v: dict) -> ForceReference:
+    return ForceReference(v["offset"], tuple(v["amplitudes"]), tuple(v["frequencies"]), tuple(v["phases"]))
+
+
+def force_gains(v: dict) -> ForceGains:
+    return ForceGains(k=v["k"], a=v["a"], L=(v["L1"], v["L2"], v["L3"]), regressor=v["regressor"])
+
+
+def tracking_gains(v: dict) -> TrackingGains:
+    return TrackingGains(v["tracking_kp"], v["tracking_kd"], v["axis_kp"], v["axis_kd"])
+
+
+def make_controller(v: dict) -> CartesianController:
+    law = AdaptiveForceLaw(force_gains(v), v["theta_hat_0"])
+    return CartesianController(load_model(mass_scale=v["model_mass_scale"]), law, tracking_gains(v))

@@ -1,0 +1,79 @@
+"""Parameters of the simulated world's nodes (names, defaults, units, ranges) and builders.
+
+Shared by the ROS nodes and the in-process engine; defaults are the paper's scenario.
+"""
+from __future__ import annotations
+
+from kb_common.spec import Param
+from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
+from kb_tissue_sim.plant import Plant
+from kb_tissue_sim.tissue import TissueContact
+from kb_tissue_sim.tissue_model import KelvinBoltzmann
+
+CONTROL_RATE = Param("control_rate", 1000.0, "control rate, Hz (one lock-step period per command)",
+                     10.0, 20000.0, read_only=True)
+FRAME_ID = Param("frame_id", "world", "frame of every pose, twist and wrench published", read_only=True)
+
+PLANT_PARAMS = (
+    CONTROL_RATE,
+    FRAME_ID,
+    Param("substeps", 10, "RK4 integration steps per control period", 1, 1000, read_only=True),
+    Param("initial_tip_position", [0.4, 0.0, 0.15],
+          "tool-tip position at t = 0, the first contact with the tissue, m (world)", -1.0, 1.0, read_only=True),
+    Param("duration", 0.0, "sim time at which the plant stops stepping, s; 0: until stopped", 0.0, 1e6),
+    Param("command_timeout", 5.0,
+          "wall-clock s without the current period's command and contact force before the plant "
+          "ends the run with an error", 0.05, 600.0),
+    Param("wait_for_nodes", "", "comma-separated node names that must be up before the first period",
+          read_only=True),
+)
+
+_AXES = "per axis x, y, z"
+TISSUE_PARAMS = (
+    FRAME_ID,
+    Param("alpha", 0.0567, "Kelvin-Boltzmann α = b/(k1+k2), s (eq. 6, 27)", 1e-6, 100.0, read_only=True),
+    Param("beta", 30.705, "Kelvin-Boltzmann β = b·k2/(k1+k2), N·s/m (eq. 6, 27)", 1e-6, 1e6, read_only=True),
+    Param("gamma", 100.65, "Kelvin-Boltzmann γ = k1·k2/(k1+k2), N/m (eq. 6, 27)", 1e-6, 1e7, read_only=True),
+    Param("respiration_frequency", 0.25, "respiration frequency, Hz", 0.0, 5.0, read_only=True),
+    Param("respiration_amplitude", [0.003, 0.001, 0.003], f"respiration amplitude, m, {_AXES}", -0.05, 0.05,
+          read_only=True),
+    Param("respiration_phase", [0.0, 1.0, 0.5], f"respiration phase, rad, {_AXES}", -7.0, 7.0, read_only=True),
+    Param("heart_frequency", 1.2, "heartbeat frequency, Hz", 0.0, 5.0, read_only=True),
+    Param("heart_amplitude", [0.002, 0.0007, 0.002], f"heartbeat fundamental amplitude, m, {_AXES}", -0.05, 0.05,
+          read_only=True),
+    Param("heart_phase", [0.0, 0.6, 0.3], f"heartbeat phase, rad, {_AXES}", -7.0, 7.0, read_only=True),
+    Param("heart_harmonics", [1.0, 0.4, 0.2], "relative amplitude of heartbeat harmonics 1, 2, ...", -10.0, 10.0,
+          read_only=True),
+    Param("motion_csv", "", "replay this CSV of t,x,y,z (s, m) instead of the synthetic motion; '': synthetic",
+          read_only=True),
+    Param("noise_amplitude", 0.01, "force sensor white noise, uniform in ±this, N", 0.0, 10.0),
+    Param("seed", 1, "seed of the sensor noise", 0, 2**31 - 1, read_only=True),
+)
+
+
+def check_tissue(v: dict) -> str | None:
+    lengths = [len(v[n]) for n in ("respiration_amplitude", "respiration_phase", "heart_amplitude", "heart_phase")]
+    if any(n != 3 for n in lengths):
+        return "respiration_* and heart_* amplitude and phase must each have 3 values (x, y, z)"
+    return None
+
+
+def make_plant(v: dict) -> Plant:
+    if len(v["initial_tip_position"]) != 3:
+        raise ValueError("initial_tip_position must have 3 values (x, y, z)")
+    return Plant(v["initial_tip_position"], 1.0 / v["control_rate"], v["substeps"])
+
+
+def make_motion(v: dict):
+    if v["motion_csv"]:
+        return ReplayedMotion.from_csv(v["motion_csv"])
+    return PhysiologicalMotion(
+        respiration_frequency=v["respiration_frequency"], respiration_amplitude=tuple(v["respiration_amplitude"]),
+        respiration_phase=tuple(v["respiration_phase"]), heart_frequency=v["heart_frequency"],
+        heart_amplitude=tuple(v["heart_amplitude"]), heart_phase=tuple(v["heart_phase"]),
+        heart_harmonics=tuple(v["heart_harmonics"]))
+
+
+def make_tissue(v: dict) -> TissueContact:
+    model = KelvinBoltzmann(alpha=v["alpha"], beta=v["beta"], gamma=v["gamma"])
+    return TissueContact(model, make_motion(v), v["noise_amplitude"], v["seed"])

@@ -1,0 +1,37 @@
+"""The simulated D2M2: Pinocchio model, joint state, one control period at a time (eq. 2)."""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from d2m2_description.model import joint_torque, load_model, tool_kinematics, working_pose
+from kb_tissue_sim.dynamics import PlantState, step
+
+
+class Plant:
+    """Integrates M q̈ + C q̇ + g = Jᵀ·Fa + J_linᵀ·f_contact − D q̇ over one period per `advance`.
+
+    The command wrench Fa (force and torque at the tool tip, world axes) becomes motor torques
+    τ = Jᵀ(q)·Fa at the start of the period and is held (zero-order hold, as a torque-controlled
+    robot does); the contact force is held too. `substeps` RK4 steps per period.
+    """
+
+    def __init__(self, initial_tip_position, period: float, substeps: int, model=None):
+        self.model = model if model is not None else load_model()
+        self.data = self.model.createData()
+        self.period = period
+        self.substeps = substeps
+        q0 = working_pose(self.model, self.data, np.asarray(initial_tip_position, float))
+        self.state = PlantState(q=q0, v=np.zeros(self.model.nv))
+        self.tool = tool_kinematics(self.model, self.data, self.state.q, self.state.v)
+
+    def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
+        """One control period with command wrench (6,) and the tissue's force on the tool (3,)."""
+        tau = joint_torque(self.tool.J, wrench)
+        self.state = step(self.model, self.data, self.state, tau, f_contact, self.period, self.substeps)
+        self.tool = tool_kinematics(self.model, self.data, self.state.q, self.state.v)
+
+
+def tool_quaternion_xyzw(R: np.ndarray) -> np.ndarray:
+    """Rotation matrix -> quaternion (x, y, z, w), as geometry_msgs/Quaternion orders it."""
+    return pin.Quaternion(R).coeffs()

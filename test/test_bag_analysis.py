@@ -1,0 +1,304 @@
+"""kb_bag_analyze: metrics on synthetic bags known by hand, figures, report, comparison, bad input.
+
+The bags are written with rosbags (test/bag_fixtures.py): 20 s at 100 Hz, force error 0.1 N for
+t < 10 s, 0.01 N afterwards except one sample of -0.04 N at t = 15 s; |u| peaks at 12.5 m/s².
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+SRC = HERE.parent / "src" / "kb_analysis"
+sys.path.insert(0, str(HERE))
+try:
+    import kb_analysis  # noqa: F401
+except ImportError:  # not installed yet: use the source tree
+    sys.path.insert(0, str(SRC))
+
+from bag_fixtures import TS, U_SPIKE, write_bag  # noqa: E402
+from kb_analysis import metrics as km  # noqa: E402
+from kb_analysis.reading import BagError, fast_decode_stamped, read_bag  # noqa: E402
+
+# Values by hand (see the module docstring): 1000 samples at 0.1, 999 at 0.01, one at -0.04.
+RMS_ALL = math.sqrt((1000 * 0.1**2 + 999 * 0.01**2 + 0.04**2) / 2000)
+RMS_LAST = math.sqrt((999 * 0.01**2 + 0.04**2) / 1000)   # last 10 s = t in (9.99, 19.99]
+PEAK_LAST = 0.04
+THETA_TRUE = [0.0567 / 30.705, 1 / 30.705, 100.65 / 30.705]
+TOL = 1e-9
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    script = Path(sys.executable).parent / "kb_bag_analyze"
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "kb_analysis.cli"]
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.run(cmd + list(args), capture_output=True, text=True, timeout=120, env=env)
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bags")
+    return {
+        "adaptive": write_bag(root / "adaptive_run"),
+        "fixed_sqlite": write_bag(root / "fixed_run", storage="sqlite3", controller="fixed",
+                                  error=lambda t: 0.5 * math.sin(2 * math.pi * t)),
+        "root": root,
+    }
+
+
+@pytest.fixture(scope="module")
+def analysed(bags, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out") / "adaptive"
+    res = cli(str(bags["adaptive"]), "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+# ---------------------------------------------------------------- metrics, known by hand
+
+def test_metrics_json_exact(analysed):
+    m = json.loads((analysed / "metrics.json").read_text())
+    assert m["force_error_rms_N"] == pytest.approx(RMS_ALL, abs=TOL)
+    assert m["force_error_rms_last10s_N"] == pytest.approx(RMS_LAST, abs=TOL)
+    assert m["force_error_peak_last10s_N"] == pytest.approx(PEAK_LAST, abs=TOL)
+    assert m["force_error_band_N"] == 0.05
+    assert m["force_error_band_time_s"] == pytest.approx(10.0, abs=TOL)
+    assert m["force_samples_matched"] == 2000
+    assert m["contact_wrench_unmatched"] == 0 and m["force_reference_unmatched"] == 0
+    assert m["control_input_abs_max"] == pytest.approx(abs(U_SPIKE), abs=TOL)
+    assert m["theta_hat_final"] == pytest.approx([-0.1 + 0.14 * math.exp(-19.99 / 5),
+                                                  0.8 - 0.3 * math.exp(-19.99 / 5),
+                                                  20.0 + 30.0 * math.exp(-19.99 / 5)], abs=TOL)
+    assert m["theta_hat_min"][0] < 0 < m["theta_hat_max"][0] == pytest.approx(0.04)
+    assert m["theta_true"] == pytest.approx(THETA_TRUE, abs=TOL)
+    assert m["control_period_s"] == pytest.approx(0.01) and "control_rate" in m["control_period_source"]
+    assert m["timing_control_input_msgs_per_period"] == pytest.approx(1.0, abs=TOL)
+    assert m["loop_missed_periods_total"] == 0
+    assert m["loop_max_stamp_gap_s"] == pytest.approx(0.01, abs=TOL)
+    assert m["run_controller"] == "adaptive"
+
+
+@pytest.mark.parametrize("band, expected", [(0.05, 10.0), (0.02, 15.01), (0.2, 0.0), (0.005, None)])
+def test_band_time(bags, band, expected):
+    data = read_bag(bags["adaptive"])
+    m = km.compute_metrics(data, band=band)
+    if expected is None:
+        assert m["force_error_band_time_s"] is None
+    else:
+        assert m["force_error_band_time_s"] == pytest.approx(expected, abs=TOL)
+
+
+def test_pure_functions():
+    t = np.arange(10) * 0.1
+    e = np.array([1, -1, 0.5, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+    assert km.band_time(t, e, 0.1) == pytest.approx(0.6)
+    assert km.band_time(t, e, 1.0) == 0.0
+    assert km.band_time(t, np.r_[e[:-1], 3.0], 1.0) is None
+    assert km.rms([3.0, -4.0]) == pytest.approx(math.sqrt(12.5))
+    stamps = np.array([0, 10, 20, 60, 70], dtype=np.int64) * 1_000_000     # 10 ms period
+    lt = km.loop_timing(stamps, 0.01)
+    assert lt["missed_periods"] == 3 and lt["max_gap_s"] == pytest.approx(0.04)
+    assert lt["msgs_per_period"] == pytest.approx(5 / 8)
+    ia, ib, common = km.align_by_stamp(np.array([1, 2, 3, 5]), np.array([2, 3, 4, 5]))
+    assert common.tolist() == [2, 3, 5] and ia.tolist() == [1, 2, 3] and ib.tolist() == [0, 1, 3]
+    assert km.last_window_mask(np.arange(2000, dtype=np.int64) * 10_000_000, 10.0).sum() == 1000
+
+
+def test_unmatched_stamps_and_missed_periods(bags):
+    bag = write_bag(bags["root"] / "gappy", drop_reference=[100, 200], drop_control=[500, 501, 502])
+    m = km.compute_metrics(read_bag(bag))
+    assert m["force_samples_matched"] == 1998
+    assert m["contact_wrench_unmatched"] == 2 and m["force_reference_unmatched"] == 0
+    rms = math.sqrt((998 * 0.1**2 + 999 * 0.01**2 + 0.04**2) / 1998)
+    assert m["force_error_rms_N"] == pytest.approx(rms, abs=TOL)
+    assert m["timing_control_input_missed_periods"] == 3
+    assert m["timing_control_input_max_gap_s"] == pytest.approx(0.04, abs=TOL)
+    assert m["timing_control_input_msgs_per_period"] == pytest.approx(1997 / 2000, abs=TOL)
+    assert m["timing_force_reference_missed_periods"] == 2
+    assert m["loop_missed_periods_total"] == 5
+    # 1998 estimates vs 1997 control inputs is impossible here; drop one estimate only:
+    bag2 = write_bag(bags["root"] / "est_gap", drop_estimates=[7])
+    data = read_bag(bag2)
+    assert "log time" in data.series["parameter_estimates"].time_source
+    assert any("timed by log time" in n for n in data.notes)
+
+
+def test_sqlite3_bag_and_fast_decoder(bags):
+    data = read_bag(bags["fixed_sqlite"])
+    assert data.storage == "sqlite3" and data.run["controller"] == "fixed"
+    m = km.compute_metrics(data)
+    e = 0.5 * np.sin(2 * np.pi * np.arange(2000) / 100)
+    assert m["force_error_rms_N"] == pytest.approx(float(np.sqrt(np.mean(e**2))), abs=TOL)
+    # the fast CDR decoder agrees with the full deserializer for every frame_id length
+    T = TS.types
+    for frame in ("", "w", "world", "a_longer_frame_name"):
+        for typ, msg in (
+            ("geometry_msgs/msg/WrenchStamped", T["geometry_msgs/msg/WrenchStamped"](
+                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](
+                    sec=12, nanosec=345), frame_id=frame),
+                wrench=T["geometry_msgs/msg/Wrench"](
+                    force=T["geometry_msgs/msg/Vector3"](x=1.0, y=2.0, z=3.0),
+                    torque=T["geometry_msgs/msg/Vector3"](x=4.0, y=5.0, z=6.0)))),
+            ("geometry_msgs/msg/PoseStamped", T["geometry_msgs/msg/PoseStamped"](
+                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](
+                    sec=1, nanosec=2), frame_id=frame),
+                pose=T["geometry_msgs/msg/Pose"](
+                    position=T["geometry_msgs/msg/Point"](x=0.1, y=0.2, z=0.3),
+                    orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.6, w=0.8)))),
+        ):
+            stamp, vals = fast_decode_stamped(TS.serialize_cdr(msg, typ), typ)
+            assert stamp == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            assert vals[:3] in ([1.0, 2.0, 3.0], [0.1, 0.2, 0.3])
+
+
+# ---------------------------------------------------------------- figures and report
+
+FIGURES = ("fig4_tissue_motion.png", "fig5_desired_force.png", "fig6_7_force_tracking.png",
+           "fig8_parameter_estimates.png", "fig9_control_input.png")
+
+
+@pytest.mark.parametrize("name", FIGURES)
+def test_figures_written(analysed, name):
+    from kb_analysis.figures import image_stats
+    st = image_stats(analysed / name)
+    assert st["bytes"] > 20_000
+    assert st["shape"][0] > 300 and st["shape"][1] > 600
+    assert st["variance"] > 1e-3
+
+
+def test_report_lists_metrics_parameters_and_figures(analysed):
+    text = (analysed / "report.md").read_text()
+    m = json.loads((analysed / "metrics.json").read_text())
+    for key in ("force_error_rms_N", "force_error_rms_last10s_N", "force_error_peak_last10s_N",
+                "force_error_band_time_s", "theta_hat_final", "control_input_abs_max",
+                "loop_missed_periods_total"):
+        assert f"`{key}`" in text
+    assert f"{m['force_error_rms_N']:.6g}" in text
+    for name in FIGURES:
+        assert f"]({name})" in text
+    for param in ("alpha", "beta", "gamma", "control_rate", "theta_hat_0", "L3"):
+        assert f"| {param} |" in text
+    assert "| controller | adaptive |" in text
+    # the live change written half way through the run (t = 10 s)
+    assert "| 10 | /adaptive_force_controller | k | 2.5 |" in text
+    assert m["parameter_changes_count"] == 1
+
+
+def test_compare(bags, tmp_path):
+    out = tmp_path / "cmp"
+    res = cli("--compare", str(bags["fixed_sqlite"]), str(bags["adaptive"]), "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    text = (out / "comparison.md").read_text()
+    assert "| metric | fixed | adaptive |" in text
+    assert "](compare_error.png)" in text and "kb.run/controller" in text
+    both = json.loads((out / "comparison.json").read_text())
+    assert both["adaptive"]["force_error_rms_N"] == pytest.approx(RMS_ALL, abs=TOL)
+    assert both["fixed"]["force_error_rms_N"] == pytest.approx(0.5 / math.sqrt(2), abs=1e-6)
+    for sub in ("fixed", "adaptive"):
+        assert (out / sub / "metrics.json").is_file() and (out / sub / "report.md").is_file()
+    assert (out / "compare_error.png").stat().st_size > 20_000
+
+
+def test_foreign_bag_topic_override_and_no_metadata(bags, tmp_path):
+    bag = write_bag(tmp_path / "foreign", duration=3.0, custom=False,
+                    rename={"/tissue/contact_wrench": "/robot/contact",
+                            "/force_reference": "/ref"},
+                    omit=["/tissue/pose", "/adaptive_force_controller/parameter_estimates"])
+    res = cli(str(bag), "--out", str(tmp_path / "o1"))
+    assert res.returncode == 2
+    assert "/tissue/contact_wrench" in res.stderr and "--topic" in res.stderr
+    out = tmp_path / "o2"
+    res = cli(str(bag), "--out", str(out), "--topic", "contact_wrench=/robot/contact",
+              "--topic", "/force_reference=/ref", "--rate", "50")
+    assert res.returncode == 0, res.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["control_period_s"] == pytest.approx(0.02) and m["control_period_source"] == "--rate"
+    assert m["theta_true"] is None and m["theta_hat_final"] is None
+    assert m["timing_contact_wrench_msgs_per_period"] == pytest.approx(2.0, rel=0.01)
+    text = (out / "report.md").read_text()
+    assert "**not recorded**" in text and "`/robot/contact`" in text
+    assert not (out / "fig4_tissue_motion.png").exists()
+    assert (out / "fig9_control_input.png").exists()
+    # without --rate: the median stamp spacing
+    m2 = km.compute_metrics(read_bag(bag, {"contact_wrench": "/robot/contact",
+                                           "force_reference": "/ref"}))
+    assert m2["control_period_s"] == pytest.approx(0.01) and "median" in m2["control_period_source"]
+
+
+# ---------------------------------------------------------------- bad input
+
+def _assert_clean_error(res: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("kb_bag_analyze: error: "), res.stderr
+    for f in fragments:
+        assert f in lines[0], (f, lines[0])
+
+
+def test_bad_not_a_bag(tmp_path):
+    d = tmp_path / "plain"
+    d.mkdir()
+    (d / "notes.txt").write_text("hello")
+    _assert_clean_error(cli(str(d), "--out", str(tmp_path / "o")), "not a rosbag2 bag")
+    _assert_clean_error(cli(str(d / "notes.txt"), "--out", str(tmp_path / "o")), "not a rosbag2 bag")
+    _assert_clean_error(cli(str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")),
+                        "no such file or directory")
+
+
+def test_bad_truncated_mcap(bags, tmp_path):
+    bag = tmp_path / "cut"
+    shutil.copytree(bags["adaptive"], bag)
+    mcap = next(bag.glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")), "truncated or corrupt")
+
+
+def test_bad_truncated_sqlite(bags, tmp_path):
+    bag = tmp_path / "cut_db"
+    shutil.copytree(bags["fixed_sqlite"], bag)
+    db = next(bag.glob("*.db3"))
+    db.write_bytes(db.read_bytes()[: db.stat().st_size // 2])
+    _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")), "truncated or corrupt")
+
+
+def test_bad_missing_metadata(bags, tmp_path):
+    bag = tmp_path / "nometa"
+    shutil.copytree(bags["adaptive"], bag)
+    (bag / "metadata.yaml").unlink()
+    _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")), "metadata.yaml is missing")
+
+
+def test_bad_missing_topic(tmp_path):
+    bag = write_bag(tmp_path / "noref", duration=1.0, omit=["/force_reference"])
+    _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")),
+                        "lacks topic /force_reference")
+
+
+def test_bad_wrong_type(tmp_path):
+    bag = write_bag(tmp_path / "wrongtype", duration=1.0,
+                    wrong_type={"/tissue/contact_wrench": "std_msgs/msg/Float64"})
+    _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")),
+                        "/tissue/contact_wrench has type std_msgs/msg/Float64",
+                        "expected geometry_msgs/msg/WrenchStamped")
+
+
+def test_bad_command_line(bags, tmp_path):
+    _assert_clean_error(cli(str(bags["adaptive"]), "--out", str(tmp_path / "o"), "--topic", "nope"),
+                        "NAME=/topic")
+    _assert_clean_error(cli(str(bags["adaptive"]), "--out", str(tmp_path / "o"),
+                            "--topic", "bogus=/x"), "unknown name 'bogus'")
+    _assert_clean_error(cli("--compare", str(bags["adaptive"]), "--out", str(tmp_path / "o")),
+                        "two or more bags")
+    with pytest.raises(BagError):
+        read_bag(tmp_path / "missing")
