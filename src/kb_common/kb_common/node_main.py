@@ -6,12 +6,15 @@ status 0; a RuntimeFailure while running exits 1 with a one-line message.
 """
 from __future__ import annotations
 
+import os
 import sys
+import traceback
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from kb_common.params import ConfigError
+from kb_common import lean
+from kb_common.spec import ConfigError
 
 EXIT_CONFIG = 2
 EXIT_RUNTIME = 1
@@ -36,7 +39,7 @@ def run(node_class, args=None) -> int:
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        lean.spin(node)
         return 0
     except ConfigError as err:
         return _fail(name, str(err), EXIT_CONFIG)
@@ -44,6 +47,12 @@ def run(node_class, args=None) -> int:
         return 0
     except RuntimeFailure as err:
         return _fail(name, str(err), EXIT_RUNTIME)
+    except Exception as err:  # noqa: BLE001 - one line, not a traceback; KB_DEBUG=1 shows it
+        if not rclpy.ok():
+            return 0  # a callback publishing while Ctrl-C / SIGTERM shuts the context down
+        if os.environ.get("KB_DEBUG"):
+            traceback.print_exc()
+        return _fail(name, f"internal error: {type(err).__name__}: {err}", EXIT_RUNTIME)
     finally:
         if node is not None:
             node.destroy_node()

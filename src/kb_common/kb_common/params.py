@@ -14,6 +14,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.parameter import Parameter
 
+from kb_common import param_file
 from kb_common.spec import ConfigError, Param
 
 
@@ -95,12 +96,18 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
 
 
 def _refuse_unknown(node, by_name):
+    """A parameter file section or -p naming a parameter this node lacks stops the node."""
     known = set(by_name) | {"use_sim_time", "start_type_description_service"}
-    unknown = sorted(set(node._parameter_overrides) - known)  # rclpy keeps the file's keys here
+    for path in params_files():
+        _refuse(node, set(param_file.own_section(param_file.load(path), node.get_name())) - known,
+                f" (parameter file: {path})", by_name)
+    _refuse(node, set(param_file.cli_overrides(sys.argv)) - known, " (command line -p)", by_name)
+
+
+def _refuse(node, unknown: set, where: str, by_name):
     if unknown:
-        raise ConfigError(
-            f"unknown parameter(s) for node {node.get_name()}: {', '.join(unknown)}{_where()}; "
-            f"known: {', '.join(sorted(by_name))}")
+        raise ConfigError(f"unknown parameter(s) for node {node.get_name()}: {', '.join(sorted(unknown))}{where}; "
+                          f"known: {', '.join(sorted(by_name))}")
 
 
 def _where() -> str:

@@ -37,6 +37,10 @@ class StampSync:
             self._complete(ns)
         return True
 
+    def pending(self, ns: int) -> set:
+        """Names of the inputs already held for stamp ns."""
+        return set(self._pending.get(ns, {}))
+
     def _complete(self, ns: int):
         msgs = self._pending.pop(ns)
         self._pending = {k: v for k, v in self._pending.items() if k > ns}

@@ -1,0 +1,88 @@
+"""adaptive_force_controller: eq. 4 and 10-17, force tracking on Z, tissue tracking on X/Y.
+
+Waits, each period t, for the robot's joint state, the tracked tissue point, the filtered force
+and its rate and the force reference, all stamped t; publishes /d2m2/wrench_command (Fa) and,
+for introspection, ~/parameter_estimates (θ̂1, θ̂2, θ̂3) and ~/control_input (the task
+acceleration; the paper's u is −linear.z), all for the same period. With L1 = L2 = L3 = 0 it is
+the fixed-parameter controller. Gains changed live apply from the next period.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from d2m2_description.model import JOINT_NAMES
+from kb_common import msgs, node_main
+from kb_common.params import declare
+from kb_common.qos import LOOP_QOS
+from kb_common.sync import StampSync
+from kb_force_control.cartesian import Measurement
+from kb_force_control.config import CONTROLLER_PARAMS, check_controller, force_gains, make_controller, tracking_gains
+
+INPUTS = {
+    "joints": (JointState, "/d2m2/joint_states"),
+    "tissue_pose": (PoseStamped, "/tissue/pose"),
+    "tissue_twist": (TwistStamped, "/tissue/twist"),
+    "tissue_accel": (AccelStamped, "/tissue/accel"),
+    "force": (WrenchStamped, "/force_sensor/wrench_filtered"),
+    "force_rate": (WrenchStamped, "/force_sensor/wrench_rate"),
+    "fd": (WrenchStamped, "/force_reference"),
+    "fd_rate": (WrenchStamped, "/force_reference/rate"),
+    "fd_accel": (WrenchStamped, "/force_reference/accel"),
+}
+
+
+def measurement(m: dict) -> Measurement:
+    joints = m["joints"]
+    order = [list(joints.name).index(n) for n in JOINT_NAMES]
+    return Measurement(
+        q=np.asarray(joints.position)[order], v=np.asarray(joints.velocity)[order],
+        tissue_p=msgs.vec(m["tissue_pose"].pose.position), tissue_v=msgs.vec(m["tissue_twist"].twist.linear),
+        tissue_a=msgs.vec(m["tissue_accel"].accel.linear),
+        force=msgs.vec(m["force"].wrench.force), force_rate=msgs.vec(m["force_rate"].wrench.force),
+        reference=(m["fd"].wrench.force.z, m["fd_rate"].wrench.force.z, m["fd_accel"].wrench.force.z))
+
+
+class AdaptiveForceControllerNode(Node):
+    NODE_NAME = "adaptive_force_controller"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.params = declare(self, CONTROLLER_PARAMS, check_controller)
+        self.controller = make_controller(self.params.values)
+        self._version = self.params.version
+        self.period = 1.0 / self.params["control_rate"]
+        self.frame_id = self.params["frame_id"]
+        self._pub_command = self.create_publisher(WrenchStamped, "/d2m2/wrench_command", LOOP_QOS)
+        self._pub_theta = self.create_publisher(Float64MultiArray, "~/parameter_estimates", LOOP_QOS)
+        self._pub_u = self.create_publisher(AccelStamped, "~/control_input", LOOP_QOS)
+        self._sync = StampSync(INPUTS, self._on_inputs)
+        for name, (msg_type, topic) in INPUTS.items():
+            self.create_subscription(msg_type, topic, lambda msg, n=name: self._sync.add(n, msg), LOOP_QOS)
+
+    def _apply_live_parameters(self):
+        self._version = self.params.version
+        self.controller.law.configure(force_gains(self.params.values))
+        self.controller.tracking = tracking_gains(self.params.values)
+
+    def _on_inputs(self, ns: int, m: dict):
+        if self.params.version != self._version:
+            self._apply_live_parameters()
+        cmd = self.controller.update(measurement(m), self.period)
+        frame = self.frame_id
+        self._pub_command.publish(msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))
+        self._pub_theta.publish(Float64MultiArray(data=cmd.force.theta_hat.tolist()))
+        self._pub_u.publish(msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0)))
+
+
+def main(args=None):
+    sys.exit(node_main.run(AdaptiveForceControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""force_filter: Kalman filter of the raw force sensor reading.
+
+/force_sensor/wrench_raw (stamp t) -> /force_sensor/wrench_filtered (F̂) and
+/force_sensor/wrench_rate (a WrenchStamped whose force holds dF̂/dt, N/s), both stamped t.
+"""
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+
+from kb_common import msgs, node_main
+from kb_common.params import declare
+from kb_common.qos import LOOP_QOS
+from kb_common.stamps import to_ns
+from kb_force_control.config import FILTER_PARAMS, make_filter
+
+
+class ForceFilterNode(Node):
+    NODE_NAME = "force_filter"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.params = declare(self, FILTER_PARAMS)
+        self.filter = make_filter(self.params.values)
+        self._version = self.params.version
+        self.frame_id = self.params["frame_id"]
+        self._pub_filtered = self.create_publisher(WrenchStamped, "/force_sensor/wrench_filtered", LOOP_QOS)
+        self._pub_rate = self.create_publisher(WrenchStamped, "/force_sensor/wrench_rate", LOOP_QOS)
+        self.create_subscription(WrenchStamped, "/force_sensor/wrench_raw", self._on_raw, LOOP_QOS)
+
+    def _on_raw(self, msg: WrenchStamped):
+        if self.params.version != self._version:  # live retune, from this period on
+            self._version = self.params.version
+            self.filter.retune(self.params["jerk_density"], self.params["measurement_std"])
+        f_hat, f_hat_dot = self.filter.update(msgs.vec(msg.wrench.force))
+        ns = to_ns(msg.header.stamp)
+        self._pub_filtered.publish(msgs.wrench(ns, self.frame_id, f_hat))
+        self._pub_rate.publish(msgs.wrench(ns, self.frame_id, f_hat_dot))
+
+
+def main(args=None):
+    sys.exit(node_main.run(ForceFilterNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""force_reference: the desired force Fd(t) (eq. 26) and its derivatives, on every /clock tick.
+
+Publishes /force_reference (force.z = Fd), /force_reference/rate (Ḟd) and
+/force_reference/accel (F̈d), WrenchStamped stamped with the clock's time. A surgeon's input
+device can replace this node by publishing the same three topics.
+"""
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from kb_common import msgs, node_main
+from kb_common.params import declare
+from kb_common.qos import LOOP_QOS
+from kb_common.stamps import seconds, to_ns
+from kb_force_control.config import REFERENCE_PARAMS, check_reference, make_reference
+
+
+class ForceReferenceNode(Node):
+    NODE_NAME = "force_reference"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.params = declare(self, REFERENCE_PARAMS, check_reference)
+        self.reference = make_reference(self.params.values)
+        self._version = self.params.version
+        self.frame_id = self.params["frame_id"]
+        pub = lambda topic: self.create_publisher(WrenchStamped, topic, LOOP_QOS)  # noqa: E731
+        self._pubs = (pub("/force_reference"), pub("/force_reference/rate"), pub("/force_reference/accel"))
+        self.create_subscription(Clock, "/clock", self._on_clock, LOOP_QOS)
+
+    def _on_clock(self, msg: Clock):
+        if self.params.version != self._version:  # live change of Fd, from this period on
+            self._version = self.params.version
+            self.reference = make_reference(self.params.values)
+        ns = to_ns(msg.clock)
+        for pub, value in zip(self._pubs, self.reference.sample(seconds(ns))):
+            pub.publish(msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))
+
+
+def main(args=None):
+    sys.exit(node_main.run(ForceReferenceNode, args))
+
+
+if __name__ == "__main__":
+    main()

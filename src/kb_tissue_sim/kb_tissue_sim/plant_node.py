@@ -1,0 +1,111 @@
+"""d2m2_plant: the simulated D2M2 and the sim-time master of the lock-step loop.
+
+Publishes /clock, /d2m2/ee_pose, /d2m2/ee_twist and /d2m2/joint_states stamped t; advances one
+control period only once it holds /d2m2/wrench_command and /tissue/contact_wrench stamped t.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+
+from d2m2_description.model import JOINT_NAMES
+from kb_common import msgs, node_main
+from kb_common.node_main import RuntimeFailure
+from kb_common.params import declare
+from kb_common.qos import LOOP_QOS
+from kb_common.spec import ConfigError
+from kb_common.stamps import NS, period_ns, seconds, set_stamp
+from kb_common.sync import StampSync
+from kb_tissue_sim.config import PLANT_PARAMS, make_plant
+from kb_tissue_sim.plant import tool_quaternion_xyzw
+
+INPUTS = {"command": "/d2m2/wrench_command", "contact": "/tissue/contact_wrench"}
+
+
+class D2M2PlantNode(Node):
+    NODE_NAME = "d2m2_plant"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.params = declare(self, PLANT_PARAMS)
+        v = self.params.values
+        try:
+            self.plant = make_plant(v)
+        except ValueError as err:
+            raise ConfigError(f"cannot place the robot: {err}") from None
+        self.frame_id = v["frame_id"]
+        self.period_ns = period_ns(v["control_rate"])
+        self.t_ns = 0
+        self.done = False
+        self._started_wall = None
+        self._pub_clock = self.create_publisher(Clock, "/clock", LOOP_QOS)
+        self._pub_pose = self.create_publisher(PoseStamped, "/d2m2/ee_pose", LOOP_QOS)
+        self._pub_twist = self.create_publisher(TwistStamped, "/d2m2/ee_twist", LOOP_QOS)
+        self._pub_joints = self.create_publisher(JointState, "/d2m2/joint_states", LOOP_QOS)
+        self._sync = StampSync(INPUTS, self._on_inputs)
+        for name, topic in INPUTS.items():
+            self.create_subscription(WrenchStamped, topic, lambda m, n=name: self._sync.add(n, m), LOOP_QOS)
+        self._gate = self.create_timer(0.01, self._try_start)
+        self.create_timer(0.1, self._watchdog)
+
+    def _try_start(self):
+        wanted = {n.strip() for n in self.params["wait_for_nodes"].split(",") if n.strip()}
+        missing = wanted - set(self.get_node_names())
+        if missing or self.count_publishers(INPUTS["command"]) == 0:
+            return
+        self._gate.cancel()
+        self.get_logger().info(f"all nodes up, starting the loop at {1e9 / self.period_ns:g} Hz")
+        self._publish_state()
+
+    def _on_inputs(self, ns: int, m: dict):
+        if ns != self.t_ns or self.done:
+            return
+        w = m["command"].wrench
+        self.plant.advance(np.concatenate((msgs.vec(w.force), msgs.vec(w.torque))),
+                           msgs.vec(m["contact"].wrench.force))
+        self.t_ns += self.period_ns
+        duration_ns = round(self.params["duration"] * NS)
+        if duration_ns and self.t_ns >= duration_ns:
+            self.done = True
+            self.get_logger().info(f"run complete at t = {seconds(self.t_ns):.3f} s")
+            return
+        self._publish_state()
+
+    def _publish_state(self):
+        ns, frame = self.t_ns, self.frame_id
+        tool, state = self.plant.tool, self.plant.state
+        clock = Clock()
+        set_stamp(clock.clock, ns)
+        self._pub_clock.publish(clock)
+        joints = JointState(name=list(JOINT_NAMES), position=state.q.tolist(), velocity=state.v.tolist())
+        set_stamp(joints.header.stamp, ns)
+        joints.header.frame_id = frame
+        self._pub_joints.publish(joints)
+        self._pub_pose.publish(msgs.pose(ns, frame, tool.p, tool_quaternion_xyzw(tool.R)))
+        self._pub_twist.publish(msgs.twist(ns, frame, tool.v_lin, tool.omega))
+        self._started_wall = time.monotonic()
+
+    def _watchdog(self):
+        if self._started_wall is None or self.done:
+            return
+        waited = time.monotonic() - self._started_wall
+        if waited > self.params["command_timeout"]:
+            have = self._sync.pending(self.t_ns)
+            missing = [INPUTS[n] for n in INPUTS if n not in have]
+            raise RuntimeFailure(
+                f"no {' and '.join(missing)} for t = {seconds(self.t_ns):.3f} s within {waited:.1f} s (wall); "
+                "the loop stopped")
+
+
+def main(args=None):
+    sys.exit(node_main.run(D2M2PlantNode, args))
+
+
+if __name__ == "__main__":
+    main()

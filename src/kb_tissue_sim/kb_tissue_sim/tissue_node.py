@@ -1,0 +1,63 @@
+"""tissue_sim: the beating-heart tissue point and its Kelvin-Boltzmann contact with the tool.
+
+On each period's /d2m2/ee_pose and /d2m2/ee_twist (stamp t) it publishes, stamped t: the tracked
+tissue point (/tissue/pose, /tissue/twist, /tissue/accel), the true contact force
+(/tissue/contact_wrench) and the force sensor's noisy reading (/force_sensor/wrench_raw).
+"""
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
+from rclpy.node import Node
+
+from kb_common import msgs, node_main
+from kb_common.params import declare
+from kb_common.qos import LOOP_QOS
+from kb_common.spec import ConfigError
+from kb_common.stamps import seconds
+from kb_common.sync import StampSync
+from kb_tissue_sim.config import TISSUE_PARAMS, check_tissue, make_tissue
+
+
+class TissueSimNode(Node):
+    NODE_NAME = "tissue_sim"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.params = declare(self, TISSUE_PARAMS, check_tissue)
+        try:
+            self.contact = make_tissue(self.params.values)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
+        self._version = self.params.version
+        self.frame_id = self.params["frame_id"]
+        pub = lambda t, topic: self.create_publisher(t, topic, LOOP_QOS)  # noqa: E731
+        self._pub_pose = pub(PoseStamped, "/tissue/pose")
+        self._pub_twist = pub(TwistStamped, "/tissue/twist")
+        self._pub_accel = pub(AccelStamped, "/tissue/accel")
+        self._pub_contact = pub(WrenchStamped, "/tissue/contact_wrench")
+        self._pub_raw = pub(WrenchStamped, "/force_sensor/wrench_raw")
+        self._sync = StampSync(("pose", "twist"), self._on_tool)
+        self.create_subscription(PoseStamped, "/d2m2/ee_pose", lambda m: self._sync.add("pose", m), LOOP_QOS)
+        self.create_subscription(TwistStamped, "/d2m2/ee_twist", lambda m: self._sync.add("twist", m), LOOP_QOS)
+
+    def _on_tool(self, ns: int, m: dict):
+        if self.params.version != self._version:  # live change: noise level
+            self._version = self.params.version
+            self.contact.noise_amplitude = self.params["noise_amplitude"]
+        c = self.contact.update(seconds(ns), msgs.vec(m["pose"].pose.position), msgs.vec(m["twist"].twist.linear))
+        frame = self.frame_id
+        self._pub_pose.publish(msgs.pose(ns, frame, c.tissue.position))
+        self._pub_twist.publish(msgs.twist(ns, frame, c.tissue.velocity))
+        self._pub_accel.publish(msgs.accel(ns, frame, c.tissue.acceleration))
+        self._pub_contact.publish(msgs.wrench(ns, frame, c.force))
+        self._pub_raw.publish(msgs.wrench(ns, frame, c.measured))
+
+
+def main(args=None):
+    sys.exit(node_main.run(TissueSimNode, args))
+
+
+if __name__ == "__main__":
+    main()
