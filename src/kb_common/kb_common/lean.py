@@ -58,10 +58,10 @@ def _serve(srv):
         srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
 
 
-def spin(node):
-    """Spin node until its context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown)."""
+def spin(node, until=lambda: False):
+    """Spin node until its context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown) or until()."""
     entities = _Entities(node)
-    while node.context.ok():
+    while node.context.ok() and not until():
         if entities.stale():
             entities = _Entities(node)
         subs_ready, timers_ready, services_ready = entities.wait()

@@ -44,16 +44,14 @@ class Param:
 def _type_name(value) -> str:
     if isinstance(value, (list, tuple)):
         return "a list of " + (_type_name(value[0]) if value else "values")
-    return {bool: "bool", int: "integer", float: "number", str: "string"}.get(type(value), type(value).__name__)
+    names = {bool: "bool", int: "integer", float: "floating-point number (write 1.0, not 1)", str: "string"}
+    return names.get(type(value), type(value).__name__)
 
 
 def _same_type(default, value) -> bool:
+    """ROS 2's rule: a parameter keeps its type; an integer is not a double."""
     if isinstance(default, (list, tuple)):
-        return isinstance(value, (list, tuple)) and all(_same_type(default[0], v) for v in value) if default else True
-    if isinstance(default, bool) or isinstance(value, bool):
-        return isinstance(default, bool) and isinstance(value, bool)
-    if isinstance(default, float):
-        return isinstance(value, (int, float))
+        return isinstance(value, (list, tuple)) and all(_same_type(default[0], v) for v in value)
     return type(value) is type(default)
 
 

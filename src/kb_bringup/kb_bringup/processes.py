@@ -1,0 +1,53 @@
+"""Node processes of a run: started with their arguments, watched, and ended by PID."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+
+def executable(name: str) -> str:
+    """A console script of the suite, beside this Python (the venv's bin/)."""
+    path = Path(sys.executable).parent / name
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: is the suite installed (make venv)?")
+    return str(path)
+
+
+class NodeProcess:
+    def __init__(self, name: str, argv: list[str], log_path: Path, env: dict):
+        self.name = name
+        self.log_path = log_path
+        self._log = open(log_path, "w", encoding="utf-8")
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def exit_code(self):
+        """None while running, else the exit status."""
+        return self.proc.poll()
+
+    def last_error(self) -> str:
+        """The last line the node printed that names an error (or its last line)."""
+        self._log.flush()
+        lines = [ln.strip() for ln in self.log_path.read_text(encoding="utf-8", errors="replace").splitlines()]
+        lines = [ln for ln in lines if ln]
+        errors = [ln for ln in lines if "error" in ln.lower()]
+        return (errors or lines or ["(no output)"])[-1]
+
+    def stop(self, timeout: float = 5.0) -> int:
+        """SIGINT (a node's clean shutdown), then SIGKILL after timeout; returns the exit status."""
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.kill(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self._log.close()
+        return self.proc.returncode

@@ -1,0 +1,68 @@
+"""kb_recorder: records the suite's topics into a rosbag2 bag (MCAP) with rosbags.
+
+Serialized messages are taken raw (no deserialization) and written as they come. Each message's
+log time is its sim-time header stamp (read from the CDR bytes); a message without a stamp gets
+the latest stamp seen. The bag's custom_data holds the parameters of every node and the run's
+options, so that a bag is complete on its own.
+"""
+from __future__ import annotations
+
+import struct
+import threading
+from importlib import import_module
+
+from rclpy.node import Node
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from kb_common.qos import LOOP_QOS
+
+STAMPED = {"std_msgs/msg/Float64MultiArray": False}  # all other recorded types begin with a stamp
+_STAMP = struct.Struct("<iI")
+
+
+def message_class(msgtype: str):
+    package, _, name = msgtype.split("/")
+    return getattr(import_module(f"{package}.msg"), name)
+
+
+class Recorder(Node):
+    def __init__(self, path: str, topics, custom_data: dict):
+        super().__init__("kb_recorder")
+        self._lock = threading.Lock()
+        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        for key, value in custom_data.items():
+            self.writer.set_custom_data(key, value)
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.counts = {}
+        self.last_ns = {}
+        self.latest_ns = 0
+        for topic, msgtype in topics:
+            conn = self.writer.add_connection(topic, msgtype, typestore=typestore)
+            stamped = STAMPED.get(msgtype, True)
+            self.counts[topic] = 0
+            self.create_subscription(message_class(msgtype), topic,
+                                     lambda data, c=conn, s=stamped: self._write(c, s, data), LOOP_QOS, raw=True)
+        self.closed = False
+
+    def _write(self, conn, stamped: bool, data: bytes):
+        if stamped:
+            sec, nanosec = _STAMP.unpack_from(data, 4)  # after the 4-byte CDR encapsulation header
+            ns = sec * 1_000_000_000 + nanosec
+            self.latest_ns = max(self.latest_ns, ns)
+        else:
+            ns = self.latest_ns
+        with self._lock:
+            if self.closed:
+                return
+            self.writer.write(conn, ns, data)
+            self.counts[conn.topic] += 1
+            self.last_ns[conn.topic] = ns
+
+    def close(self):
+        """Close the bag (idempotent): metadata.yaml is written, the bag is readable."""
+        with self._lock:
+            if not self.closed:
+                self.closed = True
+                self.writer.close()

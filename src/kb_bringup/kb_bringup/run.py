@@ -1,0 +1,250 @@
+"""kb_run: start the suite's nodes as processes, record the run into a bag, stop cleanly.
+
+    kb_run [--scenario paper] [--controller fixed|adaptive] [--duration S] [--rate HZ]
+           [--seed N] [--bag PATH] [--overwrite]
+
+Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
+the loop stalled (the message names the node); 2 bad configuration (nothing started);
+130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import sys
+import threading
+import time
+from datetime import datetime
+from pathlib import Path
+
+import rclpy
+import yaml
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from kb_common import lean
+from kb_common.spec import ConfigError
+from kb_common.stamps import NS, period_ns
+from kb_bringup.param_client import ParamClient, ParamError
+from kb_bringup.processes import NodeProcess, executable
+from kb_bringup.recorder import Recorder
+from kb_bringup.scenario import CONFIG_DIR, Plan, make_plan
+from kb_bringup.suite import NODES, loop_topics, publisher_of, recorded_topics
+
+BAGS_DIR = CONFIG_DIR.parent / "bags"
+STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
+
+
+class RunFailed(Exception):
+    """The run could not complete; the message names the node and the reason."""
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="kb_run", description=__doc__.split("\n\n")[0])
+    p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
+    p.add_argument("--controller", choices=("fixed", "adaptive"), default="adaptive",
+                   help="fixed: L1 = L2 = L3 = 0 (default: adaptive, the scenario's gains)")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    p.add_argument("--rate", type=float, help="control rate, Hz (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="sensor noise seed (default: the scenario's)")
+    p.add_argument("--bag", type=Path, help="bag directory to write (default: bags/<scenario>_<controller>_<time>)")
+    p.add_argument("--overwrite", action="store_true", help="replace the bag directory if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    return p.parse_args(argv)
+
+
+def ros_environment() -> dict:
+    """The environment of the run: the caller's ROS_DOMAIN_ID, or one of our own; localhost only."""
+    env = dict(os.environ)
+    env.setdefault("ROS_DOMAIN_ID", str(10 + os.getpid() % 90))
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    return env
+
+
+def bag_path(args, plan: Plan) -> Path:
+    if args.bag is None:
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        path = BAGS_DIR / f"{plan.scenario.stem}_{plan.controller}_{stamp}"
+    else:
+        path = args.bag
+    if path.exists():
+        if not args.overwrite:
+            raise ConfigError(f"bag {path} exists (use --overwrite or another --bag)")
+        shutil.rmtree(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def write_overrides(plan: Plan, path: Path) -> Path:
+    """The runner's own settings as a parameter file read after the scenario's.
+
+    (A node's own section in a file wins over `-p`, which rcl applies to every node as `/**`.)
+    """
+    sections = {name: {"ros__parameters": dict(values)} for name, values in plan.overrides.items() if values}
+    sections["d2m2_plant"] = {"ros__parameters": {
+        **plan.overrides["d2m2_plant"], "wait_for_nodes": ",".join([n.name for n in NODES] + ["kb_recorder"])}}
+    path.write_text(yaml.safe_dump(sections, sort_keys=True), encoding="utf-8")
+    return path
+
+
+def node_argv(node, plan: Plan, overrides: Path) -> list[str]:
+    return [executable(node.executable), "--ros-args", "--params-file", str(plan.scenario),
+            "--params-file", str(overrides)]
+
+
+class Run:
+    """One run: processes, the recorder in this process, the watch loop, the clean stop."""
+
+    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool):
+        self.plan, self.bag, self.env, self.quiet = plan, bag, env, quiet
+        self.logs = Path(str(bag) + ".logs")
+        self.procs: list[NodeProcess] = []
+        self.recorder = None
+        self.stop_signal = None
+        self._spin_thread = None
+        self._stop_spin = threading.Event()
+        n_periods = round(plan.duration * plan.rate)
+        self.expected = n_periods
+        self.final_ns = (n_periods - 1) * period_ns(plan.rate)
+
+    def start(self):
+        self.logs.mkdir(parents=True, exist_ok=True)
+        overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
+        for node in NODES:
+            self.procs.append(NodeProcess(node.name, node_argv(node, self.plan, overrides),
+                                          self.logs / f"{node.name}.log", self.env))
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        self.helper = rclpy.create_node("kb_run")
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.helper)
+        params = self._fetch_parameters(ParamClient(self.helper, self.executor))
+        run_info = {"scenario": str(self.plan.scenario), "controller": self.plan.controller,
+                    "duration": self.plan.duration, "rate": self.plan.rate,
+                    "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
+        self.recorder = Recorder(str(self.bag), recorded_topics(), {
+            "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)})
+        self._spin_thread = threading.Thread(target=lean.spin, args=(self.recorder, self._stop_spin.is_set),
+                                             daemon=True)
+        self._spin_thread.start()
+
+    def _fetch_parameters(self, client: ParamClient) -> dict:
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        params = {}
+        for proc in self.procs:
+            while proc.name not in params:
+                self._check_processes()
+                if time.monotonic() > deadline:
+                    raise RunFailed(f"node {proc.name} did not come up within {STARTUP_TIMEOUT:g} s")
+                try:
+                    params[proc.name] = client.dump(proc.name)
+                except ParamError:
+                    time.sleep(0.2)
+        return params
+
+    def _check_processes(self):
+        for proc in self.procs:
+            code = proc.exit_code()
+            if code is not None:
+                raise RunFailed(f"node {proc.name} (pid {proc.pid}) exited with status {code}: {proc.last_error()}")
+
+    def watch(self):
+        """Until every loop topic holds the final period, a node fails, or a signal comes."""
+        t_wall0, last_progress, last_ns, last_print = time.monotonic(), time.monotonic(), -1, 0.0
+        stall = self.plan.values["d2m2_plant"]["command_timeout"] + 2.0
+        while self.stop_signal is None:
+            time.sleep(0.05)
+            self._check_processes()
+            if self._complete():
+                return
+            now_ns = self.recorder.latest_ns
+            if now_ns != last_ns:
+                last_ns, last_progress = now_ns, time.monotonic()
+            elif time.monotonic() - last_progress > stall:
+                raise RunFailed(self._diagnose_stall())
+            if not self.quiet and time.monotonic() - last_print > 5.0:
+                last_print = time.monotonic()
+                sim = now_ns / NS if now_ns > 0 else 0.0
+                print(f"kb_run: t = {sim:7.3f} / {self.plan.duration:g} s sim, "
+                      f"real-time factor {sim / (time.monotonic() - t_wall0):.2f}", flush=True)
+
+    def _complete(self) -> bool:
+        counts = self.recorder.counts
+        return all(counts[t] >= self.expected for t, _ in loop_topics())
+
+    def _diagnose_stall(self) -> str:
+        last = self.recorder.last_ns
+        behind = [t for t, _ in loop_topics() if last.get(t, -1) < max(last.values(), default=0)]
+        first = behind[0] if behind else "/d2m2/wrench_command"
+        return (f"the loop stalled at t = {max(last.values(), default=0) / NS:.3f} s: "
+                f"node {publisher_of(first)} published no {first} for that period")
+
+    def stop(self):
+        """End every node by PID, close the bag; safe to call more than once."""
+        for proc in self.procs:
+            proc.stop()
+        self._stop_spin.set()
+        if self._spin_thread is not None:
+            self._spin_thread.join(timeout=5.0)
+        if self.recorder is not None:
+            self.recorder.close()
+            shutil.move(str(self.logs), str(self.bag / "logs"))
+        if rclpy.ok():
+            rclpy.shutdown()
+
+    def verify(self):
+        """Lock-step check: exactly one message per period on every loop topic."""
+        wrong = {t: c for t, c in self.recorder.counts.items()
+                 if (t, c) and t in dict(loop_topics()) and c != self.expected}
+        if wrong:
+            raise RunFailed("lock-step broken: expected "
+                            f"{self.expected} messages per topic, got {wrong}")
+
+
+def main(argv=None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        plan = make_plan(args.scenario, args.controller, args.duration, args.rate, args.seed)
+        bag = bag_path(args, plan)
+        env = ros_environment()
+    except (ConfigError, FileNotFoundError) as err:
+        print(f"kb_run: error: {err}", file=sys.stderr)
+        return 2
+    run = Run(plan, bag, env, args.quiet)
+
+    def on_signal(signum, _frame):
+        run.stop_signal = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    print(f"kb_run: {plan.scenario.name}, {plan.controller} controller, {plan.duration:g} s at {plan.rate:g} Hz, "
+          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, bag {bag}", flush=True)
+    t0 = time.monotonic()
+    code = 0
+    try:
+        run.start()
+        run.watch()
+        if run.stop_signal is None:
+            run.verify()
+    except RunFailed as err:
+        print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
+        code = 1
+    except FileNotFoundError as err:
+        print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        run.stop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if run.stop_signal is not None:
+        code = 128 + run.stop_signal
+        print(f"kb_run: stopped by signal {run.stop_signal}; bag {bag} closed", file=sys.stderr)
+    wall = time.monotonic() - t0
+    print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall "
+          f"(real-time factor {plan.duration / wall:.2f}); bag: {bag}", flush=True)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

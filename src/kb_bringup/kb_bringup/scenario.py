@@ -1,0 +1,66 @@
+"""A run's plan: the scenario file checked against every node's parameters before anything starts."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from kb_common import param_file
+from kb_common.spec import ConfigError, resolve
+from kb_bringup.suite import CONTROLLER, NODES
+
+CONFIG_DIR = Path(__file__).resolve().parents[3] / "config"
+FIXED = {"L1": 0.0, "L2": 0.0, "L3": 0.0}
+
+
+def find_scenario(name: str) -> Path:
+    """A path, or the name of a file in config/ (with or without .yaml)."""
+    for candidate in (Path(name), CONFIG_DIR / name, CONFIG_DIR / f"{name}.yaml"):
+        if candidate.is_file():
+            return candidate.resolve()
+    known = ", ".join(sorted(p.stem for p in CONFIG_DIR.glob("*.yaml")))
+    raise ConfigError(f"unknown scenario '{name}': no such file, and not in {CONFIG_DIR} (known: {known})")
+
+
+@dataclass
+class Plan:
+    scenario: Path
+    controller: str  # fixed | adaptive
+    overrides: dict = field(default_factory=dict)  # node -> {param: value} set by the runner
+    values: dict = field(default_factory=dict)  # node -> every parameter as the node will run
+
+    @property
+    def duration(self) -> float:
+        return self.values["d2m2_plant"]["duration"]
+
+    @property
+    def rate(self) -> float:
+        return self.values["d2m2_plant"]["control_rate"]
+
+
+def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None) -> Plan:
+    path = find_scenario(scenario)
+    sections = param_file.load(str(path))
+    names = {n.name for n in NODES}
+    strays = sorted(s for s in sections if s != param_file.WILDCARD and s.lstrip("/") not in names)
+    if strays:
+        raise ConfigError(f"{path}: no node of the suite is called {', '.join(strays)} "
+                          f"(nodes: {', '.join(sorted(names))})")
+    plan = Plan(scenario=path, controller=controller)
+    run_wide = {"duration": duration, "control_rate": rate, "seed": seed}
+    for node in NODES:
+        known = {p.name for p in node.specs}
+        given = param_file.for_node(sections, node.name)
+        own = param_file.own_section(sections, node.name)
+        file_values = {k: v for k, v in given.items() if k in known or k in own}
+        extra = {k: v for k, v in run_wide.items() if v is not None and k in known}
+        if node.name == CONTROLLER and controller == "fixed":
+            extra.update(FIXED)
+        values = resolve(node.specs, {**file_values, **extra}, f" (node {node.name}, {path})")
+        reason = node.check(values) if node.check else None
+        if reason:
+            raise ConfigError(f"{reason} (node {node.name}, {path})")
+        if values.get("duration", 1.0) <= 0.0 and node.name == "d2m2_plant":
+            raise ConfigError("a run needs a duration > 0 (--duration or d2m2_plant.duration)")
+        plan.overrides[node.name] = extra
+        plan.values[node.name] = values
+    return plan
