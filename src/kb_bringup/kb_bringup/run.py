@@ -114,8 +114,10 @@ class Run:
         self.logs.mkdir(parents=True, exist_ok=True)
         overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
         for node in NODES:
-            self.procs.append(NodeProcess(node.name, node_argv(node, self.plan, overrides),
-                                          self.logs / f"{node.name}.log", self.env))
+            proc = NodeProcess(node.name, node_argv(node, self.plan, overrides), self.logs / f"{node.name}.log",
+                               self.env)
+            self.procs.append(proc)
+            self._say(f"started {node.name} (pid {proc.pid})")
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.helper = rclpy.create_node("kb_run")
         self.executor = SingleThreadedExecutor()
@@ -129,6 +131,10 @@ class Run:
         self._spin_thread = threading.Thread(target=lean.spin, args=(self.recorder, self._stop_spin.is_set),
                                              daemon=True)
         self._spin_thread.start()
+
+    def _say(self, text: str):
+        if not self.quiet:
+            print(f"kb_run: {text}", flush=True)
 
     def _fetch_parameters(self, client: ParamClient) -> dict:
         deadline = time.monotonic() + STARTUP_TIMEOUT
@@ -164,11 +170,11 @@ class Run:
                 last_ns, last_progress = now_ns, time.monotonic()
             elif time.monotonic() - last_progress > stall:
                 raise RunFailed(self._diagnose_stall())
-            if not self.quiet and time.monotonic() - last_print > 5.0:
+            if time.monotonic() - last_print > 5.0:
                 last_print = time.monotonic()
                 sim = now_ns / NS if now_ns > 0 else 0.0
-                print(f"kb_run: t = {sim:7.3f} / {self.plan.duration:g} s sim, "
-                      f"real-time factor {sim / (time.monotonic() - t_wall0):.2f}", flush=True)
+                self._say(f"t = {sim:7.3f} / {self.plan.duration:g} s sim, "
+                          f"real-time factor {sim / (time.monotonic() - t_wall0):.2f}")
 
     def _complete(self) -> bool:
         counts = self.recorder.counts

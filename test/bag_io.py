@@ -1,0 +1,32 @@
+"""Reading bags back in tests with rosbags (the same library users analyse them with)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from rosbags.highlevel import AnyReader
+
+
+def read_topics(bag: Path, topics=None) -> dict:
+    """{topic: [(log_ns, msg), ...]} deserialized with rosbags."""
+    out = {}
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, log_ns, raw in reader.messages(connections=conns):
+            out.setdefault(conn.topic, []).append((log_ns, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def topic_types(bag: Path) -> dict:
+    with AnyReader([Path(bag)]) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
+
+
+def custom_data(bag: Path) -> dict:
+    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text())
+    custom = meta["rosbag2_bagfile_information"]["custom_data"]
+    return {k: yaml.safe_load(v) for k, v in custom.items()}
+
+
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec

@@ -1,0 +1,51 @@
+"""The 3-axis Kalman force filter (filterpy): convergence, rate estimate, live retune."""
+import numpy as np
+import pytest
+
+from kb_force_control.kalman import ForceFilter
+
+DT = 0.001
+
+
+def test_constant_force_is_estimated_with_zero_rate():
+    f = ForceFilter(DT, jerk_density=1e8, measurement_std=0.0058)
+    rng = np.random.default_rng(0)
+    for _ in range(3000):
+        f_hat, f_dot = f.update(np.array([0.0, -1.0, 2.0]) + rng.uniform(-0.01, 0.01, 3))
+    assert f_hat == pytest.approx([0.0, -1.0, 2.0], abs=0.01)
+    assert np.all(np.abs(f_dot) < 5.0)  # a fast filter: its rate is noisy but centred
+
+
+def test_ramp_rate_is_tracked_without_noise():
+    f = ForceFilter(DT, jerk_density=1e8, measurement_std=0.0058)
+    for i in range(2000):
+        f_hat, f_dot = f.update(np.array([0.0, 0.0, 3.0 * i * DT]))
+    assert f_dot[2] == pytest.approx(3.0, rel=1e-3)
+    assert f_hat[2] == pytest.approx(3.0 * 1999 * DT, abs=1e-4)
+
+
+def test_a_slower_filter_smooths_the_rate_more():
+    rng = np.random.default_rng(1)
+    z = rng.uniform(-0.01, 0.01, (4000, 3)) + 2.0
+    spreads = []
+    for q in (1e8, 1e4):
+        f = ForceFilter(DT, q, 0.0058)
+        rates = np.array([f.update(zi)[1][2] for zi in z])
+        spreads.append(rates[1000:].std())
+    assert spreads[1] < spreads[0] / 5
+
+
+def test_retune_keeps_the_state():
+    f = ForceFilter(DT, 1e8, 0.0058)
+    for _ in range(500):
+        f.update(np.array([0.0, 0.0, 1.5]))
+    x_before = f.kf.x.copy()
+    f.retune(1e6, 0.01)
+    assert np.array_equal(f.kf.x, x_before)
+    assert f.kf.R[0, 0] == pytest.approx(1e-4)
+
+
+@pytest.mark.parametrize("args", [(0.0, 1e8, 0.01), (DT, 0.0, 0.01), (DT, 1e8, -1.0)])
+def test_bad_settings_are_refused(args):
+    with pytest.raises(ValueError):
+        ForceFilter(*args)

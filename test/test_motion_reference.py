@@ -1,0 +1,82 @@
+"""Tissue motion (Fig. 4) and force reference (eq. 26) against hand-computed values."""
+import math
+
+import numpy as np
+import pytest
+
+from kb_force_control.reference import ForceReference
+from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
+
+PAPER_FD = ForceReference(3.0, (1.2, 0.5, 0.8), (1.5, 1.0, 2.0), (0.0, 0.0, 0.0))
+MOTION = PhysiologicalMotion(0.25, (0.003, 0.001, 0.003), (0.0, 1.0, 0.5), 1.2, (0.002, 0.0007, 0.002),
+                             (0.0, 0.6, 0.3), (1.0, 0.4, 0.2))
+
+
+def test_eq26_at_zero():
+    fd, fd_dot, fd_ddot = PAPER_FD.sample(0.0)
+    assert fd == pytest.approx(3.0)
+    assert fd_dot == pytest.approx(1.2 * 1.5 + 0.5 * 1.0 + 0.8 * 2.0)  # 3.9 N/s
+    assert fd_ddot == pytest.approx(0.0)
+
+
+def test_eq26_at_half_pi():
+    t = math.pi / 2
+    fd, fd_dot, fd_ddot = PAPER_FD.sample(t)
+    assert fd == pytest.approx(3 + 1.2 * math.sin(1.5 * t) + 0.5 * 1.0 + 0.8 * 0.0)
+    assert fd_dot == pytest.approx(1.8 * math.cos(1.5 * t) + 0.0 + 1.6 * (-1.0))
+    assert fd_ddot == pytest.approx(-2.7 * math.sin(1.5 * t) - 0.5 - 0.0)
+
+
+def test_reference_lengths_must_agree():
+    with pytest.raises(ValueError, match="same length"):
+        ForceReference(3.0, (1.0, 2.0), (1.0,), (0.0,))
+
+
+def test_motion_starts_at_rest_position():
+    assert np.allclose(MOTION.sample(0.0).position, 0.0)
+
+
+def test_motion_derivatives_are_consistent():
+    h = 1e-5
+    for t in (0.3, 2.7, 11.1):
+        m, mp, mm = MOTION.sample(t), MOTION.sample(t + h), MOTION.sample(t - h)
+        assert np.allclose((mp.position - mm.position) / (2 * h), m.velocity, atol=1e-8)
+        assert np.allclose((mp.velocity - mm.velocity) / (2 * h), m.acceleration, atol=1e-6)
+
+
+def test_motion_amplitude_of_fig4():
+    z = np.array([MOTION.sample(t).position for t in np.arange(0.0, 15.0, 0.01)])
+    span = z.max(axis=0) - z.min(axis=0)
+    assert 0.006 < span[0] < 0.014 and 0.006 < span[2] < 0.014  # about ±5 mm on X and Z
+    assert 0.002 < span[1] < 0.005  # about -1..2 mm on Y
+
+
+def test_replay_interpolates_and_holds_after_the_end(tmp_path):
+    t = np.linspace(0, 2, 201)
+    xyz = np.stack([0.01 * np.sin(t), 0.0 * t, 0.002 * t], axis=1) + 0.5
+    csv = tmp_path / "motion.csv"
+    np.savetxt(csv, np.column_stack([t, xyz]), delimiter=",", header="t,x,y,z")
+    replay = ReplayedMotion.from_csv(str(csv))
+    s = replay.sample(1.0)
+    assert s.position == pytest.approx([0.01 * math.sin(1.0), 0.0, 0.002], abs=1e-7)
+    assert s.velocity == pytest.approx([0.01 * math.cos(1.0), 0.0, 0.002], abs=1e-5)
+    end = replay.sample(5.0)
+    assert np.allclose(end.velocity, 0.0) and end.position[2] == pytest.approx(0.004)
+
+
+@pytest.mark.parametrize("content, message", [
+    ("0,1,2\n1,2,3\n2,3,4\n3,4,5\n", "4 columns"),
+    ("0,0,0,0\n1,0,0,0\n1,0,0,0\n2,0,0,0\n", "increase"),
+    ("0,0,0,0\n1,nan,0,0\n2,0,0,0\n3,0,0,0\n", "non-finite"),
+    ("0,0,0,0\nx,y\n", "cannot read"),
+])
+def test_bad_replay_files_are_refused(tmp_path, content, message):
+    csv = tmp_path / "bad.csv"
+    csv.write_text(content)
+    with pytest.raises(ValueError, match=message):
+        ReplayedMotion.from_csv(str(csv))
+
+
+def test_missing_replay_file_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="cannot read motion CSV"):
+        ReplayedMotion.from_csv(str(tmp_path / "none.csv"))

@@ -1,0 +1,100 @@
+"""Parameter specs, parameter files and the lock-step synchronizer (no ROS graph needed)."""
+import math
+
+import pytest
+
+from kb_common import param_file
+from kb_common.spec import ConfigError, Param, resolve
+from kb_common.sync import StampSync
+from kb_force_control.config import CONTROLLER_PARAMS
+
+SPECS = (Param("k", 0.5, "gain, s", 0.0, 100.0), Param("L", [0.1, 0.2], "gains", 0.0, 1.0),
+         Param("mode", "a", "mode", choices=("a", "b")), Param("n", 3, "count", 1, 10))
+
+
+def test_resolve_takes_defaults_then_overrides():
+    assert resolve(SPECS, {"k": 2.0}) == {"k": 2.0, "L": [0.1, 0.2], "mode": "a", "n": 3}
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"k_typo": 1.0}, "unknown parameter.*k_typo"),
+    ({"k": -1.0}, r"k=-1.0 is outside \[0.0, 100.0\]"),
+    ({"k": math.nan}, "must be finite"),
+    ({"k": 1}, "wrong type: expected floating-point"),
+    ({"L": [0.1, 2.0]}, "outside"),
+    ({"mode": "c"}, "not one of"),
+    ({"n": 2.5}, "wrong type: expected integer"),
+])
+def test_resolve_refuses_bad_values_with_a_reason(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        resolve(SPECS, overrides, " (somewhere)")
+
+
+def test_every_controller_default_is_valid():
+    values = resolve(CONTROLLER_PARAMS, {})
+    assert values["k"] == 0.5 and values["theta_hat_0"] == [0.04, 0.5, 50.0]
+
+
+def write(tmp_path, text):
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_param_file_sections_and_wildcard(tmp_path):
+    path = write(tmp_path, "/**:\n  ros__parameters:\n    control_rate: 500.0\n"
+                           "ctrl:\n  ros__parameters:\n    k: 1.0\n    nested:\n      x: 2\n")
+    sections = param_file.load(path)
+    assert param_file.own_section(sections, "ctrl") == {"k": 1.0, "nested.x": 2}
+    assert param_file.for_node(sections, "ctrl")["control_rate"] == 500.0
+    assert param_file.own_section(sections, "other") == {}
+
+
+@pytest.mark.parametrize("text, message", [
+    ("ctrl: [unclosed\n", "is not valid YAML"),
+    ("- a\n- b\n", "must map node names"),
+    ("ctrl:\n  k: 1.0\n", "must hold exactly 'ros__parameters:'"),
+    ("ctrl:\n  ros__parameters: 3\n", "must hold exactly"),
+])
+def test_malformed_param_files_name_the_file(tmp_path, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError, match=message) as err:
+        param_file.load(path)
+    assert path in str(err.value)
+
+
+def test_missing_param_file(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read parameter file"):
+        param_file.load(str(tmp_path / "nope.yaml"))
+
+
+def test_cli_overrides():
+    assert param_file.cli_overrides(["x", "--ros-args", "-p", "k:=2.0", "--param", "a:=1"]) == {"k": "2.0", "a": "1"}
+
+
+class Msg:
+    def __init__(self, ns):
+        self.ns = ns
+
+
+def make_sync():
+    done = []
+    sync = StampSync(("a", "b"), lambda ns, m: done.append((ns, m["a"].ns, m["b"].ns)), stamp_of=lambda m: m.ns)
+    return sync, done
+
+
+def test_sync_completes_once_all_inputs_share_a_stamp():
+    sync, done = make_sync()
+    sync.add("a", Msg(1))
+    sync.add("a", Msg(2))
+    assert done == []
+    sync.add("b", Msg(2))
+    assert done == [(2, 2, 2)]
+    assert sync.add("b", Msg(1)) is False and sync.stale == 1  # older than the completed stamp
+
+
+def test_sync_refuses_a_duplicate():
+    sync, done = make_sync()
+    assert sync.add("a", Msg(5)) is True
+    assert sync.add("a", Msg(5)) is False
+    assert sync.stale == 1 and sync.pending(5) == {"a"}
