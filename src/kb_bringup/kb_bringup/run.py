@@ -123,6 +123,7 @@ class Run:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)
         params = self._fetch_parameters(ParamClient(self.helper, self.executor))
+        self._wait_for_publishers()
         run_info = {"scenario": str(self.plan.scenario), "controller": self.plan.controller,
                     "duration": self.plan.duration, "rate": self.plan.rate,
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
@@ -149,6 +150,23 @@ class Run:
                 except ParamError:
                     time.sleep(0.2)
         return params
+
+    def _wait_for_publishers(self):
+        """Until this process has discovered a publisher of every recorded topic.
+
+        Only then the recorder node appears, and the plant, which waits for it, starts the loop:
+        nothing is published before the recorder can receive it.
+        """
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        while True:
+            missing = [t for t, _ in recorded_topics() if self.helper.count_publishers(t) == 0]
+            if not missing:
+                return
+            self._check_processes()
+            if time.monotonic() > deadline:
+                raise RunFailed(f"no publisher of {', '.join(missing)} discovered within {STARTUP_TIMEOUT:g} s "
+                                f"(nodes {', '.join(sorted({publisher_of(t) for t in missing}))})")
+            time.sleep(0.05)
 
     def _check_processes(self):
         for proc in self.procs:

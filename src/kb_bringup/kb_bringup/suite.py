@@ -54,4 +54,4 @@ def recorded_topics() -> tuple:
 
 
 def publisher_of(topic: str) -> str:
-    return next(n.name for n in NODES for t, _ in n.topics if t == topic)
+    return next((n.name for n in NODES for t, _ in n.topics if t == topic), "every node")

@@ -25,6 +25,7 @@ from kb_common.sync import StampSync
 from kb_tissue_sim.config import PLANT_PARAMS, make_plant
 from kb_tissue_sim.plant import tool_quaternion_xyzw
 
+STARTUP_TIMEOUT = 30.0  # s wall, for the first period's command
 INPUTS = {"command": "/d2m2/wrench_command", "contact": "/tissue/contact_wrench"}
 
 
@@ -95,7 +96,10 @@ class D2M2PlantNode(Node):
         if self._started_wall is None or self.done:
             return
         waited = time.monotonic() - self._started_wall
-        if waited > self.params["command_timeout"]:
+        timeout = self.params["command_timeout"]
+        if self.t_ns == 0:
+            timeout = max(timeout, STARTUP_TIMEOUT)  # the first period may wait for DDS discovery
+        if waited > timeout:
             have = self._sync.pending(self.t_ns)
             missing = [INPUTS[n] for n in INPUTS if n not in have]
             raise RuntimeFailure(

@@ -1,0 +1,89 @@
+"""kb_run's clear errors and clean stops: bad configuration, a node that dies, Ctrl-C."""
+import os
+import signal
+import time
+
+import pytest
+
+from bag_io import read_topics
+from conftest import CONFIG, wait_for
+
+
+def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
+    result = procs.run("kb_run", "--scenario", "no_such_scenario", "--bag", tmp_path / "b")
+    assert result.returncode == 2
+    assert "unknown scenario 'no_such_scenario'" in result.stderr and "paper" in result.stderr
+    assert "started" not in result.stdout and not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("k: 0.5", "k_typo: 0.5"), "unknown parameter(s) k_typo"),
+    (("k: 0.5", "k: -1.0"), "k=-1.0 is outside"),
+    (("k: 0.5", "k: 1"), "k=1 has the wrong type"),
+    (("adaptive_force_controller:", "adaptive_force_controler:"), "no node of the suite is called"),
+    (("    k: 0.5", "  k: [0.5"), "is not valid YAML"),
+])
+def test_bad_scenario_files_are_refused_naming_the_problem(procs, tmp_path, edit, message):
+    text = (CONFIG / "paper.yaml").read_text()
+    assert edit[0] in text
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace(edit[0], edit[1], 1))
+    result = procs.run("kb_run", "--scenario", bad, "--bag", tmp_path / "b")
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr and str(bad) in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def started_pids(proc, count=5, timeout=60.0) -> dict:
+    """Read `started NODE (pid N)` lines from a running kb_run's stdout."""
+    pids = {}
+    deadline = time.monotonic() + timeout
+    while len(pids) < count and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if "started" in line and "(pid" in line:
+            name = line.split("started ")[1].split(" ")[0]
+            pids[name] = int(line.split("(pid ")[1].rstrip(")\n"))
+    return pids
+
+
+def sim_time(line: str) -> float:
+    return float(line.split("t =")[1].split("/")[0]) if "s sim" in line else -1.0
+
+
+def wait_running(proc):
+    """Until kb_run reports the loop past 0.1 s of sim time."""
+    wait_for(lambda: sim_time(proc.stdout.readline()) > 0.1 or proc.poll() is not None, 90.0, "the loop to run")
+
+
+@pytest.mark.parametrize("victim", ["force_filter", "d2m2_plant"])
+def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, tmp_path, victim):
+    bag = tmp_path / "bag"
+    proc = procs.node("kb_run", "--duration", "60", "--bag", bag)
+    pids = started_pids(proc)
+    wait_running(proc)
+    os.kill(pids[victim], signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert f"node {victim} (pid {pids[victim]}) exited with status -9" in err
+    for pid in pids.values():  # every node ended
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    topics = read_topics(bag, {"/clock", "/d2m2/wrench_command"})
+    assert len(topics["/clock"]) > 10
+
+
+def test_ctrl_c_stops_the_run_and_closes_the_bag(procs, tmp_path):
+    bag = tmp_path / "bag"
+    proc = procs.node("kb_run", "--duration", "60", "--bag", bag)
+    pids = started_pids(proc)
+    wait_running(proc)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "stopped by signal 2" in err
+    for pid in pids.values():
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    topics = read_topics(bag, {"/clock", "/tissue/contact_wrench"})
+    n = len(topics["/clock"])
+    assert n > 10 and abs(len(topics["/tissue/contact_wrench"]) - n) <= 1
