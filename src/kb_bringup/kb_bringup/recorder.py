@@ -12,11 +12,13 @@ import threading
 from importlib import import_module
 
 from rclpy.node import Node
+from rclpy.qos import qos_profile_parameter_events
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from kb_common.qos import LOOP_QOS
 
+QOS = {"/parameter_events": qos_profile_parameter_events}  # as rclpy publishes it; the loop: LOOP_QOS
 STAMPED = {"std_msgs/msg/Float64MultiArray": False}  # all other recorded types begin with a stamp
 _STAMP = struct.Struct("<iI")
 
@@ -43,7 +45,8 @@ class Recorder(Node):
             stamped = STAMPED.get(msgtype, True)
             self.counts[topic] = 0
             self.create_subscription(message_class(msgtype), topic,
-                                     lambda data, c=conn, s=stamped: self._write(c, s, data), LOOP_QOS, raw=True)
+                                     lambda data, c=conn, s=stamped: self._write(c, s, data), QOS.get(topic, LOOP_QOS),
+                                     raw=True)
         self.closed = False
 
     def _write(self, conn, stamped: bool, data: bytes):

@@ -13,7 +13,8 @@ import traceback
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from kb_common import lean
+from kb_common import lean, param_file
+from kb_common.params import params_files
 from kb_common.spec import ConfigError
 
 EXIT_CONFIG = 2
@@ -32,6 +33,11 @@ def _fail(name: str, message: str, code: int):
 def run(node_class, args=None) -> int:
     """Create node_class() in a fresh context and spin it until shutdown."""
     name = getattr(node_class, "NODE_NAME", node_class.__name__)
+    try:
+        for path in params_files(sys.argv if args is None else args):
+            param_file.load(path)  # a clear error naming the file, before rcl's own parser
+    except ConfigError as err:
+        return _fail(name, str(err), EXIT_CONFIG)
     try:
         rclpy.init(args=args)
     except Exception as err:  # rcl reports a malformed --params-file here  # noqa: BLE001

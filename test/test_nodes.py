@@ -1,0 +1,91 @@
+"""Each node alone, ros2-run style: usable defaults, parameter services, strict parameter files."""
+import signal
+
+import pytest
+import rclpy
+
+from conftest import CONFIG, wait_for
+from kb_bringup.param_client import ParamClient, ParamError
+from kb_bringup.suite import NODES
+
+rclpy_ready = pytest.mark.usefixtures("ros_env")
+
+
+@pytest.fixture
+def client(ros_env):
+    rclpy.init()
+    node = rclpy.create_node("test_param_client")
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    yield ParamClient(node, executor, timeout=2.0)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def dump_when_up(client, name, proc):
+    def attempt():
+        assert proc.poll() is None, proc.communicate()[1]
+        try:
+            return client.dump(name)
+        except ParamError:
+            return None
+    return wait_for(attempt, 30.0, f"{name} to answer its parameter services")
+
+
+@pytest.mark.parametrize("node", NODES, ids=lambda n: n.name)
+def test_every_node_starts_alone_with_defaults_and_ends_on_sigint(procs, client, node):
+    proc = procs.node("ros2run", node.package, node.executable)
+    params = dump_when_up(client, node.name, proc)
+    assert {p.name for p in node.specs} <= set(params)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(10) == 0
+
+
+def test_the_paper_file_is_accepted_and_a_set_is_validated(procs, client):
+    proc = procs.node("ros2run", "kb_force_control", "adaptive_force_controller", "--ros-args", "--params-file",
+                      CONFIG / "paper.yaml")
+    params = dump_when_up(client, "adaptive_force_controller", proc)
+    assert params["k"] == 0.5 and params["regressor"] == "reference"
+    client.set("/adaptive_force_controller", "k", 0.8)
+    assert client.get("adaptive_force_controller", ["k"])["k"] == 0.8
+    with pytest.raises(ParamError, match="refused k=-2.0: .*out of range"):
+        client.set("adaptive_force_controller", "k", -2.0)
+    with pytest.raises(ParamError, match="refused L1=nan"):
+        client.set("adaptive_force_controller", "L1", float("nan"))
+    with pytest.raises(ParamError, match="read-only|read only"):
+        client.set("adaptive_force_controller", "control_rate", 500.0)
+    assert client.get("adaptive_force_controller", ["k", "L1"]) == {"k": 0.8, "L1": 0.2}
+
+
+@pytest.mark.parametrize("text, message", [
+    ("adaptive_force_controller:\n  ros__parameters:\n    k_typo: 1.0\n", "unknown parameter(s) for node "
+     "adaptive_force_controller: k_typo (parameter file: {path})"),
+    ("adaptive_force_controller:\n  ros__parameters:\n    k: -3.0\n", "k"),
+    ("adaptive_force_controller:\n  ros__parameters:\n    theta_hat_0: [1.0, 2.0]\n", "theta_hat_0 must have 3"),
+    ("adaptive_force_controller: [not, a, mapping\n", "parameter file {path} is not valid YAML"),
+    ("adaptive_force_controller: [not, a, mapping]\n", "section 'adaptive_force_controller' must hold"),
+])
+def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path, text, message):
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    proc = procs.node("adaptive_force_controller", "--ros-args", "--params-file", path)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2
+    assert err.startswith("adaptive_force_controller: error:") and "Traceback" not in err
+    assert message.format(path=path) in err
+
+
+def test_an_unknown_command_line_parameter_stops_the_node(procs):
+    proc = procs.node("force_filter", "--ros-args", "-p", "jerk_densty:=1.0")
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and "jerk_densty (command line -p)" in err
+
+
+def test_ros2run_lists_and_refuses(procs):
+    listing = procs.run("ros2run", "kb_tissue_sim")
+    assert listing.returncode == 0
+    assert listing.stdout.split("\n")[:2] == ["kb_tissue_sim d2m2_plant", "kb_tissue_sim tissue_sim"]
+    missing = procs.run("ros2run", "kb_tissue_sim", "no_node")
+    assert missing.returncode == 2 and "no executable 'no_node'" in missing.stderr
+    unknown = procs.run("ros2run", "no_package")
+    assert unknown.returncode == 2 and "package 'no_package' not found" in unknown.stderr
