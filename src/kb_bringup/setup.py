@@ -21,6 +21,7 @@ setup(
             "kb_param = kb_bringup.param_cli:main",
             "kb_topic = kb_bringup.topic_cli:main",
             "kb_bench = kb_bringup.bench:main",
+            "kb_ablation = kb_bringup.ablation:main",
         ],
     },
 )

@@ -1,6 +1,7 @@
 """Client of the standard parameter services (/NODE/list_parameters, get_, set_, describe_)."""
 from __future__ import annotations
 
+from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 
@@ -63,3 +64,59 @@ class ParamClient:
         result = reply.results[0]
         if not result.successful:
             raise ParamError(f"{node_path(target)} refused {name}={value!r}: {result.reason}")
+
+    # --- used by kb_param (additions; the methods above keep their behaviour) ---
+
+    def descriptor(self, target: str, name: str):
+        """The ParameterDescriptor of one parameter; ParamError if the node has no such parameter."""
+        found = self.describe(target, [name])
+        if len(found) != 1:
+            raise ParamError(f"node {node_path(target)} has no parameter {name}")
+        return found[0]
+
+    def get_one(self, target: str, name: str):
+        """(value, ParameterType constant) of one parameter; ParamError if the node lacks it."""
+        reply = self._call(target, GetParameters, "get_parameters", GetParameters.Request(names=[name]))
+        if len(reply.values) != 1 or reply.values[0].type == ParameterType.PARAMETER_NOT_SET:
+            raise ParamError(f"node {node_path(target)} has no parameter {name}")
+        return parameter_value_to_python(reply.values[0]), reply.values[0].type
+
+    def set_as(self, target: str, name: str, value):
+        """Set one parameter as a user typed it: the value is converted to the parameter's declared
+        type where that is lossless (1 -> 1.0 for a double, [1, 2] -> [1.0, 2.0], [] -> an empty
+        array of the parameter's type); refusals raise ParamError with the node's reason."""
+        ptype = self.descriptor(target, name).type
+        value = coerce(value, ptype)
+        try:
+            if ptype != ParameterType.PARAMETER_NOT_SET and isinstance(value, list) and not value:
+                msg = Parameter(name, Parameter.Type(ptype), value).to_parameter_msg()
+            else:
+                msg = Parameter(name, value=value).to_parameter_msg()
+        except (TypeError, ValueError) as err:
+            raise ParamError(f"cannot set {name} to {value!r}: {err}") from None
+        reply = self._call(target, SetParameters, "set_parameters", SetParameters.Request(parameters=[msg]))
+        result = reply.results[0]
+        if not result.successful:
+            raise ParamError(f"{node_path(target)} refused {name}={value!r}: {result.reason}")
+
+
+def coerce(value, ptype: int):
+    """value converted to ParameterType ptype where that is lossless (an integer for a double);
+    otherwise unchanged: the node then refuses it with its own reason (no 2.0 -> 2 truncation)."""
+    def to_float(v):
+        if isinstance(v, bool):
+            return v
+        if isinstance(v, int):
+            return float(v)
+        if isinstance(v, str):  # YAML 1.1 reads '1e3' as a string
+            try:
+                return float(v)
+            except ValueError:
+                return v
+        return v
+
+    if ptype == ParameterType.PARAMETER_DOUBLE:
+        return to_float(value)
+    if ptype == ParameterType.PARAMETER_DOUBLE_ARRAY and isinstance(value, (list, tuple)):
+        return [to_float(v) for v in value]
+    return value

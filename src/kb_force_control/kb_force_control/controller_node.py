@@ -18,8 +18,10 @@ from std_msgs.msg import Float64MultiArray
 
 from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
+from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
+from kb_common.stamps import seconds
 from kb_common.sync import StampSync
 from kb_force_control.cartesian import Measurement
 from kb_force_control.config import CONTROLLER_PARAMS, check_controller, force_gains, make_controller, tracking_gains
@@ -74,6 +76,9 @@ class AdaptiveForceControllerNode(Node):
         if self.params.version != self._version:
             self._apply_live_parameters()
         cmd = self.controller.update(measurement(m), self.period)
+        if not np.all(np.isfinite(cmd.wrench)):  # never a non-finite command: stop the run instead
+            raise RuntimeFailure(f"the control law diverged at t = {seconds(ns):.3f} s (non-finite command); "
+                                 "nothing was sent")
         frame = self.frame_id
         self._pub_command.publish(msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))
         self._pub_theta.publish(Float64MultiArray(data=cmd.force.theta_hat.tolist()))

@@ -1,0 +1,72 @@
+"""kb_ablation: the departures from the printed paper, one at a time, through the in-process engine.
+
+    kb_ablation [--duration 45] [--only NAME ...]
+
+Runs each variant of the paper scenario with fixed (L = 0) and adaptive gains and prints a
+Markdown table of the force error |Fe − Fd| over the last 10 s. The engine runs the same core
+modules as the node pipeline and gives the same contact force (see docs/BENCHMARKS.md).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from kb_bringup import engine
+from kb_bringup.scenario import make_plan
+
+CONTROLLER = "adaptive_force_controller"
+# name: (what it is, parameter changes per node)
+VARIANTS = {
+    "printed": ("the paper's printed gains: k = 3, eq. 15-16 regressor F̈s, Ḟs",
+                {CONTROLLER: {"k": 3.0, "regressor": "sliding"}}),
+    "printed_5kHz": ("printed gains at a 5 kHz control rate",
+                     {CONTROLLER: {"k": 3.0, "regressor": "sliding"}, "rate": 5000.0}),
+    "k3_reference": ("k = 3 with the reference regressor", {CONTROLLER: {"k": 3.0}}),
+    "k05_sliding": ("k = 0.5 with the printed regressor F̈s, Ḟs", {CONTROLLER: {"regressor": "sliding"}}),
+    "chosen": ("k = 0.5, reference regressor F̈d, Ḟd, Kalman q = 1e8 (config/paper.yaml)", {}),
+    "slow_filter": ("chosen, with a slower Kalman filter, q = 1e6", {"force_filter": {"jerk_density": 1.0e6}}),
+    "fast_filter": ("chosen, with a faster Kalman filter, q = 1e11", {"force_filter": {"jerk_density": 1.0e11}}),
+}
+
+
+def scenario_values(controller: str, changes: dict, duration: float) -> dict:
+    plan = make_plan("paper", controller, duration=duration, rate=changes.get("rate"))
+    for node, params in changes.items():
+        if node != "rate":
+            plan.values[node].update(params)
+    return plan.values
+
+
+def last10(trace: engine.Trace) -> tuple:
+    if trace.diverged_at is not None:
+        return (f"diverged at {trace.diverged_at:.2f} s",) * 2 + ("-",)
+    window = trace.t > trace.t[-1] - 10.0
+    err = trace.error[window]
+    big = np.abs(trace.f_e).max()
+    if not np.isfinite(big) or big > 100.0:
+        return ("unstable",) * 2 + (f"{big:.3g}",)
+    return f"{np.sqrt(np.mean(err**2)):.4f}", f"{np.abs(err).max():.4f}", f"{np.abs(trace.u).max():.1f}"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="kb_ablation", description=__doc__.split("\n\n")[0])
+    p.add_argument("--duration", type=float, default=45.0)
+    p.add_argument("--only", nargs="+", choices=sorted(VARIANTS))
+    args = p.parse_args(argv)
+    print("| variant | what | fixed RMS (N) | fixed peak (N) | adaptive RMS (N) | adaptive peak (N) | adaptive max abs u |")
+    print("|---|---|---|---|---|---|---|")
+    for name in args.only or VARIANTS:
+        what, changes = VARIANTS[name]
+        row = []
+        for controller in ("fixed", "adaptive"):
+            trace = engine.run(scenario_values(controller, changes, args.duration), args.duration)
+            row.append(last10(trace))
+        print(f"| {name} | {what} | {row[0][0]} | {row[0][1]} | {row[1][0]} | {row[1][1]} | {row[1][2]} |",
+              flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

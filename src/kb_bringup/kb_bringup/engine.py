@@ -1,0 +1,86 @@
+"""The in-process engine: the same core modules as the nodes, chained without ROS transport.
+
+Each period does what the node pipeline does, in the same order and with the same float64
+values (messages carry float64 exactly), so for the same parameters and seed it gives the same
+contact force at every stamp. `run(plan)` returns the trace as numpy arrays; kb_run
+--engine inprocess also writes them as a bag with the pipeline's topics.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kb_common.stamps import period_ns, seconds
+from kb_force_control import config as control
+from kb_force_control.cartesian import Measurement
+from kb_tissue_sim import config as world
+
+TRACE_FIELDS = ("t", "f_e", "f_d", "f_raw", "u", "theta_hat", "tool_p", "tissue_p")
+
+
+@dataclass
+class Trace:
+    t: np.ndarray  # s
+    f_e: np.ndarray  # true contact force on Z, N
+    f_d: np.ndarray  # desired force, N
+    f_raw: np.ndarray  # sensor reading on Z, N
+    u: np.ndarray  # the paper's u (along the inward normal), m/s²
+    theta_hat: np.ndarray  # (n, 3)
+    tool_p: np.ndarray  # (n, 3)
+    tissue_p: np.ndarray  # (n, 3)
+    diverged_at: float | None = None  # s, when a non-finite command stopped the run
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.f_e - self.f_d
+
+
+class Loop:
+    """One lock-step period at a time: tissue, filter, reference, controller, plant."""
+
+    def __init__(self, values: dict):
+        self.plant = world.make_plant(values["d2m2_plant"])
+        self.tissue = world.make_tissue(values["tissue_sim"])
+        self.filter = control.make_filter(values["force_filter"])
+        self.reference = control.make_reference(values["force_reference"])
+        self.controller = control.make_controller(values["adaptive_force_controller"])
+        self.period = 1.0 / values["adaptive_force_controller"]["control_rate"]
+
+    def step(self, ns: int):
+        """The period stamped ns; returns (contact, reference, command), then advances the plant."""
+        t = seconds(ns)
+        plant = self.plant
+        contact = self.tissue.update(t, plant.tool.p, plant.tool.v_lin)
+        f_hat, f_hat_dot = self.filter.update(contact.measured)
+        reference = self.reference.sample(t)
+        m = Measurement(plant.state.q, plant.state.v, contact.tissue.position, contact.tissue.velocity,
+                        contact.tissue.acceleration, f_hat, f_hat_dot, reference)
+        command = self.controller.update(m, self.period)
+        state = (plant.tool, plant.state)
+        if np.all(np.isfinite(command.wrench)):
+            plant.advance(command.wrench, contact.force)
+        return state, contact, (f_hat, f_hat_dot), reference, command
+
+
+def run(values: dict, duration: float, on_step=None) -> Trace:
+    """Run duration s; on_step(ns, step result) sees every period (e.g. to write a bag)."""
+    loop = Loop(values)
+    step_ns = period_ns(values["d2m2_plant"]["control_rate"])
+    n = round(duration * 1e9 / step_ns)
+    rec = {name: [] for name in TRACE_FIELDS}
+    diverged = None
+    for i in range(n):
+        ns = i * step_ns
+        result = loop.step(ns)
+        (tool, _), contact, _, reference, command = result
+        if on_step is not None:
+            on_step(ns, result)
+        for name, value in zip(TRACE_FIELDS, (seconds(ns), contact.force[2], reference[0], contact.measured[2],
+                                               command.force.u, command.force.theta_hat, tool.p,
+                                               contact.tissue.position)):
+            rec[name].append(value)
+        if not np.all(np.isfinite(command.wrench)):
+            diverged = seconds(ns)
+            break
+    return Trace(**{k: np.array(v) for k, v in rec.items()}, diverged_at=diverged)

@@ -1,0 +1,36 @@
+"""Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine."""
+import numpy as np
+import pytest
+
+from bag_io import read_topics
+from kb_bringup import engine
+from kb_bringup.scenario import make_plan
+
+DURATION = 0.6
+
+
+def forces(bag, topic):
+    return np.array([m.wrench.force.z for _, m in read_topics(bag, {topic})[topic]])
+
+
+def run(procs, bag, seed):
+    result = procs.run("kb_run", "--duration", DURATION, "--seed", seed, "--bag", bag, "--quiet")
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+def test_same_seed_same_values_other_seed_other_noise(procs, tmp_path):
+    a, b, c = (run(procs, tmp_path / name, seed) for name, seed in (("a", 3), ("b", 3), ("c", 4)))
+    for topic in ("/tissue/contact_wrench", "/force_sensor/wrench_raw", "/d2m2/wrench_command"):
+        assert np.array_equal(forces(a, topic), forces(b, topic)), topic
+    assert not np.array_equal(forces(a, "/force_sensor/wrench_raw"), forces(c, "/force_sensor/wrench_raw"))
+
+
+def test_the_in_process_engine_gives_the_pipelines_contact_force(procs, tmp_path):
+    bag = run(procs, tmp_path / "pipeline", 5)
+    plan = make_plan("paper", "adaptive", duration=DURATION, seed=5)
+    trace = engine.run(plan.values, DURATION)
+    pipeline = forces(bag, "/tissue/contact_wrench")
+    assert pipeline.shape == trace.f_e.shape
+    assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6
+    assert np.max(np.abs(pipeline)) > 0.1  # the comparison is not between two zero series
