@@ -72,6 +72,21 @@ def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, 
     assert len(topics["/clock"]) > 10
 
 
+def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path):
+    proc = procs.node("kb_run", "--duration", "60", "--bag", tmp_path / "bag")
+    pids = started_pids(proc)
+    wait_running(proc)
+    os.kill(pids["force_filter"], signal.SIGSTOP)  # alive, silent
+    t0 = time.monotonic()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "the loop stalled at t =" in err
+    assert "node force_filter published no /force_sensor/wrench_filtered for that period" in err
+    assert time.monotonic() - t0 < 30.0
+    with pytest.raises(ProcessLookupError):
+        os.kill(pids["force_filter"], 0)  # ended by the runner (SIGKILL after SIGINT went unanswered)
+
+
 def test_ctrl_c_stops_the_run_and_closes_the_bag(procs, tmp_path):
     bag = tmp_path / "bag"
     proc = procs.node("kb_run", "--duration", "60", "--bag", bag)

@@ -177,7 +177,8 @@ class Run:
     def watch(self):
         """Until every loop topic holds the final period, a node fails, or a signal comes."""
         t_wall0, last_progress, last_ns, last_print = time.monotonic(), time.monotonic(), -1, 0.0
-        stall = self.plan.values["d2m2_plant"]["command_timeout"] + 2.0
+        # before the plant's own timeout, so that the error names the node that stopped answering
+        stall = 0.8 * self.plan.values["d2m2_plant"]["command_timeout"]
         while self.stop_signal is None:
             time.sleep(0.05)
             self._check_processes()
@@ -186,7 +187,7 @@ class Run:
             now_ns = self.recorder.latest_ns
             if now_ns != last_ns:
                 last_ns, last_progress = now_ns, time.monotonic()
-            elif time.monotonic() - last_progress > stall:
+            elif now_ns > 0 and time.monotonic() - last_progress > stall:
                 raise RunFailed(self._diagnose_stall())
             if time.monotonic() - last_print > 5.0:
                 last_print = time.monotonic()
