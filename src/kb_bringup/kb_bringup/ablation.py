@@ -45,8 +45,8 @@ def scenario_values(controller: str, changes: dict, duration: float) -> dict:
 
 
 def last10(trace: engine.Trace) -> tuple:
-    if trace.diverged_at is not None:
-        return (f"diverged at {trace.diverged_at:.2f} s",) * 2 + ("-",)
+    if trace.safe_stop_at is not None:
+        return (f"safe stop at {trace.safe_stop_at:.2f} s: {trace.safe_stop_reason}",) * 2 + ("-",)
     window = trace.t > trace.t[-1] - 10.0
     err = trace.error[window]
     big = np.abs(trace.f_e).max()

@@ -29,7 +29,8 @@ class Trace:
     theta_hat: np.ndarray  # (n, 3)
     tool_p: np.ndarray  # (n, 3)
     tissue_p: np.ndarray  # (n, 3)
-    diverged_at: float | None = None  # s, when a non-finite command stopped the run
+    safe_stop_at: float | None = None  # s, when the controller latched its safe stop
+    safe_stop_reason: str = ""
 
     @property
     def error(self) -> np.ndarray:
@@ -56,10 +57,9 @@ class Loop:
         reference = self.reference.sample(t)
         m = Measurement(plant.state.q, plant.state.v, contact.tissue.position, contact.tissue.velocity,
                         contact.tissue.acceleration, f_hat, f_hat_dot, reference)
-        command = self.controller.update(m, self.period)
+        command = self.controller.update(t, m, self.period)
         state = (plant.tool, plant.state)
-        if np.all(np.isfinite(command.wrench)):
-            plant.advance(command.wrench, contact.force)
+        plant.advance(command.wrench, contact.force)
         return state, contact, (f_hat, f_hat_dot), reference, command
 
 
@@ -69,7 +69,6 @@ def run(values: dict, duration: float, on_step=None) -> Trace:
     step_ns = period_ns(values["d2m2_plant"]["control_rate"])
     n = round(duration * 1e9 / step_ns)
     rec = {name: [] for name in TRACE_FIELDS}
-    diverged = None
     for i in range(n):
         ns = i * step_ns
         result = loop.step(ns)
@@ -77,10 +76,9 @@ def run(values: dict, duration: float, on_step=None) -> Trace:
         if on_step is not None:
             on_step(ns, result)
         for name, value in zip(TRACE_FIELDS, (seconds(ns), contact.force[2], reference[0], contact.measured[2],
-                                               command.force.u, command.force.theta_hat, tool.p,
+                                               -command.u_task[2], command.theta_hat, tool.p,
                                                contact.tissue.position)):
             rec[name].append(value)
-        if not np.all(np.isfinite(command.wrench)):
-            diverged = seconds(ns)
-            break
-    return Trace(**{k: np.array(v) for k, v in rec.items()}, diverged_at=diverged)
+    safety = loop.controller.safety
+    return Trace(**{k: np.array(v) for k, v in rec.items()}, safe_stop_at=safety.stop_time,
+                 safe_stop_reason=safety.reason)

@@ -12,13 +12,15 @@ import threading
 from importlib import import_module
 
 from rclpy.node import Node
-from rclpy.qos import qos_profile_parameter_events
+from rclpy.qos import QoSProfile, qos_profile_parameter_events
+from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from kb_common.qos import LOOP_QOS
 
-QOS = {"/parameter_events": qos_profile_parameter_events}  # as rclpy publishes it; the loop: LOOP_QOS
+# as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
+QOS = {"/parameter_events": qos_profile_parameter_events, "/diagnostics": QoSProfile(depth=100)}
 STAMPED = {"std_msgs/msg/Float64MultiArray": False}  # all other recorded types begin with a stamp
 _STAMP = struct.Struct("<iI")
 
@@ -48,8 +50,16 @@ class Recorder(Node):
                                      lambda data, c=conn, s=stamped: self._write(c, s, data), QOS.get(topic, LOOP_QOS),
                                      raw=True)
         self.closed = False
+        self._watchers = {}
+
+    def watch(self, topic: str, msgtype: str, callback):
+        """Also deliver topic's messages, deserialized, to callback (in the spin thread)."""
+        self._watchers[topic] = (message_class(msgtype), callback)
 
     def _write(self, conn, stamped: bool, data: bytes):
+        watcher = self._watchers.get(conn.topic)
+        if watcher is not None:
+            watcher[1](deserialize_message(data, watcher[0]))
         if stamped:
             sec, nanosec = _STAMP.unpack_from(data, 4)  # after the 4-byte CDR encapsulation header
             ns = sec * 1_000_000_000 + nanosec

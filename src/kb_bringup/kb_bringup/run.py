@@ -4,7 +4,8 @@
            [--seed N] [--bag PATH] [--overwrite]
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
-the loop stalled (the message names the node); 2 bad configuration (nothing started);
+the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
+controller latched its safe stop (the run goes on to its end, retracting and holding);
 130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
 """
 from __future__ import annotations
@@ -31,10 +32,11 @@ from kb_bringup.param_client import ParamClient, ParamError
 from kb_bringup.processes import NodeProcess, executable
 from kb_bringup.recorder import Recorder
 from kb_bringup.scenario import CONFIG_DIR, Plan, make_plan
-from kb_bringup.suite import NODES, loop_topics, publisher_of, recorded_topics
+from kb_bringup.suite import CONTROLLER, NODES, loop_topics, publisher_of, recorded_topics
 
 BAGS_DIR = CONFIG_DIR.parent / "bags"
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
+EXIT_SAFE_STOP = 3
 
 
 class RunFailed(Exception):
@@ -129,9 +131,17 @@ class Run:
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
             "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)})
+        self.safe_stop = None
+        self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
         self._spin_thread = threading.Thread(target=lean.spin, args=(self.recorder, self._stop_spin.is_set),
                                              daemon=True)
         self._spin_thread.start()
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name == CONTROLLER and status.level == status.ERROR and self.safe_stop is None:
+                self.safe_stop = status.message
+                self._say(f"{CONTROLLER}: {status.message}")
 
     def _say(self, text: str):
         if not self.quiet:
@@ -252,6 +262,9 @@ def main(argv=None) -> int:
         run.watch()
         if run.stop_signal is None:
             run.verify()
+            if run.safe_stop is not None:
+                print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}", file=sys.stderr)
+                code = EXIT_SAFE_STOP
     except RunFailed as err:
         print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
         code = 1

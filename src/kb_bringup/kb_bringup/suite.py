@@ -41,8 +41,9 @@ NODES = (
 
 BY_NAME = {n.name: n for n in NODES}
 
-# Recorded besides the loop topics: live parameter changes of every node.
-EXTRA_TOPICS = (("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),)
+# Recorded besides the loop topics: live parameter changes and the diagnostics of every node.
+EXTRA_TOPICS = (("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),
+                ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
 
 
 def loop_topics() -> tuple:

@@ -185,8 +185,24 @@ def choose_qos(node, topic: str, history: bool):
     return profile
 
 
+def _discover(node, executor, wait: float):
+    """Give discovery `wait` seconds, then more (up to 3 s) while the graph still changes or holds
+    no node but this one (discovery of a running system takes ~0.5-1 s here)."""
+    start = time.monotonic()
+    _spin_for(executor, wait)
+    seen, stable_since = None, time.monotonic()
+    while time.monotonic() - start < wait + 3.0:
+        topics = frozenset(_topic_types(node))
+        if topics != seen:
+            seen, stable_since = topics, time.monotonic()
+        alone = len(node.get_node_names()) <= 1
+        if time.monotonic() - stable_since >= (1.0 if alone else 0.3):
+            return
+        executor.spin_once(timeout_sec=0.05)
+
+
 def cmd_list(node, executor, args) -> int:
-    _spin_for(executor, max(0.0, args.wait))
+    _discover(node, executor, max(0.0, args.wait))
     for name, types in sorted(_topic_types(node).items()):
         print(f"{name} [{', '.join(types)}]" if args.show_types else name, flush=True)
     return 0

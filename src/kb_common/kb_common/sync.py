@@ -22,9 +22,10 @@ class StampSync:
         self.last_ns: int | None = None
         self.stale = 0
 
-    def add(self, name: str, msg) -> bool:
-        """Store msg for `name`; returns False if it was refused as stale or duplicate."""
-        ns = self._stamp_of(msg)
+    def add(self, name: str, msg, ns: int | None = None) -> bool:
+        """Store msg for `name` at stamp ns (default: its header stamp); msg may be None, a
+        placeholder for a rejected message. Returns False if refused as stale or duplicate."""
+        ns = self._stamp_of(msg) if ns is None else ns
         if self.last_ns is not None and ns <= self.last_ns:
             self.stale += 1
             return False

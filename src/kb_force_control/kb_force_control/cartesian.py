@@ -13,6 +13,7 @@ import numpy as np
 
 from d2m2_description.model import TASK_ROWS, TOOL_DOWN, dynamics_terms, operational_space, tool_kinematics
 from kb_force_control.controller import AdaptiveForceLaw, ForceInputs, ForceOutput
+from kb_force_control.safety import SafetySupervisor
 
 
 @dataclass(frozen=True)
@@ -39,33 +40,50 @@ class Measurement:
 class Command:
     wrench: np.ndarray  # (6,) actuated force (N) and torque (N·m) at the tool tip, world axes
     u_task: np.ndarray  # (5,) task acceleration: m/s² (x, y, z), rad/s² (ωx, ωy)
-    force: ForceOutput  # the force law's internals (u, s, ΔF, θ̂)
+    theta_hat: np.ndarray  # (3,) the estimates used this period
+    force: ForceOutput | None  # the force law's internals (u, s, ΔF); None in the safe stop
 
 
 class CartesianController:
-    """update(measurement, period) -> Command; the force law is `self.law` (configure/reset)."""
+    """update(t, measurement, period) -> Command; the force law is `self.law` (configure/reset),
+    the safety supervisor `self.safety` (force limit, latched safe stop, saturation)."""
 
-    def __init__(self, model, law: AdaptiveForceLaw, tracking: TrackingGains):
+    def __init__(self, model, law: AdaptiveForceLaw, tracking: TrackingGains, safety: SafetySupervisor):
         self.model = model
         self.data = model.createData()
         self.law = law
         self.tracking = tracking
+        self.safety = safety
 
-    def update(self, m: Measurement, period: float) -> Command:
+    def update(self, t: float, m: Measurement, period: float) -> Command:
         M, h = dynamics_terms(self.model, self.data, m.q, m.v)
         tool = tool_kinematics(self.model, self.data, m.q, m.v)
-        f_d, f_d_dot, f_d_ddot = m.reference
-        force = self.law.update(ForceInputs(
-            f_e=m.force[2], f_e_dot=m.force_rate[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
-            x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2]), period)
-        u_task = self._task_acceleration(tool, m, force.u)
+        self.safety.check_force(t, m.force[2])
+        command = self._command(M, h, tool, m, period)
+        if not np.all(np.isfinite(command.wrench)):  # never send it: stop safely instead
+            self.safety.trigger(t, "the force law gave a non-finite command")
+            command = self._command(M, h, tool, m, period)
+        return command
+
+    def _command(self, M, h, tool, m: Measurement, period: float) -> Command:
+        force = None
+        if self.safety.stopped:
+            u_task = self.safety.stop_acceleration(tool, m.force[2], m.tissue_p, m.tissue_v, m.tissue_a, self.tracking)
+        else:
+            f_d, f_d_dot, f_d_ddot = m.reference
+            force = self.law.update(ForceInputs(
+                f_e=m.force[2], f_e_dot=m.force_rate[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
+                x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2]), period)
+            u_task = self._task_acceleration(tool, m, force.u)
+        u_task = self.safety.saturate_acceleration(u_task)
         rows = list(TASK_ROWS)
         Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
         f_task = Mx @ u_task + bias
         f_task[:3] -= m.force  # cancel the measured contact force (eq. 4)
         wrench = np.zeros(6)
         wrench[rows] = f_task
-        return Command(wrench=wrench, u_task=u_task, force=force)
+        theta_hat = force.theta_hat if force is not None else self.law.theta_hat.copy()
+        return Command(wrench=self.safety.saturate_wrench(wrench), u_task=u_task, theta_hat=theta_hat, force=force)
 
     def _task_acceleration(self, tool, m: Measurement, u_force: float) -> np.ndarray:
         g = self.tracking

@@ -13,6 +13,7 @@ from kb_force_control.cartesian import CartesianController, TrackingGains
 from kb_force_control.controller import REGRESSORS, AdaptiveForceLaw, ForceGains
 from kb_force_control.kalman import ForceFilter
 from kb_force_control.reference import ForceReference
+from kb_force_control.safety import SafetyLimits, SafetySupervisor
 from kb_tissue_sim.config import CONTROL_RATE, FRAME_ID
 
 FILTER_PARAMS = (
@@ -46,14 +47,26 @@ CONTROLLER_PARAMS = (
     Param("tracking_kd", 40.0, "damping of tissue-point tracking on X, Y, 1/s", 0.0, 1e4),
     Param("axis_kp", 400.0, "stiffness of keeping the tool axis down, 1/s²", 0.0, 1e6),
     Param("axis_kd", 40.0, "damping of keeping the tool axis down, 1/s", 0.0, 1e4),
+    Param("force_limit", 8.0, "contact force above which the controller latches the safe stop, N", 0.1, 100.0),
+    Param("release_force", 0.5, "the safe stop retracts until the force is below this, then holds, N", 0.0, 100.0),
+    Param("retract_speed", 0.01, "retract speed of the safe stop along the contact normal, m/s", 0.0, 1.0),
+    Param("u_limit", 50.0, "saturation of each task acceleration, m/s² (rad/s² for the tool axis)", 0.1, 1e4),
+    Param("wrench_limit", 60.0, "saturation of the actuated force Fa (norm), N", 0.1, 1e4),
+    Param("theta_min", [-1.0, -1.0, -100.0], "projection box of θ̂: lower bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
+    Param("theta_max", [1.0, 10.0, 200.0], "projection box of θ̂: upper bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
 )
 
 
 def check_controller(v: dict) -> str | None:
-    if len(v["theta_hat_0"]) != 3:
-        return "theta_hat_0 must have 3 values (θ̂1, θ̂2, θ̂3)"
+    for name in ("theta_hat_0", "theta_min", "theta_max"):
+        if len(v[name]) != 3:
+            return f"{name} must have 3 values (θ̂1, θ̂2, θ̂3)"
+    if not all(lo < hi for lo, hi in zip(v["theta_min"], v["theta_max"])):
+        return "theta_min must be below theta_max, element by element"
+    if not v["release_force"] < v["force_limit"]:
+        return "release_force must be below force_limit"
     return None
 
 
@@ -72,7 +85,12 @@ def make_reference(v: dict) -> ForceReference:
 
 
 def force_gains(v: dict) -> ForceGains:
-    return ForceGains(k=v["k"], a=v["a"], L=(v["L1"], v["L2"], v["L3"]), regressor=v["regressor"])
+    return ForceGains(k=v["k"], a=v["a"], L=(v["L1"], v["L2"], v["L3"]), regressor=v["regressor"],
+                      theta_min=tuple(v["theta_min"]), theta_max=tuple(v["theta_max"]))
+
+
+def safety_limits(v: dict) -> SafetyLimits:
+    return SafetyLimits(v["force_limit"], v["release_force"], v["retract_speed"], v["u_limit"], v["wrench_limit"])
 
 
 def tracking_gains(v: dict) -> TrackingGains:
@@ -81,4 +99,5 @@ def tracking_gains(v: dict) -> TrackingGains:
 
 def make_controller(v: dict) -> CartesianController:
     law = AdaptiveForceLaw(force_gains(v), v["theta_hat_0"])
-    return CartesianController(load_model(mass_scale=v["model_mass_scale"]), law, tracking_gains(v))
+    return CartesianController(load_model(mass_scale=v["model_mass_scale"]), law, tracking_gains(v),
+                               SafetySupervisor(safety_limits(v)))

@@ -18,13 +18,14 @@ from std_msgs.msg import Float64MultiArray
 
 from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
-from kb_common.node_main import RuntimeFailure
+from kb_common.diagnostics import ERROR, OK, NodeDiagnostics
+from kb_common.inbox import Inbox
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
-from kb_common.stamps import seconds
-from kb_common.sync import StampSync
+from kb_common.stamps import period_ns, seconds
 from kb_force_control.cartesian import Measurement
-from kb_force_control.config import CONTROLLER_PARAMS, check_controller, force_gains, make_controller, tracking_gains
+from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, force_gains, make_controller, safety_limits,
+                                     tracking_gains)
 
 INPUTS = {
     "joints": (JointState, "/d2m2/joint_states"),
@@ -63,25 +64,50 @@ class AdaptiveForceControllerNode(Node):
         self._pub_command = self.create_publisher(WrenchStamped, "/d2m2/wrench_command", LOOP_QOS)
         self._pub_theta = self.create_publisher(Float64MultiArray, "~/parameter_estimates", LOOP_QOS)
         self._pub_u = self.create_publisher(AccelStamped, "~/control_input", LOOP_QOS)
-        self._sync = StampSync(INPUTS, self._on_inputs)
+        step_ns = period_ns(self.params["control_rate"])
+        self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, step_ns, {"joints": 10})
+        self._last_valid = {}
+        self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         for name, (msg_type, topic) in INPUTS.items():
-            self.create_subscription(msg_type, topic, lambda msg, n=name: self._sync.add(n, msg), LOOP_QOS)
+            self.create_subscription(msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS)
+
+    def _status(self):
+        safety = self.controller.safety
+        extra = {"mode": safety.mode.value, "theta_hat": [round(x, 6) for x in self.controller.law.theta_hat]}
+        if safety.stopped:
+            return ERROR, f"SAFE STOP since t = {safety.stop_time:.3f} s: {safety.reason}", extra
+        return OK, "tracking the force reference", extra
+
+    def _inputs(self, ns: int, m: dict) -> dict:
+        """Rejected inputs (None) are replaced by their last valid message, and stop the controller."""
+        for name, msg in m.items():
+            if msg is None:
+                self.controller.safety.trigger(seconds(ns), f"invalid message on {INPUTS[name][1]}")
+                m[name] = self._last_valid.get(name)
+        self._last_valid.update(m)
+        return m
 
     def _apply_live_parameters(self):
         self._version = self.params.version
         self.controller.law.configure(force_gains(self.params.values))
         self.controller.tracking = tracking_gains(self.params.values)
+        self.controller.safety.limits = safety_limits(self.params.values)
 
     def _on_inputs(self, ns: int, m: dict):
         if self.params.version != self._version:
             self._apply_live_parameters()
-        cmd = self.controller.update(measurement(m), self.period)
-        if not np.all(np.isfinite(cmd.wrench)):  # never a non-finite command: stop the run instead
-            raise RuntimeFailure(f"the control law diverged at t = {seconds(ns):.3f} s (non-finite command); "
-                                 "nothing was sent")
+        m = self._inputs(ns, m)
+        if None in m.values():
+            return  # no valid message yet on some input: nothing safe to compute from
+        self.diagnostics.tick(ns)
+        was_stopped = self.controller.safety.stopped
+        cmd = self.controller.update(seconds(ns), measurement(m), self.period)
+        if self.controller.safety.stopped and not was_stopped:
+            self.get_logger().error(f"safe stop: {self.controller.safety.reason}")
+            self.diagnostics.publish()  # now, not at the next 1 s tick
         frame = self.frame_id
         self._pub_command.publish(msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))
-        self._pub_theta.publish(Float64MultiArray(data=cmd.force.theta_hat.tolist()))
+        self._pub_theta.publish(Float64MultiArray(data=cmd.theta_hat.tolist()))
         self._pub_u.publish(msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0)))
 
 

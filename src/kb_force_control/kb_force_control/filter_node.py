@@ -11,9 +11,11 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from kb_common import msgs, node_main
+from kb_common.diagnostics import OK, WARN, NodeDiagnostics
+from kb_common.inbox import Inbox
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
-from kb_common.stamps import to_ns
+from kb_common.stamps import period_ns
 from kb_force_control.config import FILTER_PARAMS, make_filter
 
 
@@ -28,14 +30,26 @@ class ForceFilterNode(Node):
         self.frame_id = self.params["frame_id"]
         self._pub_filtered = self.create_publisher(WrenchStamped, "/force_sensor/wrench_filtered", LOOP_QOS)
         self._pub_rate = self.create_publisher(WrenchStamped, "/force_sensor/wrench_rate", LOOP_QOS)
-        self.create_subscription(WrenchStamped, "/force_sensor/wrench_raw", self._on_raw, LOOP_QOS)
+        step_ns = period_ns(self.params["control_rate"])
+        self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns)
+        self.coasted = 0
+        self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
+        self.create_subscription(WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
+                                 LOOP_QOS)
 
-    def _on_raw(self, msg: WrenchStamped):
+    def _status(self):
+        if self.coasted:
+            return WARN, f"coasted over {self.coasted} rejected measurement(s)", {"coasted periods": self.coasted}
+        return OK, "filtering", {"coasted periods": 0}
+
+    def _on_raw(self, ns: int, m: dict):
         if self.params.version != self._version:  # live retune, from this period on
             self._version = self.params.version
             self.filter.retune(self.params["jerk_density"], self.params["measurement_std"])
-        f_hat, f_hat_dot = self.filter.update(msgs.vec(msg.wrench.force))
-        ns = to_ns(msg.header.stamp)
+        raw = m["raw"]
+        self.coasted += raw is None
+        f_hat, f_hat_dot = self.filter.update(None if raw is None else msgs.vec(raw.wrench.force))
+        self.diagnostics.tick(ns)
         self._pub_filtered.publish(msgs.wrench(ns, self.frame_id, f_hat))
         self._pub_rate.publish(msgs.wrench(ns, self.frame_id, f_hat_dot))
 

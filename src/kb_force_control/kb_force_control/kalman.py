@@ -36,9 +36,11 @@ class ForceFilter:
         self.kf.Q = np.kron(np.eye(AXES), q)
         self.kf.R = np.eye(AXES) * measurement_std**2
 
-    def update(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Predict to this sample and correct with the measured force z (N, 3 axes)."""
+    def update(self, z: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Predict to this sample and correct with the measured force z (N, 3 axes); z None (a
+        rejected measurement): predict only, the filter coasts."""
         self.kf.predict()
-        self.kf.update(np.asarray(z, float))
+        if z is not None:
+            self.kf.update(np.asarray(z, float))
         x = self.kf.x.reshape(AXES, ORDER)
         return x[:, 0].copy(), x[:, 1].copy()

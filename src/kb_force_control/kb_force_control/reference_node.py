@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from kb_common import msgs, node_main
+from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import seconds, to_ns
@@ -30,6 +31,7 @@ class ForceReferenceNode(Node):
         self.frame_id = self.params["frame_id"]
         pub = lambda topic: self.create_publisher(WrenchStamped, topic, LOOP_QOS)  # noqa: E731
         self._pubs = (pub("/force_reference"), pub("/force_reference/rate"), pub("/force_reference/accel"))
+        self.diagnostics = NodeDiagnostics(self, lambda: (OK, "publishing Fd, Ḟd, F̈d", {}))
         self.create_subscription(Clock, "/clock", self._on_clock, LOOP_QOS)
 
     def _on_clock(self, msg: Clock):
@@ -37,6 +39,7 @@ class ForceReferenceNode(Node):
             self._version = self.params.version
             self.reference = make_reference(self.params.values)
         ns = to_ns(msg.clock)
+        self.diagnostics.tick(ns)
         for pub, value in zip(self._pubs, self.reference.sample(seconds(ns))):
             pub.publish(msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))
 

@@ -30,6 +30,7 @@ PLANT_PARAMS = (
 
 _AXES = "per axis x, y, z"
 TISSUE_PARAMS = (
+    CONTROL_RATE,
     FRAME_ID,
     Param("alpha", 0.0567, "Kelvin-Boltzmann α = b/(k1+k2), s (eq. 6, 27)", 1e-6, 100.0, read_only=True),
     Param("beta", 30.705, "Kelvin-Boltzmann β = b·k2/(k1+k2), N·s/m (eq. 6, 27)", 1e-6, 1e6, read_only=True),

@@ -16,12 +16,13 @@ from sensor_msgs.msg import JointState
 
 from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
+from kb_common.diagnostics import OK, WARN, NodeDiagnostics
+from kb_common.inbox import Inbox
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns, seconds, set_stamp
-from kb_common.sync import StampSync
 from kb_tissue_sim.config import PLANT_PARAMS, make_plant
 from kb_tissue_sim.plant import tool_quaternion_xyzw
 
@@ -49,9 +50,12 @@ class D2M2PlantNode(Node):
         self._pub_pose = self.create_publisher(PoseStamped, "/d2m2/ee_pose", LOOP_QOS)
         self._pub_twist = self.create_publisher(TwistStamped, "/d2m2/ee_twist", LOOP_QOS)
         self._pub_joints = self.create_publisher(JointState, "/d2m2/joint_states", LOOP_QOS)
-        self._sync = StampSync(INPUTS, self._on_inputs)
+        self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, self.period_ns)
+        self._last_valid = {"command": np.zeros(6), "contact": np.zeros(3)}
+        self.held = 0
+        self.diagnostics = NodeDiagnostics(self, self._status, self.period_ns, self.inbox)
         for name, topic in INPUTS.items():
-            self.create_subscription(WrenchStamped, topic, lambda m, n=name: self._sync.add(n, m), LOOP_QOS)
+            self.create_subscription(WrenchStamped, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS)
         self._gate = self.create_timer(0.01, self._try_start)
         self.create_timer(0.1, self._watchdog)
 
@@ -64,12 +68,27 @@ class D2M2PlantNode(Node):
         self.get_logger().info(f"all nodes up, starting the loop at {1e9 / self.period_ns:g} Hz")
         self._publish_state()
 
+    def _status(self):
+        state = "run complete" if self.done else ("stepping" if self._started_wall else "waiting for nodes")
+        if self.held:
+            return WARN, f"{state}; held the last valid input {self.held} time(s)", {"inputs held": self.held}
+        return OK, state, {"inputs held": 0}
+
+    def _valid(self, name: str, msg) -> np.ndarray:
+        """The wrench of msg, or the last valid one when msg was rejected (NaN, Inf)."""
+        if msg is None:
+            self.held += 1
+            return self._last_valid[name]
+        w = msg.wrench
+        value = np.concatenate((msgs.vec(w.force), msgs.vec(w.torque)))[: self._last_valid[name].size]
+        self._last_valid[name] = value
+        return value
+
     def _on_inputs(self, ns: int, m: dict):
         if ns != self.t_ns or self.done:
             return
-        w = m["command"].wrench
-        self.plant.advance(np.concatenate((msgs.vec(w.force), msgs.vec(w.torque))),
-                           msgs.vec(m["contact"].wrench.force))
+        self.diagnostics.tick(ns)
+        self.plant.advance(self._valid("command", m["command"]), self._valid("contact", m["contact"]))
         self.t_ns += self.period_ns
         duration_ns = round(self.params["duration"] * NS)
         if duration_ns and self.t_ns >= duration_ns:
@@ -100,7 +119,7 @@ class D2M2PlantNode(Node):
         if self.t_ns == 0:
             timeout = max(timeout, STARTUP_TIMEOUT)  # the first period may wait for DDS discovery
         if waited > timeout:
-            have = self._sync.pending(self.t_ns)
+            have = self.inbox.sync.pending(self.t_ns)
             missing = [INPUTS[n] for n in INPUTS if n not in have]
             raise RuntimeFailure(
                 f"no {' and '.join(missing)} for t = {seconds(self.t_ns):.3f} s within {waited:.1f} s (wall); "

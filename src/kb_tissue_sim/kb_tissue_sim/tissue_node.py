@@ -12,11 +12,12 @@ from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchSta
 from rclpy.node import Node
 
 from kb_common import msgs, node_main
+from kb_common.diagnostics import OK, NodeDiagnostics
+from kb_common.inbox import Inbox
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
-from kb_common.stamps import seconds
-from kb_common.sync import StampSync
+from kb_common.stamps import period_ns, seconds
 from kb_tissue_sim.config import TISSUE_PARAMS, check_tissue, make_tissue
 
 
@@ -38,11 +39,19 @@ class TissueSimNode(Node):
         self._pub_accel = pub(AccelStamped, "/tissue/accel")
         self._pub_contact = pub(WrenchStamped, "/tissue/contact_wrench")
         self._pub_raw = pub(WrenchStamped, "/force_sensor/wrench_raw")
-        self._sync = StampSync(("pose", "twist"), self._on_tool)
-        self.create_subscription(PoseStamped, "/d2m2/ee_pose", lambda m: self._sync.add("pose", m), LOOP_QOS)
-        self.create_subscription(TwistStamped, "/d2m2/ee_twist", lambda m: self._sync.add("twist", m), LOOP_QOS)
+        step_ns = period_ns(self.params["control_rate"])
+        self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns)
+        self._last_valid = {}
+        self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox)
+        self.create_subscription(PoseStamped, "/d2m2/ee_pose", lambda m: self.inbox.offer("pose", m), LOOP_QOS)
+        self.create_subscription(TwistStamped, "/d2m2/ee_twist", lambda m: self.inbox.offer("twist", m), LOOP_QOS)
 
     def _on_tool(self, ns: int, m: dict):
+        m = {name: msg if msg is not None else self._last_valid.get(name) for name, msg in m.items()}
+        if None in m.values():
+            return  # no valid tool state yet: nothing to compute this period
+        self._last_valid.update(m)
+        self.diagnostics.tick(ns)
         if self.params.version != self._version:  # live change: noise level
             self._version = self.params.version
             self.contact.noise_amplitude = self.params["noise_amplitude"]

@@ -1,0 +1,58 @@
+"""/diagnostics of a node: its rate, missed periods, rejected messages and its own status.
+
+Published once a second (wall clock) as diagnostic_msgs/DiagnosticArray with one status named
+after the node, stamped with the latest sim time the node has seen.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from kb_common.stamps import seconds, set_stamp
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+class NodeDiagnostics:
+    """`tick(ns)` once per period; `status()` of the node gives (level, message, {key: value})."""
+
+    def __init__(self, node, status: Callable[[], tuple], period_ns: int | None = None, inbox=None):
+        self.node = node
+        self._status = status
+        self.period_ns = period_ns
+        self.inbox = inbox
+        self.periods = 0
+        self.missed = 0
+        self.last_ns = None
+        self._window = (time.monotonic(), 0)
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        node.create_timer(1.0, self.publish)
+
+    def tick(self, ns: int):
+        if self.last_ns is not None and self.period_ns and ns - self.last_ns > self.period_ns:
+            self.missed += (ns - self.last_ns) // self.period_ns - 1
+        self.last_ns = ns
+        self.periods += 1
+
+    def publish(self):
+        now = time.monotonic()
+        t0, n0 = self._window
+        rate = (self.periods - n0) / max(now - t0, 1e-9)
+        self._window = (now, self.periods)
+        level, message, extra = self._status()
+        values = {"periods": self.periods, "rate (periods per wall s)": f"{rate:.1f}", "missed periods": self.missed,
+                  "sim time (s)": f"{seconds(self.last_ns or 0):.3f}"}
+        if self.inbox is not None:
+            values["rejected messages"] = self.inbox.rejected_total
+            values.update({f"rejected {k}": n for k, n in sorted(self.inbox.rejected.items())})
+            if self.inbox.rejected_total and level == OK:
+                level, message = WARN, f"{message}; {self.inbox.rejected_total} message(s) rejected"
+        values.update(extra)
+        status = DiagnosticStatus(level=level, name=self.node.get_name(), message=message,
+                                  hardware_id="kb_force_control_suite",
+                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        set_stamp(array.header.stamp, self.last_ns or 0)
+        self._pub.publish(array)

@@ -1,0 +1,73 @@
+"""Validated lock-step inputs: every message is checked before the loop uses it.
+
+A message with a wrong frame_id, a stamp that is not newer than the last completed period, or a
+stamp off the period grid is dropped (its envelope is bad: it belongs to no period). A message
+with NaN or Inf values is rejected but still marks its period, as None, so that the node can
+coast (filter), hold (plant) or stop safely (controller) instead of stalling. Every rejection is
+counted by reason, for /diagnostics.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Callable
+
+from kb_common.stamps import to_ns
+from kb_common.sync import StampSync
+
+
+def values(msg) -> list:
+    """The float payload of the suite's message types."""
+    if hasattr(msg, "wrench"):
+        w = msg.wrench
+        return [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
+    if hasattr(msg, "twist"):
+        t = msg.twist
+        return [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]
+    if hasattr(msg, "accel"):
+        a = msg.accel
+        return [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z]
+    if hasattr(msg, "pose"):
+        p, o = msg.pose.position, msg.pose.orientation
+        return [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
+    if hasattr(msg, "position") and hasattr(msg, "velocity"):  # JointState
+        return list(msg.position) + list(msg.velocity)
+    return []
+
+
+class Inbox:
+    def __init__(self, names, on_complete: Callable[[int, dict], None], frame_id: str, period_ns: int,
+                 expected_sizes: dict | None = None):
+        self.sync = StampSync(names, on_complete)
+        self.frame_id = frame_id
+        self.period_ns = period_ns
+        self.expected_sizes = expected_sizes or {}
+        self.rejected = Counter()
+
+    def offer(self, name: str, msg):
+        ns = to_ns(msg.header.stamp)
+        reason = self._envelope_problem(msg, ns)
+        if reason:
+            self.rejected[f"{name}: {reason}"] += 1
+            return
+        payload = values(msg)
+        size = self.expected_sizes.get(name)
+        if not all(math.isfinite(v) for v in payload) or (size is not None and len(payload) != size):
+            self.rejected[f"{name}: non-finite or missing values"] += 1
+            msg = None
+        if not self.sync.add(name, msg, ns):
+            self.rejected[f"{name}: duplicate or stale stamp"] += 1
+
+    def _envelope_problem(self, msg, ns: int) -> str | None:
+        if msg.header.frame_id != self.frame_id:
+            return f"frame_id '{msg.header.frame_id}' is not '{self.frame_id}'"
+        if ns < 0 or ns % self.period_ns:
+            return "stamp off the period grid"
+        last = self.sync.last_ns
+        if last is not None and ns <= last:
+            return "stamp not newer than the last period"
+        return None
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())

@@ -1,0 +1,81 @@
+"""Safety supervisor of the Cartesian controller: limits, latched safe stop, saturation.
+
+Nothing that breaks makes the robot push harder: above `force_limit` (or on any fault named by
+the node: stale or invalid inputs, a non-finite command) the controller leaves force tracking for
+a latched safe stop: it retracts along the contact normal (+Z, away from the tissue) at
+`retract_speed` until the measured force is below `release_force`, then holds that position.
+Every command is saturated: task accelerations to `u_limit`, the actuated force to `wrench_limit`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+STOP_KP = 400.0  # 1/s², position hold in the safe stop
+STOP_KD = 40.0  # 1/s, velocity tracking and damping in the safe stop
+
+
+class Mode(Enum):
+    TRACKING = "tracking"
+    RETRACT = "safe stop: retracting"
+    HOLD = "safe stop: holding"
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    force_limit: float  # N
+    release_force: float  # N
+    retract_speed: float  # m/s
+    u_limit: float  # m/s² (and rad/s²) per task axis
+    wrench_limit: float  # N, norm of the actuated force
+
+    def __post_init__(self):
+        if not 0.0 <= self.release_force < self.force_limit:
+            raise ValueError("release_force must be >= 0 and below force_limit")
+
+
+class SafetySupervisor:
+    def __init__(self, limits: SafetyLimits):
+        self.limits = limits
+        self.mode = Mode.TRACKING
+        self.reason = ""
+        self.stop_time = None  # s, when the safe stop latched
+        self._hold = None
+
+    @property
+    def stopped(self) -> bool:
+        return self.mode is not Mode.TRACKING
+
+    def trigger(self, t: float, reason: str):
+        """Latch the safe stop (the first reason is kept)."""
+        if not self.stopped:
+            self.mode, self.reason, self.stop_time = Mode.RETRACT, reason, t
+
+    def check_force(self, t: float, f_e: float):
+        if f_e > self.limits.force_limit:
+            self.trigger(t, f"contact force {f_e:.3f} N above the limit {self.limits.force_limit:g} N")
+
+    def stop_acceleration(self, tool, f_e: float, tissue_p, tissue_v, tissue_a, tracking) -> np.ndarray:
+        """Task acceleration of the safe stop: retract on Z (X, Y follow the tissue), then hold."""
+        u = np.zeros(5)
+        if self.mode is Mode.RETRACT and f_e < self.limits.release_force:
+            self.mode, self._hold = Mode.HOLD, tool.p.copy()
+        if self.mode is Mode.RETRACT:
+            u[:2] = tissue_a[:2] + tracking.kd * (tissue_v[:2] - tool.v_lin[:2]) + tracking.kp * (
+                tissue_p[:2] - tool.p[:2])
+            u[2] = STOP_KD * (self.limits.retract_speed - tool.v_lin[2])
+        else:
+            u[:3] = STOP_KP * (self._hold - tool.p) - STOP_KD * tool.v_lin
+        return u
+
+    def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:
+        return np.clip(u, -self.limits.u_limit, self.limits.u_limit)
+
+    def saturate_wrench(self, wrench: np.ndarray) -> np.ndarray:
+        norm = np.linalg.norm(wrench[:3])
+        if norm > self.limits.wrench_limit:
+            wrench = wrench.copy()
+            wrench[:3] *= self.limits.wrench_limit / norm
+        return wrench
