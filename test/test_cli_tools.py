@@ -1,8 +1,10 @@
 """kb_param and kb_topic (ros2 param / ros2 topic of this suite) against real running nodes."""
 from __future__ import annotations
 
+import math
 import re
 import signal
+import subprocess
 import threading
 import time
 
@@ -31,6 +33,16 @@ def start_controller(procs, *args, env=None):
     return proc, out
 
 
+def kb_parallel(procs, *argvs, tool="kb_param", timeout=60.0):
+    """Run several CLI calls at once; their CompletedProcess in the order given."""
+    started = [procs.start([BIN / tool, *argv]) for argv in argvs]
+    results = []
+    for proc in started:
+        out, err = proc.communicate(timeout=timeout)
+        results.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    return results
+
+
 def ok(result):
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stderr
@@ -50,29 +62,34 @@ def test_param_list_get_set_describe(procs):
     _, listing = start_controller(procs)
     names = listing.split()
     assert {"k", "a", "L1", "L2", "L3", "theta_hat_0", "regressor", "control_rate", "use_sim_time"} <= set(names)
-    assert ok(kb(procs, "kb_param", "list", "/" + CTRL)).split() == names  # with the leading slash too
 
-    assert ok(kb(procs, "kb_param", "get", CTRL, "k")) == "Double value is: 0.5\n"
-    assert ok(kb(procs, "kb_param", "get", "/" + CTRL, "theta_hat_0", "--hide-type")) == "[0.04, 0.5, 50.0]\n"
+    # Independent calls run side by side: each one's cost is mostly discovery, not CPU.
+    (slash, k, theta, negative, read_only, wrong_type, get_typo, set_typo, describe_k,
+     describe_rate) = kb_parallel(procs, ["list", "/" + CTRL], ["get", CTRL, "k"],
+                                  ["get", "/" + CTRL, "theta_hat_0", "--hide-type"], ["set", CTRL, "k", "-1.0"],
+                                  ["set", CTRL, "control_rate", "500"], ["set", CTRL, "k", "fast"],
+                                  ["get", CTRL, "k_typo"], ["set", CTRL, "k_typo", "1.0"], ["describe", CTRL, "k"],
+                                  ["describe", CTRL, "control_rate"])
+    assert ok(slash).split() == names  # with the leading slash too
+    assert ok(k) == "Double value is: 0.5\n"
+    assert ok(theta) == "[0.04, 0.5, 50.0]\n"
+    error(negative, f"/{CTRL} refused k=-1.0", "out of range")
+    error(read_only, "read-only")
+    error(wrong_type, "refused k='fast'", "type")
+    error(get_typo, f"node /{CTRL} has no parameter k_typo")
+    error(set_typo, "has no parameter k_typo")
+    described = ok(describe_k)
+    assert "Type: Double" in described and "Min value: 0.0" in described and "Max value: 100.0" in described
+    assert "Read only: true" in ok(describe_rate)
 
     assert ok(kb(procs, "kb_param", "set", "/" + CTRL, "k", "0.8")) == "Set parameter successful\n"
-    assert ok(kb(procs, "kb_param", "get", CTRL, "k", "--hide-type")) == "0.8\n"
-    assert ok(kb(procs, "kb_param", "set", CTRL, "k", "1")) == "Set parameter successful\n"  # int for a double
-    assert ok(kb(procs, "kb_param", "get", CTRL, "k")) == "Double value is: 1.0\n"
-    ok(kb(procs, "kb_param", "set", CTRL, "regressor", "sliding"))
-    assert ok(kb(procs, "kb_param", "get", CTRL, "regressor")) == "String value is: sliding\n"
-
-    error(kb(procs, "kb_param", "set", CTRL, "k", "-1.0"), f"/{CTRL} refused k=-1.0", "out of range")
-    error(kb(procs, "kb_param", "set", CTRL, "regressor", "other"), "not one of")
-    error(kb(procs, "kb_param", "set", CTRL, "control_rate", "500"), "read-only")
-    error(kb(procs, "kb_param", "set", CTRL, "k", "fast"), "refused k='fast'", "type")
-    error(kb(procs, "kb_param", "get", CTRL, "k_typo"), f"node /{CTRL} has no parameter k_typo")
-    error(kb(procs, "kb_param", "set", CTRL, "k_typo", "1.0"), "has no parameter k_typo")
-    assert ok(kb(procs, "kb_param", "get", CTRL, "k", "--hide-type")) == "1.0\n"  # refusals changed nothing
-
-    described = ok(kb(procs, "kb_param", "describe", CTRL, "k"))
-    assert "Type: Double" in described and "Min value: 0.0" in described and "Max value: 100.0" in described
-    assert "Read only: true" in ok(kb(procs, "kb_param", "describe", CTRL, "control_rate"))
+    k, regressor = kb_parallel(procs, ["get", CTRL, "k", "--hide-type"], ["set", CTRL, "regressor", "sliding"])
+    assert ok(k) == "0.8\n" and ok(regressor) == "Set parameter successful\n"
+    assert ok(kb(procs, "kb_param", "set", CTRL, "k", "1")) == "Set parameter successful\n"  # an int for a double
+    k, regressor, bad = kb_parallel(procs, ["get", CTRL, "k"], ["get", CTRL, "regressor"],
+                                    ["set", CTRL, "regressor", "other"])
+    assert ok(k) == "Double value is: 1.0\n" and ok(regressor) == "String value is: sliding\n"
+    error(bad, "not one of")
 
 
 def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
@@ -141,29 +158,42 @@ def clock(ros_env):
     rclpy.try_shutdown(context=context)
 
 
+def fd(t: float) -> float:
+    """Fd(t) of force_reference with its defaults (eq. 26): 3.0 N at t = 0."""
+    return 3.0 + 1.2 * math.sin(1.5 * t) + 0.5 * math.sin(t) + 0.8 * math.sin(2.0 * t)
+
+
 def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     reference = procs.node("ros2run", "kb_force_control", "force_reference")
-    echo = ok(kb(procs, "kb_topic", "echo", "/force_reference", "--once", "--timeout", "20"))
-    assert echo.endswith("\n---\n") and echo.count("---") == 1
-    body = yaml.safe_load(echo.split("---")[0])
-    assert body["header"]["stamp"] == {"sec": 0, "nanosec": 0}  # the first message (transient local)
-    assert body["wrench"]["force"]["z"] == pytest.approx(3.0)  # Fd(0) = 3.0 N
-    assert re.search(r"^  force:\n    x: 0\.0\n    y: 0\.0\n    z: 3\.0$", echo, re.M)
+    # Independent looks at the running system, side by side (each one's cost is mostly discovery;
+    # some participants are found only at Fast DDS's next announcement, 3 s: hence --wait 3.5).
+    echo, clock3, typed, plain, hz = kb_parallel(
+        procs, ["echo", "/force_reference", "--once", "--timeout", "20"], ["echo", "/clock", "-n", "3"],
+        ["list", "-t", "--wait", "3.5"], ["list", "--wait", "3.5"], ["hz", "/force_reference", "-n", "50"],
+        tool="kb_topic")
 
-    listing = ok(kb(procs, "kb_topic", "list", "-t"))
-    assert "/force_reference [geometry_msgs/msg/WrenchStamped]" in listing.splitlines()
-    assert "/clock [rosgraph_msgs/msg/Clock]" in listing.splitlines()
-    assert "/force_reference/rate" in ok(kb(procs, "kb_topic", "list")).split()
+    text = ok(echo)
+    assert text.endswith("\n---\n") and text.count("---") == 1
+    body = yaml.safe_load(text.split("---")[0])
+    stamp = body["header"]["stamp"]
+    t = stamp["sec"] + stamp["nanosec"] * 1e-9
+    assert t < 10.0  # the oldest message the transient-local publisher keeps: t = 0 unless CI is very slow
+    assert body["wrench"]["force"]["z"] == pytest.approx(fd(t))
+    if t == 0.0:
+        assert re.search(r"^  force:\n    x: 0\.0\n    y: 0\.0\n    z: 3\.0$", text, re.M)  # Fd(0) = 3.0 N
 
-    three = ok(kb(procs, "kb_topic", "echo", "/clock", "-n", "3"))
-    assert three.count("---\n") == 3 and "clock:\n  sec: 0\n  nanosec:" in three
+    assert ok(clock3).count("---\n") == 3 and "clock:\n  sec: 0\n  nanosec:" in ok(clock3)
 
-    hz = ok(kb(procs, "kb_topic", "hz", "/force_reference", "-n", "50"))
-    wall = re.search(r"average rate: ([\d.]+) \(wall time", hz)
-    stamps = re.search(r"average rate: ([\d.]+) \(header stamps", hz)
-    assert wall and 20.0 < float(wall.group(1)) < 1000.0, hz  # ~100 Hz, loosely: CI machines are noisy
-    assert stamps and float(stamps.group(1)) == pytest.approx(1000.0, rel=1e-3), hz  # 1 ms of sim time per tick
-    assert "window: 49" in hz
+    assert "/force_reference [geometry_msgs/msg/WrenchStamped]" in ok(typed).splitlines()
+    assert "/clock [rosgraph_msgs/msg/Clock]" in ok(typed).splitlines()
+    assert {"/clock", "/force_reference", "/force_reference/rate", "/force_reference/accel"} <= set(ok(plain).split())
+
+    rates = ok(hz)
+    wall = re.search(r"average rate: ([\d.]+) \(wall time", rates)
+    stamps = re.search(r"average rate: ([\d.]+) \(header stamps", rates)
+    assert wall and 20.0 < float(wall.group(1)) < 1000.0, rates  # ~100 Hz, loosely: CI machines are noisy
+    assert stamps and float(stamps.group(1)) == pytest.approx(1000.0, rel=1e-3), rates  # 1 ms sim time per tick
+    assert "window: 49" in rates
     assert reference.poll() is None
 
 

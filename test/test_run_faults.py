@@ -7,6 +7,7 @@ import pytest
 
 from bag_io import read_topics
 from conftest import CONFIG, wait_for
+from kb_bringup.suite import NODES
 
 
 def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
@@ -55,7 +56,7 @@ def wait_running(proc):
     wait_for(lambda: sim_time(proc.stdout.readline()) > 0.1 or proc.poll() is not None, 90.0, "the loop to run")
 
 
-@pytest.mark.parametrize("victim", ["force_filter", "d2m2_plant"])
+@pytest.mark.parametrize("victim", [n.name for n in NODES])
 def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, tmp_path, victim):
     bag = tmp_path / "bag"
     proc = procs.node("kb_run", "--duration", "60", "--bag", bag)
@@ -69,7 +70,8 @@ def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, 
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
     topics = read_topics(bag, {"/clock", "/d2m2/wrench_command"})
-    assert len(topics["/clock"]) > 10
+    clock, commands = len(topics["/clock"]), len(topics["/d2m2/wrench_command"])
+    assert clock > 10 and clock - 1 <= commands <= clock  # complete up to the fault
 
 
 def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path):
@@ -87,15 +89,16 @@ def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path
         os.kill(pids["force_filter"], 0)  # ended by the runner (SIGKILL after SIGINT went unanswered)
 
 
-def test_ctrl_c_stops_the_run_and_closes_the_bag(procs, tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_stops_the_run_and_closes_the_bag(procs, tmp_path, signum):
     bag = tmp_path / "bag"
     proc = procs.node("kb_run", "--duration", "60", "--bag", bag)
     pids = started_pids(proc)
     wait_running(proc)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "stopped by signal 2" in err
+    assert proc.returncode == 128 + signum, err
+    assert f"stopped by signal {int(signum)}" in err
     for pid in pids.values():
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)

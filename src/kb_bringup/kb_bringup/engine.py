@@ -53,7 +53,8 @@ class Loop:
         t = seconds(ns)
         plant = self.plant
         contact = self.tissue.update(t, plant.tool.p, plant.tool.v_lin)
-        f_hat, f_hat_dot = self.filter.update(contact.measured)
+        measured = contact.measured if np.all(np.isfinite(contact.measured)) else None  # as force_filter's inbox
+        f_hat, f_hat_dot = self.filter.update(measured)
         reference = self.reference.sample(t)
         m = Measurement(plant.state.q, plant.state.v, contact.tissue.position, contact.tissue.velocity,
                         contact.tissue.acceleration, f_hat, f_hat_dot, reference)

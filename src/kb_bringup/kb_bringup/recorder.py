@@ -31,7 +31,10 @@ def message_class(msgtype: str):
 
 
 class Recorder(Node):
-    def __init__(self, path: str, topics, custom_data: dict):
+    """Writes every message of `topics`; counts them, and marks which of `periods` periods of
+    `period_ns` each stamped topic covers (so that a run can check lock-step: no gap)."""
+
+    def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1):
         super().__init__("kb_recorder")
         self._lock = threading.Lock()
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
@@ -41,11 +44,17 @@ class Recorder(Node):
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts = {}
         self.last_ns = {}
+        self.periods, self.period_ns = periods, period_ns
+        self._seen = {}
+        self.covered = {}
         self.latest_ns = 0
         for topic, msgtype in topics:
             conn = self.writer.add_connection(topic, msgtype, typestore=typestore)
             stamped = STAMPED.get(msgtype, True)
             self.counts[topic] = 0
+            if stamped:
+                self._seen[topic] = bytearray(periods)
+                self.covered[topic] = 0
             self.create_subscription(message_class(msgtype), topic,
                                      lambda data, c=conn, s=stamped: self._write(c, s, data), QOS.get(topic, LOOP_QOS),
                                      raw=True)
@@ -72,6 +81,14 @@ class Recorder(Node):
             self.writer.write(conn, ns, data)
             self.counts[conn.topic] += 1
             self.last_ns[conn.topic] = ns
+            self._cover(conn.topic, ns, stamped)
+
+    def _cover(self, topic: str, ns: int, stamped: bool):
+        index, rest = divmod(ns, self.period_ns)
+        seen = self._seen.get(topic)
+        if stamped and seen is not None and not rest and 0 <= index < self.periods and not seen[index]:
+            seen[index] = 1
+            self.covered[topic] += 1
 
     def close(self):
         """Close the bag (idempotent): metadata.yaml is written, the bag is readable."""

@@ -130,7 +130,8 @@ class Run:
                     "duration": self.plan.duration, "rate": self.plan.rate,
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
-            "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)})
+            "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)},
+            self.expected, period_ns(self.plan.rate))
         self.safe_stop = None
         self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
         self._spin_thread = threading.Thread(target=lean.spin, args=(self.recorder, self._stop_spin.is_set),
@@ -206,8 +207,8 @@ class Run:
                           f"real-time factor {sim / (time.monotonic() - t_wall0):.2f}")
 
     def _complete(self) -> bool:
-        counts = self.recorder.counts
-        return all(counts[t] >= self.expected for t, _ in loop_topics())
+        r = self.recorder
+        return all(r.covered.get(t, r.counts[t]) >= self.expected for t, _ in loop_topics())
 
     def _diagnose_stall(self) -> str:
         last = self.recorder.last_ns
@@ -230,12 +231,15 @@ class Run:
             rclpy.shutdown()
 
     def verify(self):
-        """Lock-step check: exactly one message per period on every loop topic."""
-        wrong = {t: c for t, c in self.recorder.counts.items()
-                 if (t, c) and t in dict(loop_topics()) and c != self.expected}
-        if wrong:
-            raise RunFailed("lock-step broken: expected "
-                            f"{self.expected} messages per topic, got {wrong}")
+        """Lock-step check: every period on every loop topic; extra messages (another publisher
+        on a suite topic) are reported, not hidden."""
+        r = self.recorder
+        gaps = {t: r.covered[t] for t, _ in loop_topics() if t in r.covered and r.covered[t] != self.expected}
+        if gaps:
+            raise RunFailed(f"lock-step broken: expected {self.expected} periods per topic, recorded {gaps}")
+        extra = {t: r.counts[t] - self.expected for t, _ in loop_topics() if r.counts[t] > self.expected}
+        if extra:
+            self._say(f"warning: messages beyond one per period (another publisher?): {extra}")
 
 
 def main(argv=None) -> int:

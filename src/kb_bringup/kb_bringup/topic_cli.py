@@ -25,7 +25,8 @@ from importlib import import_module
 import yaml
 
 PROG = "kb_topic"
-DISCOVERY_S = 1.0
+DISCOVERY_S = 2.0  # Fast DDS here: most participants within 0.3 s, some only at the next
+                  # 3 s announcement; --wait 3.5 sees everything
 
 
 class CliError(Exception):
@@ -186,8 +187,8 @@ def choose_qos(node, topic: str, history: bool):
 
 
 def _discover(node, executor, wait: float):
-    """Give discovery `wait` seconds, then more (up to 3 s) while the graph still changes or holds
-    no node but this one (discovery of a running system takes ~0.5-1 s here)."""
+    """Give discovery `wait` seconds, then more (up to 3 s) while the graph still changes (1 s
+    without change ends it) or holds no node but this one."""
     start = time.monotonic()
     _spin_for(executor, wait)
     seen, stable_since = None, time.monotonic()
@@ -196,7 +197,7 @@ def _discover(node, executor, wait: float):
         if topics != seen:
             seen, stable_since = topics, time.monotonic()
         alone = len(node.get_node_names()) <= 1
-        if time.monotonic() - stable_since >= (1.0 if alone else 0.3):
+        if time.monotonic() - stable_since >= (1.5 if alone else 1.0):
             return
         executor.spin_once(timeout_sec=0.05)
 

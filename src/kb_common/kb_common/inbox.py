@@ -1,7 +1,8 @@
 """Validated lock-step inputs: every message is checked before the loop uses it.
 
-A message with a wrong frame_id, a stamp that is not newer than the last completed period, or a
-stamp off the period grid is dropped (its envelope is bad: it belongs to no period). A message
+A message with a wrong frame_id, a stamp off the period grid, or a stamp that is not the next
+period of the lock-step loop (older, or ahead) is dropped: its envelope is bad, it belongs to no
+period the loop is at. The loop starts at stamp 0 (`first_ns`). A message
 with NaN or Inf values is rejected but still marks its period, as None, so that the node can
 coast (filter), hold (plant) or stop safely (controller) instead of stalling. Every rejection is
 counted by reason, for /diagnostics.
@@ -37,8 +38,9 @@ def values(msg) -> list:
 
 class Inbox:
     def __init__(self, names, on_complete: Callable[[int, dict], None], frame_id: str, period_ns: int,
-                 expected_sizes: dict | None = None):
+                 expected_sizes: dict | None = None, first_ns: int = 0):
         self.sync = StampSync(names, on_complete)
+        self.sync.last_ns = first_ns - period_ns  # the next period expected is first_ns
         self.frame_id = frame_id
         self.period_ns = period_ns
         self.expected_sizes = expected_sizes or {}
@@ -64,8 +66,10 @@ class Inbox:
         if ns < 0 or ns % self.period_ns:
             return "stamp off the period grid"
         last = self.sync.last_ns
-        if last is not None and ns <= last:
+        if ns <= last:
             return "stamp not newer than the last period"
+        if ns != last + self.period_ns:
+            return "stamp ahead of the next period"
         return None
 
     @property

@@ -21,6 +21,7 @@ FILTER_PARAMS = (
     FRAME_ID,
     Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
     Param("measurement_std", 0.01 / math.sqrt(3.0), "Kalman measurement noise standard deviation, N", 1e-9, 100.0),
+    Param("max_coast", 5, "rejected readings in a row the filter predicts over before it stops the run", 0, 1000),
 )
 
 REFERENCE_PARAMS = (
@@ -49,7 +50,8 @@ CONTROLLER_PARAMS = (
     Param("axis_kd", 40.0, "damping of keeping the tool axis down, 1/s", 0.0, 1e4),
     Param("force_limit", 8.0, "contact force above which the controller latches the safe stop, N", 0.1, 100.0),
     Param("release_force", 0.5, "the safe stop retracts until the force is below this, then holds, N", 0.0, 100.0),
-    Param("retract_speed", 0.01, "retract speed of the safe stop along the contact normal, m/s", 0.0, 1.0),
+    Param("retract_speed", 0.05, "retract speed of the safe stop along the contact normal, m/s", 0.0, 1.0),
+    Param("clearance", 0.02, "after the release, the safe stop retreats this much further, then holds, m", 0.0, 0.5),
     Param("u_limit", 50.0, "saturation of each task acceleration, m/s² (rad/s² for the tool axis)", 0.1, 1e4),
     Param("wrench_limit", 60.0, "saturation of the actuated force Fa (norm), N", 0.1, 1e4),
     Param("theta_min", [-1.0, -1.0, -100.0], "projection box of θ̂: lower bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
@@ -77,7 +79,7 @@ def check_reference(v: dict) -> str | None:
 
 
 def make_filter(v: dict) -> ForceFilter:
-    return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"])
+    return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"], v["max_coast"])
 
 
 def make_reference(v: dict) -> ForceReference:
@@ -90,7 +92,8 @@ def force_gains(v: dict) -> ForceGains:
 
 
 def safety_limits(v: dict) -> SafetyLimits:
-    return SafetyLimits(v["force_limit"], v["release_force"], v["retract_speed"], v["u_limit"], v["wrench_limit"])
+    return SafetyLimits(v["force_limit"], v["release_force"], v["retract_speed"], v["u_limit"], v["wrench_limit"],
+                        v["clearance"])
 
 
 def tracking_gains(v: dict) -> TrackingGains:

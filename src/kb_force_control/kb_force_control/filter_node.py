@@ -15,8 +15,10 @@ from kb_common.diagnostics import OK, WARN, NodeDiagnostics
 from kb_common.inbox import Inbox
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
-from kb_common.stamps import period_ns
+from kb_common.node_main import RuntimeFailure
+from kb_common.stamps import period_ns, seconds
 from kb_force_control.config import FILTER_PARAMS, make_filter
+from kb_force_control.kalman import SensorFault
 
 
 class ForceFilterNode(Node):
@@ -32,14 +34,14 @@ class ForceFilterNode(Node):
         self._pub_rate = self.create_publisher(WrenchStamped, "/force_sensor/wrench_rate", LOOP_QOS)
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns)
-        self.coasted = 0
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         self.create_subscription(WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
                                  LOOP_QOS)
 
     def _status(self):
-        if self.coasted:
-            return WARN, f"coasted over {self.coasted} rejected measurement(s)", {"coasted periods": self.coasted}
+        coasted = self.filter.coasted
+        if coasted:
+            return WARN, f"coasted over {coasted} rejected measurement(s)", {"coasted periods": coasted}
         return OK, "filtering", {"coasted periods": 0}
 
     def _on_raw(self, ns: int, m: dict):
@@ -47,8 +49,11 @@ class ForceFilterNode(Node):
             self._version = self.params.version
             self.filter.retune(self.params["jerk_density"], self.params["measurement_std"])
         raw = m["raw"]
-        self.coasted += raw is None
-        f_hat, f_hat_dot = self.filter.update(None if raw is None else msgs.vec(raw.wrench.force))
+        try:
+            f_hat, f_hat_dot = self.filter.update(None if raw is None else msgs.vec(raw.wrench.force))
+        except SensorFault as err:
+            self.diagnostics.publish()
+            raise RuntimeFailure(f"at t = {seconds(ns):.3f} s: {err}") from None
         self.diagnostics.tick(ns)
         self._pub_filtered.publish(msgs.wrench(ns, self.frame_id, f_hat))
         self._pub_rate.publish(msgs.wrench(ns, self.frame_id, f_hat_dot))

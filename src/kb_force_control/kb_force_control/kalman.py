@@ -14,13 +14,24 @@ AXES = 3
 ORDER = 3  # F, Ḟ, F̈
 
 
-class ForceFilter:
-    """update(z (3,)) -> (F̂ (3,), dF̂/dt (3,)); retune(q, std) keeps the state."""
+class SensorFault(Exception):
+    """The sensor gave no valid reading for longer than the filter may extrapolate."""
 
-    def __init__(self, period: float, jerk_density: float, measurement_std: float):
+
+class ForceFilter:
+    """update(z (3,) or None) -> (F̂ (3,), dF̂/dt (3,)); retune(q, std) keeps the state.
+
+    A rejected reading (None) is coasted over by prediction, at most `max_coast` periods in a row:
+    a constant-acceleration prediction runs away quickly, so beyond that SensorFault is raised.
+    """
+
+    def __init__(self, period: float, jerk_density: float, measurement_std: float, max_coast: int = 5):
         if not period > 0:
             raise ValueError(f"filter period must be > 0, got {period}")
         self.period = period
+        self.max_coast = max_coast
+        self.coasting = 0  # rejected readings in a row
+        self.coasted = 0  # in all
         kf = KalmanFilter(dim_x=AXES * ORDER, dim_z=AXES)
         block = np.array([[1.0, period, period * period / 2], [0.0, 1.0, period], [0.0, 0.0, 1.0]])
         kf.F = np.kron(np.eye(AXES), block)
@@ -39,8 +50,15 @@ class ForceFilter:
     def update(self, z: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Predict to this sample and correct with the measured force z (N, 3 axes); z None (a
         rejected measurement): predict only, the filter coasts."""
+        if z is None:
+            self.coasting += 1
+            self.coasted += 1
+            if self.coasting > self.max_coast:
+                raise SensorFault(f"no valid force reading for {self.coasting} periods in a row; the filter "
+                                  "stops rather than extrapolate")
         self.kf.predict()
         if z is not None:
+            self.coasting = 0
             self.kf.update(np.asarray(z, float))
         x = self.kf.x.reshape(AXES, ORDER)
         return x[:, 0].copy(), x[:, 1].copy()

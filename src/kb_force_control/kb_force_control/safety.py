@@ -3,7 +3,8 @@
 Nothing that breaks makes the robot push harder: above `force_limit` (or on any fault named by
 the node: stale or invalid inputs, a non-finite command) the controller leaves force tracking for
 a latched safe stop: it retracts along the contact normal (+Z, away from the tissue) at
-`retract_speed` until the measured force is below `release_force`, then holds that position.
+`retract_speed` until the measured force is below `release_force`, then moves `clearance` further
+away (beyond the tissue's own motion) and holds that position.
 Every command is saturated: task accelerations to `u_limit`, the actuated force to `wrench_limit`.
 """
 from __future__ import annotations
@@ -30,6 +31,7 @@ class SafetyLimits:
     retract_speed: float  # m/s
     u_limit: float  # m/s² (and rad/s²) per task axis
     wrench_limit: float  # N, norm of the actuated force
+    clearance: float = 0.02  # m, retreat beyond the release point before holding
 
     def __post_init__(self):
         if not 0.0 <= self.release_force < self.force_limit:
@@ -61,7 +63,7 @@ class SafetySupervisor:
         """Task acceleration of the safe stop: retract on Z (X, Y follow the tissue), then hold."""
         u = np.zeros(5)
         if self.mode is Mode.RETRACT and f_e < self.limits.release_force:
-            self.mode, self._hold = Mode.HOLD, tool.p.copy()
+            self.mode, self._hold = Mode.HOLD, tool.p + np.array([0.0, 0.0, self.limits.clearance])
         if self.mode is Mode.RETRACT:
             u[:2] = tissue_a[:2] + tracking.kd * (tissue_v[:2] - tool.v_lin[:2]) + tracking.kp * (
                 tissue_p[:2] - tool.p[:2])

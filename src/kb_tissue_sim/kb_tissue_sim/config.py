@@ -49,6 +49,8 @@ TISSUE_PARAMS = (
           read_only=True),
     Param("noise_amplitude", 0.01, "force sensor white noise, uniform in ±this, N", 0.0, 10.0),
     Param("seed", 1, "seed of the sensor noise", 0, 2**31 - 1, read_only=True),
+    Param("sensor_dropout", [0.0, 0.0], "fault injection: the sensor reads NaN for sim times in [start, end), s; "
+          "[0, 0]: never", 0.0, 1e6),
 )
 
 
@@ -56,6 +58,8 @@ def check_tissue(v: dict) -> str | None:
     lengths = [len(v[n]) for n in ("respiration_amplitude", "respiration_phase", "heart_amplitude", "heart_phase")]
     if any(n != 3 for n in lengths):
         return "respiration_* and heart_* amplitude and phase must each have 3 values (x, y, z)"
+    if len(v["sensor_dropout"]) != 2:
+        return "sensor_dropout must be [start, end] in s"
     return None
 
 
@@ -77,4 +81,4 @@ def make_motion(v: dict):
 
 def make_tissue(v: dict) -> TissueContact:
     model = KelvinBoltzmann(alpha=v["alpha"], beta=v["beta"], gamma=v["gamma"])
-    return TissueContact(model, make_motion(v), v["noise_amplitude"], v["seed"])
+    return TissueContact(model, make_motion(v), v["noise_amplitude"], v["seed"], tuple(v["sensor_dropout"]))

@@ -25,8 +25,10 @@ class ContactSample:
 class TissueContact:
     """update(t, tool_position, tool_velocity) -> ContactSample, once per control period."""
 
-    def __init__(self, tissue: KelvinBoltzmann, motion, noise_amplitude: float, seed: int):
+    def __init__(self, tissue: KelvinBoltzmann, motion, noise_amplitude: float, seed: int,
+                 dropout: tuple = (0.0, 0.0)):
         self.tissue = tissue
+        self.dropout = dropout  # [start, end) s of a simulated sensor fault: the reading is NaN
         self.motion = motion
         self.noise_amplitude = noise_amplitude
         self._rng = np.random.default_rng(seed)
@@ -49,4 +51,7 @@ class TissueContact:
         force = np.array([0.0, 0.0, f_e])
         noise = self._rng.uniform(-self.noise_amplitude, self.noise_amplitude, 3)
         tissue = MotionSample(self._rest + m.position, m.velocity, m.acceleration)
-        return ContactSample(tissue=tissue, force=force, measured=force + noise)
+        measured = force + noise
+        if self.dropout[0] <= t < self.dropout[1]:
+            measured = np.full(3, np.nan)
+        return ContactSample(tissue=tissue, force=force, measured=measured)

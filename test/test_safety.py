@@ -1,0 +1,145 @@
+"""Safety: the latched safe stop, saturation, and faults injected into in-process and node runs."""
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+
+from bag_io import read_topics
+from conftest import CONFIG, wait_for
+from kb_bringup import engine
+from kb_bringup.scenario import make_plan
+from kb_common import msgs
+from kb_common.qos import LOOP_QOS
+from kb_force_control.kalman import SensorFault
+from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor
+
+LIMITS = SafetyLimits(force_limit=8.0, release_force=0.5, retract_speed=0.01, u_limit=50.0, wrench_limit=60.0)
+
+
+def test_the_safe_stop_latches_and_keeps_its_first_reason():
+    s = SafetySupervisor(LIMITS)
+    s.check_force(1.0, 7.9)
+    assert not s.stopped
+    s.check_force(1.2, 8.2)
+    s.trigger(1.3, "another reason")
+    s.check_force(1.4, 0.0)
+    assert s.mode is Mode.RETRACT and s.stop_time == 1.2 and "8.200 N above the limit 8 N" in s.reason
+
+
+def test_saturation():
+    s = SafetySupervisor(LIMITS)
+    assert np.array_equal(s.saturate_acceleration(np.array([100.0, -80.0, 3.0, 0.0, 60.0])), [50, -50, 3, 0, 50])
+    w = s.saturate_wrench(np.array([0.0, 80.0, 60.0, 1.0, 2.0, 0.0]))
+    assert np.linalg.norm(w[:3]) == pytest.approx(60.0) and list(w[3:]) == [1.0, 2.0, 0.0]
+
+
+def test_release_force_must_be_below_the_limit():
+    with pytest.raises(ValueError, match="release_force"):
+        SafetyLimits(8.0, 9.0, 0.01, 50.0, 60.0)
+
+
+def paper_values(duration, **changes):
+    plan = make_plan("paper", "adaptive", duration=duration)
+    for node, params in changes.items():
+        plan.values[node].update(params)
+    return plan.values
+
+
+def test_a_reference_past_the_limit_ends_in_retract_then_hold():
+    values = paper_values(7.0, force_reference={"offset": 9.0})
+    trace = engine.run(values, 7.0)
+    assert trace.safe_stop_at is not None and "above the limit 8 N" in trace.safe_stop_reason
+    after = trace.t >= trace.safe_stop_at
+    assert trace.f_e[after].max() < 8.5  # it never pushes harder after the stop
+    assert trace.f_e[-1] < 0.5  # retracted below the release force, then clear of the beating tissue
+    z = trace.tool_p[:, 2]
+    assert np.ptp(z[-500:]) < 1e-4  # then holds still
+    assert z[-1] > z[after][0]  # retracted upwards, away from the tissue
+
+
+def test_a_short_sensor_dropout_is_coasted_over_and_never_reaches_the_command():
+    values = paper_values(1.0, tissue_sim={"sensor_dropout": [0.5, 0.505]})
+    trace = engine.run(values, 1.0)
+    dropped = (trace.t >= 0.5) & (trace.t < 0.505)
+    assert np.isnan(trace.f_raw[dropped]).all() and dropped.sum() == 5 and np.isfinite(trace.f_raw[~dropped]).all()
+    assert np.isfinite(trace.u).all() and trace.safe_stop_at is None
+
+
+def test_a_long_sensor_dropout_stops_the_filter_instead_of_extrapolating():
+    values = paper_values(1.0, tissue_sim={"sensor_dropout": [0.5, 0.6]})
+    with pytest.raises(SensorFault, match="no valid force reading for 6 periods"):
+        engine.run(values, 1.0)
+
+
+def kb_run_scenario(procs, tmp_path, text_edits, duration="1.0", extra=()):
+    text = (CONFIG / "paper.yaml").read_text()
+    for old, new in text_edits:
+        assert old in text
+        text = text.replace(old, new, 1)
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(text)
+    bag = tmp_path / "bag"
+    return procs.run("kb_run", "--scenario", scenario, "--duration", duration, "--bag", bag, *extra), bag
+
+
+def diagnostics_of(topics, node):
+    return [s for _, m in topics["/diagnostics"] for s in m.status if s.name == node]
+
+
+def dropout(start, end):
+    return [("    seed: 1\n", f"    seed: 1\n    sensor_dropout: [{start}, {end}]\n")]
+
+
+def test_node_run_with_a_short_sensor_dropout_coasts_and_stays_finite(procs, tmp_path):
+    result, bag = kb_run_scenario(procs, tmp_path, dropout(0.3, 0.304), duration="1.5")
+    assert result.returncode == 0, result.stderr
+    topics = read_topics(bag, {"/force_sensor/wrench_raw", "/force_sensor/wrench_filtered", "/d2m2/wrench_command",
+                               "/diagnostics"})
+    raw = np.array([m.wrench.force.z for _, m in topics["/force_sensor/wrench_raw"]])
+    assert np.isnan(raw).sum() == 4  # 4 periods at 1 kHz
+    for topic in ("/force_sensor/wrench_filtered", "/d2m2/wrench_command"):
+        values = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for _, m in topics[topic]])
+        assert len(values) == 1500 and np.isfinite(values).all(), topic
+    last = diagnostics_of(topics, "force_filter")[-1]
+    assert {kv.key: kv.value for kv in last.values}["coasted periods"] == "4"
+
+
+def test_node_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, tmp_path):
+    result, bag = kb_run_scenario(procs, tmp_path, dropout(0.3, 0.4), duration="1.5")
+    assert result.returncode == 1
+    assert "node force_filter" in result.stderr and "no valid force reading for 6 periods" in result.stderr
+    topics = read_topics(bag, {"/d2m2/wrench_command"})
+    commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
+    assert len(commands) == 305 and np.isfinite(commands).all()  # every period up to the fault
+
+
+def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_path):
+    rclpy.init()
+    node = rclpy.create_node("injector")
+    pub = node.create_publisher(WrenchStamped, "/force_sensor/wrench_raw", LOOP_QOS)
+    try:
+        for i in range(20):
+            bad = (float("nan"), 0.0, float("inf")) if i % 2 else (0.0, float("-inf"), 1.0)
+            pub.publish(msgs.wrench((i + 1) * 1_000_000, "world", bad))  # also ahead of the loop
+        pub.publish(msgs.wrench(2_000_000, "tool0", (0.0, 0.0, 1.0)))  # wrong frame
+        result, bag = kb_run_scenario(procs, tmp_path, [], duration="1.0")
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+    assert result.returncode == 0, result.stderr
+    topics = read_topics(bag, {"/force_sensor/wrench_filtered", "/d2m2/wrench_command", "/diagnostics"})
+    for topic in ("/force_sensor/wrench_filtered", "/d2m2/wrench_command"):
+        values = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for _, m in topics[topic]])
+        assert len(values) == 1000 and np.isfinite(values).all(), topic
+    status = {kv.key: kv.value for kv in diagnostics_of(topics, "force_filter")[-1].values}
+    assert int(status["rejected messages"]) >= 1
+
+
+def test_node_run_past_the_force_limit_exits_3_in_the_safe_stop(procs, tmp_path):
+    result, bag = kb_run_scenario(procs, tmp_path, [("    offset: 3.0\n", "    offset: 9.0\n")], duration="7.0")
+    assert result.returncode == 3, result.stderr
+    assert "safe stop" in result.stderr and "above the limit 8 N" in result.stderr
+    topics = read_topics(bag, {"/tissue/contact_wrench", "/diagnostics"})
+    fe = np.array([m.wrench.force.z for _, m in topics["/tissue/contact_wrench"]])
+    assert fe.max() < 8.5 and fe[-1] < 0.5
+    assert any(s.level == s.ERROR and "SAFE STOP" in s.message for s in diagnostics_of(topics, "adaptive_force_controller"))
