@@ -50,12 +50,14 @@ def ok(result):
 
 
 def error(result, *fragments):
+    """Exit 1 with one line `kb_...: error: ...` (DDS may add its own log lines on stderr)."""
     assert result.returncode == 1, (result.stdout, result.stderr)
-    assert result.stderr.startswith("kb_param: error:") or result.stderr.startswith("kb_topic: error:"), result.stderr
-    assert "Traceback" not in result.stderr and result.stderr.count("\n") == 1, result.stderr
+    assert "Traceback" not in result.stderr, result.stderr
+    ours = [line for line in result.stderr.splitlines() if line.startswith(("kb_param:", "kb_topic:"))]
+    assert len(ours) == 1 and re.match(r"kb_(param|topic): error: ", ours[0]), result.stderr
     for fragment in fragments:
-        assert fragment in result.stderr, result.stderr
-    return result.stderr
+        assert fragment in ours[0], result.stderr
+    return ours[0]
 
 
 def test_param_list_get_set_describe(procs):
@@ -167,10 +169,9 @@ def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     reference = procs.node("ros2run", "kb_force_control", "force_reference")
     # Independent looks at the running system, side by side (each one's cost is mostly discovery;
     # some participants are found only at Fast DDS's next announcement, 3 s: hence --wait 3.5).
-    echo, clock3, typed, plain, hz = kb_parallel(
+    echo, clock3, typed, plain = kb_parallel(
         procs, ["echo", "/force_reference", "--once", "--timeout", "20"], ["echo", "/clock", "-n", "3"],
-        ["list", "-t", "--wait", "3.5"], ["list", "--wait", "3.5"], ["hz", "/force_reference", "-n", "50"],
-        tool="kb_topic")
+        ["list", "-t", "--wait", "3.5"], ["list", "--wait", "3.5"], tool="kb_topic")
 
     text = ok(echo)
     assert text.endswith("\n---\n") and text.count("---") == 1
@@ -188,7 +189,7 @@ def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     assert "/clock [rosgraph_msgs/msg/Clock]" in ok(typed).splitlines()
     assert {"/clock", "/force_reference", "/force_reference/rate", "/force_reference/accel"} <= set(ok(plain).split())
 
-    rates = ok(hz)
+    rates = ok(kb(procs, "kb_topic", "hz", "/force_reference", "-n", "50"))  # alone: rates are wall time
     wall = re.search(r"average rate: ([\d.]+) \(wall time", rates)
     stamps = re.search(r"average rate: ([\d.]+) \(header stamps", rates)
     assert wall and 20.0 < float(wall.group(1)) < 1000.0, rates  # ~100 Hz, loosely: CI machines are noisy

@@ -105,3 +105,34 @@ def test_ctrl_c_or_sigterm_stops_the_run_and_closes_the_bag(procs, tmp_path, sig
     topics = read_topics(bag, {"/clock", "/tissue/contact_wrench"})
     n = len(topics["/clock"])
     assert n > 10 and abs(len(topics["/tissue/contact_wrench"]) - n) <= 1
+
+
+def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp_path, ros_env):
+    import numpy as np
+    import rclpy
+    from kb_bringup.param_client import ParamClient
+    bag = tmp_path / "bag"
+    proc = procs.node("kb_run", "--duration", "3", "--bag", bag)
+    started_pids(proc)
+    wait_running(proc)
+    rclpy.init()
+    try:
+        node = rclpy.create_node("retuner")
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        client = ParamClient(node, executor)
+        for name in ("L1", "L2", "L3"):
+            client.set("adaptive_force_controller", name, 0.0)
+    finally:
+        rclpy.shutdown()
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    topics = read_topics(bag, {"/adaptive_force_controller/parameter_estimates", "/parameter_events"})
+    theta = np.array([m.data for _, m in topics["/adaptive_force_controller/parameter_estimates"]])
+    changes = [(log_ns, p.name, p.value.double_value) for log_ns, e in topics["/parameter_events"]
+               if e.node == "/adaptive_force_controller" for p in e.changed_parameters]
+    assert [c[1:] for c in changes] == [("L1", 0.0), ("L2", 0.0), ("L3", 0.0)]
+    assert 0 < changes[-1][0] < 3_000_000_000  # logged in sim time, during the run
+    moving = np.flatnonzero(np.any(np.diff(theta, axis=0) != 0, axis=1))
+    assert moving.size > 0 and moving[-1] < len(theta) - 10  # adapted, then frozen to the end
+    assert moving[-1] * 1_000_000 <= changes[-1][0] + 2_000_000  # frozen from (about) the change on

@@ -14,6 +14,8 @@ a node that does not answer within it is an error. Errors print one line
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import sys
 
@@ -32,6 +34,37 @@ _TYPE_NAMES = {
 
 class CliError(Exception):
     pass
+
+
+@contextlib.contextmanager
+def dds_noise_to_stderr():
+    """While the tool runs, what the DDS library prints on file descriptor 1 (e.g. Fast DDS's
+    `RTPS_TRANSPORT_SHM Error ... open_and_lock_file failed` when processes start together) goes
+    to stderr, so that stdout holds only the tool's output (a dump redirected to a file stays a
+    valid parameter file). Python's sys.stdout keeps writing to the real stdout. Nothing is done
+    when sys.stdout is not file descriptor 1 (e.g. captured by a test)."""
+    try:
+        sys.stdout.flush()
+        redirect = sys.stdout.fileno() == 1
+    except (AttributeError, OSError, ValueError):
+        redirect = False
+    if not redirect:
+        yield
+        return
+    saved = os.dup(1)
+    original = sys.stdout
+    stream = io.TextIOWrapper(io.FileIO(saved, "w", closefd=False), encoding=original.encoding,
+                              errors=original.errors, line_buffering=True)
+    os.dup2(2, 1)
+    sys.stdout = stream
+    try:
+        yield
+    finally:
+        with contextlib.suppress(Exception):
+            stream.flush()
+        sys.stdout = original
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -187,7 +220,8 @@ def main(argv=None) -> int:
         print(f"{PROG}: error: --timeout must be positive", file=sys.stderr)
         return 2
     try:
-        return _run(args)
+        with dds_noise_to_stderr():
+            return _run(args)
     except KeyboardInterrupt:
         return 0
     except CliError as err:

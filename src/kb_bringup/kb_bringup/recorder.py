@@ -21,7 +21,9 @@ from kb_common.qos import LOOP_QOS
 
 # as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
 QOS = {"/parameter_events": qos_profile_parameter_events, "/diagnostics": QoSProfile(depth=100)}
-STAMPED = {"std_msgs/msg/Float64MultiArray": False}  # all other recorded types begin with a stamp
+# Log time from the message's own sim-time stamp, except: no stamp (Float64MultiArray), or a stamp
+# from the node's wall clock (ParameterEvent): those get the latest sim stamp seen.
+STAMPED = {"std_msgs/msg/Float64MultiArray": False, "rcl_interfaces/msg/ParameterEvent": False}
 _STAMP = struct.Struct("<iI")
 
 

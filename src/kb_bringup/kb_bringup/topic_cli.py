@@ -24,6 +24,8 @@ from importlib import import_module
 
 import yaml
 
+from kb_bringup.param_cli import dds_noise_to_stderr
+
 PROG = "kb_topic"
 DISCOVERY_S = 2.0  # Fast DDS here: most participants within 0.3 s, some only at the next
                   # 3 s announcement; --wait 3.5 sees everything
@@ -292,7 +294,8 @@ def main(argv=None) -> int:
         print(f"{PROG}: error: --timeout must be positive", file=sys.stderr)
         return 2
     try:
-        return _run(args)
+        with dds_noise_to_stderr():
+            return _run(args)
     except KeyboardInterrupt:
         return 0
     except BrokenPipeError:  # kb_topic echo ... | head
