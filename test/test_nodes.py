@@ -89,3 +89,28 @@ def test_ros2run_lists_and_refuses(procs):
     assert missing.returncode == 2 and "no executable 'no_node'" in missing.stderr
     unknown = procs.run("ros2run", "no_package")
     assert unknown.returncode == 2 and "package 'no_package' not found" in unknown.stderr
+
+
+@pytest.mark.parametrize("executable", ["force_filter", "adaptive_force_controller"])
+def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
+    from kb_bringup.lifecycle_client import LifecycleClient
+    proc = procs.node("ros2run", "kb_force_control", executable, "--ros-args", "-p", "autostart:=false")
+    dump_when_up(client, executable, proc)
+    lifecycle = LifecycleClient(client.node, client.executor)
+    assert lifecycle.state(executable) == "unconfigured"
+    lifecycle.change(executable, "configure")
+    assert lifecycle.state(executable) == "inactive"
+    lifecycle.change(executable, "activate")
+    assert lifecycle.state(executable) == "active"
+    with pytest.raises(ParamError, match="could not configure"):
+        lifecycle.change(executable, "configure")  # not a transition from active
+    lifecycle.change(executable, "deactivate")
+    lifecycle.change(executable, "cleanup")
+    assert lifecycle.state(executable) == "unconfigured"
+
+
+def test_autostart_activates_a_node_started_alone(procs, client):
+    from kb_bringup.lifecycle_client import LifecycleClient
+    proc = procs.node("ros2run", "kb_force_control", "force_filter")
+    dump_when_up(client, "force_filter", proc)
+    assert LifecycleClient(client.node, client.executor).state("force_filter") == "active"

@@ -136,3 +136,27 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
     moving = np.flatnonzero(np.any(np.diff(theta, axis=0) != 0, axis=1))
     assert moving.size > 0 and moving[-1] < len(theta) - 10  # adapted, then frozen to the end
     assert moving[-1] * 1_000_000 <= changes[-1][0] + 2_000_000  # frozen from (about) the change on
+
+
+def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_path, ros_env):
+    import numpy as np
+    import rclpy
+    from kb_bringup.lifecycle_client import LifecycleClient
+    bag = tmp_path / "bag"
+    proc = procs.node("kb_run", "--duration", "4", "--bag", bag)
+    started_pids(proc)
+    wait_running(proc)
+    rclpy.init()
+    try:
+        node = rclpy.create_node("operator")
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        LifecycleClient(node, executor).change("adaptive_force_controller", "deactivate")
+    finally:
+        rclpy.shutdown()
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 3, err
+    assert "controller deactivated (lifecycle)" in err
+    topics = read_topics(bag, {"/tissue/contact_wrench", "/d2m2/wrench_command"})
+    assert len(topics["/d2m2/wrench_command"]) == 4000  # it went on commanding, every period
+    assert topics["/tissue/contact_wrench"][-1][1].wrench.force.z < 0.5  # retracted off the tissue

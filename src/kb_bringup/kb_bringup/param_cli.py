@@ -173,7 +173,7 @@ def _run(args) -> int:
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
-    node = None
+    node = executor = None
     try:
         node = rclpy.create_node(f"_kb_param_{os.getpid()}", context=context, start_parameter_services=False,
                                  enable_rosout=False)
@@ -208,7 +208,9 @@ def _run(args) -> int:
         except ParamError as err:
             raise CliError(str(err)) from None
         return 0
-    finally:
+    finally:  # executor first: its __del__ after the context's shutdown prints a traceback
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

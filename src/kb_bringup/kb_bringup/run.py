@@ -28,6 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 from kb_common import lean
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns
+from kb_bringup.lifecycle_client import LifecycleClient
 from kb_bringup.param_client import ParamClient, ParamError
 from kb_bringup.processes import NodeProcess, executable
 from kb_bringup.recorder import Recorder
@@ -125,6 +126,7 @@ class Run:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)
         params = self._fetch_parameters(ParamClient(self.helper, self.executor))
+        self._activate_managed_nodes(LifecycleClient(self.helper, self.executor))
         self._wait_for_publishers()
         run_info = {"scenario": str(self.plan.scenario), "controller": self.plan.controller,
                     "duration": self.plan.duration, "rate": self.plan.rate,
@@ -161,6 +163,16 @@ class Run:
                 except ParamError:
                     time.sleep(0.2)
         return params
+
+    def _activate_managed_nodes(self, client: LifecycleClient):
+        for node in NODES:
+            if "autostart" in self.plan.values[node.name]:
+                for transition in ("configure", "activate"):
+                    try:
+                        client.change(node.name, transition)
+                    except ParamError as err:
+                        raise RunFailed(str(err)) from None
+                self._say(f"{node.name}: {client.state(node.name)}")
 
     def _wait_for_publishers(self):
         """Until this process has discovered a publisher of every recorded topic.

@@ -55,6 +55,8 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         extra = {k: v for k, v in run_wide.items() if v is not None and k in known}
         if node.name == CONTROLLER and controller == "fixed":
             extra.update(FIXED)
+        if "autostart" in known:
+            extra["autostart"] = False  # the runner drives the lifecycle of managed nodes
         values = resolve(node.specs, {**file_values, **extra}, f" (node {node.name}, {path})")
         reason = node.check(values) if node.check else None
         if reason:

@@ -271,14 +271,16 @@ def _run(args) -> int:
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
-    node = None
+    node = executor = None
     try:
         node = rclpy.create_node(f"_kb_topic_{os.getpid()}", context=context, start_parameter_services=False,
                                  enable_rosout=False)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         return {"list": cmd_list, "echo": cmd_echo, "hz": cmd_hz}[args.command](node, executor, args)
-    finally:
+    finally:  # executor first: its __del__ after the context's shutdown prints a traceback
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

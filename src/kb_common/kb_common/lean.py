@@ -52,10 +52,19 @@ def _drain(sub):
         sub.callback(taken[0])
 
 
-def _serve(srv):
+def _serve(node, srv):
+    """Answer one request. A request the service cannot handle (e.g. a lifecycle transition that
+    does not exist from the current state: rclpy raises) gets a default, failed, response and a
+    logged error: a bad request from outside must not end the control loop."""
     request, header = srv.handle.service_take_request(srv.srv_type.Request)
-    if header is not None:
-        srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+    if header is None:
+        return
+    try:
+        response = srv.callback(request, srv.srv_type.Response())
+    except Exception as err:  # noqa: BLE001
+        node.get_logger().error(f"request to {srv.srv_name} refused: {err}")
+        response = srv.srv_type.Response()
+    srv.send_response(response, header)
 
 
 def spin(node, until=lambda: False):
@@ -74,4 +83,4 @@ def spin(node, until=lambda: False):
                 tmr.callback()
         for srv in entities.services:
             if srv.handle.pointer in services_ready:
-                _serve(srv)
+                _serve(node, srv)

@@ -16,9 +16,13 @@ from kb_force_control.reference import ForceReference
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
 from kb_tissue_sim.config import CONTROL_RATE, FRAME_ID
 
+AUTOSTART = Param("autostart", True, "configure and activate this managed node at start (kb_run: false, it "
+                  "drives the lifecycle itself)", read_only=True)
+
 FILTER_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    AUTOSTART,
     Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
     Param("measurement_std", 0.01 / math.sqrt(3.0), "Kalman measurement noise standard deviation, N", 1e-9, 100.0),
     Param("max_coast", 5, "rejected readings in a row the filter predicts over before it stops the run", 0, 1000),
@@ -35,6 +39,7 @@ REFERENCE_PARAMS = (
 CONTROLLER_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    AUTOSTART,
     Param("k", 0.5, "gain on the sliding variable s in u (eq. 14), s", 0.0, 100.0),
     Param("a", 0.5, "force-error gain in Ḟs = Ḟd − a·ΔF (eq. 11), 1/s", 0.0, 1000.0),
     Param("L1", 0.2, "adaptation gain of θ̂1 (eq. 15); 0 with L2, L3: fixed parameters", 0.0, 1e6),

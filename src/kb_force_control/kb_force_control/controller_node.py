@@ -5,6 +5,11 @@ and its rate and the force reference, all stamped t; publishes /d2m2/wrench_comm
 for introspection, ~/parameter_estimates (θ̂1, θ̂2, θ̂3) and ~/control_input (the task
 acceleration; the paper's u is −linear.z), all for the same period. With L1 = L2 = L3 = 0 it is
 the fixed-parameter controller. Gains changed live apply from the next period.
+
+A managed (lifecycle) node, as controllers are in ROS 2: configure builds the controller from
+the parameters, activate starts force tracking; deactivate latches the safe stop (retract, then
+hold) and the node goes on commanding it every period; cleanup drops the controller, and a new
+configure starts afresh. `autostart` (default true) configures and activates at start.
 """
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ import sys
 
 import numpy as np
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -51,13 +56,14 @@ def measurement(m: dict) -> Measurement:
         reference=(m["fd"].wrench.force.z, m["fd_rate"].wrench.force.z, m["fd_accel"].wrench.force.z))
 
 
-class AdaptiveForceControllerNode(Node):
+class AdaptiveForceControllerNode(LifecycleNode):
     NODE_NAME = "adaptive_force_controller"
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, CONTROLLER_PARAMS, check_controller)
-        self.controller = make_controller(self.params.values)
+        self.controller = None
+        self.commanding = False  # active, or deactivated after being active (commanding the safe stop)
         self._version = self.params.version
         self.period = 1.0 / self.params["control_rate"]
         self.frame_id = self.params["frame_id"]
@@ -70,8 +76,32 @@ class AdaptiveForceControllerNode(Node):
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         for name, (msg_type, topic) in INPUTS.items():
             self.create_subscription(msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS)
+        if self.params["autostart"]:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        self.controller = make_controller(self.params.values)
+        self._version = self.params.version
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        self.commanding = True
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        t = seconds(self.inbox.sync.last_ns) if self.inbox.sync.last_ns >= 0 else 0.0
+        self.controller.safety.trigger(t, "controller deactivated (lifecycle)")
+        self.diagnostics.publish()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self.controller, self.commanding = None, False
+        return TransitionCallbackReturn.SUCCESS
 
     def _status(self):
+        if self.controller is None:
+            return OK, "unconfigured (lifecycle)", {}
         safety = self.controller.safety
         extra = {"mode": safety.mode.value, "theta_hat": [round(x, 6) for x in self.controller.law.theta_hat]}
         if safety.stopped:
@@ -94,6 +124,8 @@ class AdaptiveForceControllerNode(Node):
         self.controller.safety.limits = safety_limits(self.params.values)
 
     def _on_inputs(self, ns: int, m: dict):
+        if not self.commanding:
+            return
         if self.params.version != self._version:
             self._apply_live_parameters()
         m = self._inputs(ns, m)

@@ -1,14 +1,17 @@
-"""force_filter: Kalman filter of the raw force sensor reading.
+"""force_filter: Kalman filter of the raw force sensor reading (a managed, lifecycle node).
 
 /force_sensor/wrench_raw (stamp t) -> /force_sensor/wrench_filtered (F̂) and
 /force_sensor/wrench_rate (a WrenchStamped whose force holds dF̂/dt, N/s), both stamped t.
+Configure builds the filter from the parameters; only an active filter publishes (inactive, it
+pauses the lock-step loop). `autostart` (default true) configures and activates it at start;
+kb_run starts it with autostart false and drives the transitions itself.
 """
 from __future__ import annotations
 
 import sys
 
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, WARN, NodeDiagnostics
@@ -21,13 +24,14 @@ from kb_force_control.config import FILTER_PARAMS, make_filter
 from kb_force_control.kalman import SensorFault
 
 
-class ForceFilterNode(Node):
+class ForceFilterNode(LifecycleNode):
     NODE_NAME = "force_filter"
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, FILTER_PARAMS)
-        self.filter = make_filter(self.params.values)
+        self.filter = None
+        self.active = False
         self._version = self.params.version
         self.frame_id = self.params["frame_id"]
         self._pub_filtered = self.create_publisher(WrenchStamped, "/force_sensor/wrench_filtered", LOOP_QOS)
@@ -37,14 +41,38 @@ class ForceFilterNode(Node):
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         self.create_subscription(WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
                                  LOOP_QOS)
+        if self.params["autostart"]:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        self.filter = make_filter(self.params.values)
+        self._version = self.params.version
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        self.active = True
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        self.active = False
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self.filter = None
+        return TransitionCallbackReturn.SUCCESS
 
     def _status(self):
+        if not self.active:
+            return WARN, "inactive (lifecycle): not filtering", {"coasted periods": 0}
         coasted = self.filter.coasted
         if coasted:
             return WARN, f"coasted over {coasted} rejected measurement(s)", {"coasted periods": coasted}
         return OK, "filtering", {"coasted periods": 0}
 
     def _on_raw(self, ns: int, m: dict):
+        if not self.active:
+            return
         if self.params.version != self._version:  # live retune, from this period on
             self._version = self.params.version
             self.filter.retune(self.params["jerk_density"], self.params["measurement_std"])

@@ -1,0 +1,28 @@
+"""Client of the lifecycle services of a managed node (/NODE/change_state, /NODE/get_state)."""
+from __future__ import annotations
+
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+
+from kb_bringup.param_client import ParamClient, ParamError, node_path
+
+TRANSITIONS = {
+    "configure": Transition.TRANSITION_CONFIGURE,
+    "activate": Transition.TRANSITION_ACTIVATE,
+    "deactivate": Transition.TRANSITION_DEACTIVATE,
+    "cleanup": Transition.TRANSITION_CLEANUP,
+    "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
+}
+
+
+class LifecycleClient(ParamClient):
+    """Shares ParamClient's service plumbing (clients per service, timeouts, clear errors)."""
+
+    def state(self, target: str) -> str:
+        return self._call(target, GetState, "get_state", GetState.Request()).current_state.label
+
+    def change(self, target: str, transition: str):
+        """Trigger a transition by name; raises ParamError when the node refuses or fails it."""
+        request = ChangeState.Request(transition=Transition(id=TRANSITIONS[transition]))
+        if not self._call(target, ChangeState, "change_state", request).success:
+            raise ParamError(f"{node_path(target)} could not {transition} (state: {self.state(target)})")
