@@ -113,7 +113,9 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     dump2 = procs.start([BIN / "kb_param", "dump", CTRL], env=other)
     out, err = dump2.communicate(timeout=30)
     assert dump2.returncode == 0, err
-    assert yaml.safe_load(out) == doc
+    again = yaml.safe_load(out)[f"/{CTRL}"]["ros__parameters"]
+    assert again == params, {k: (params.get(k), again.get(k)) for k in set(params) | set(again)
+                             if params.get(k) != again.get(k)}
     assert second.poll() is None
 
 
@@ -167,6 +169,8 @@ def fd(t: float) -> float:
 
 def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     reference = procs.node("ros2run", "kb_force_control", "force_reference")
+    # Up first (its imports take seconds on a busy machine): a list must not run before it exists.
+    assert "offset" in ok(kb(procs, "kb_param", "list", "force_reference", "--timeout", "20")).split()
     # Independent looks at the running system, side by side (each one's cost is mostly discovery;
     # some participants are found only at Fast DDS's next announcement, 3 s: hence --wait 3.5).
     echo, clock3, typed, plain = kb_parallel(

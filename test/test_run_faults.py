@@ -160,3 +160,20 @@ def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_p
     topics = read_topics(bag, {"/tissue/contact_wrench", "/d2m2/wrench_command"})
     assert len(topics["/d2m2/wrench_command"]) == 4000  # it went on commanding, every period
     assert topics["/tissue/contact_wrench"][-1][1].wrench.force.z < 0.5  # retracted off the tissue
+
+
+def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, tmp_path):
+    import re
+
+    import numpy as np
+    bag = tmp_path / "bag"
+    result = procs.run("kb_run", "--realtime", "--rate", "200", "--duration", "1", "--bag", bag)
+    assert result.returncode in (0, 3), result.stderr  # 3: the safe stop (a slow loop may destabilise)
+    match = re.search(r"real time: (\d+) of 200 periods had a late command, worst lateness ([\d.]+) s", result.stdout)
+    assert match, result.stdout
+    late, worst = int(match.group(1)), float(match.group(2))
+    assert 0 <= late <= 200 and (worst > 0) == (late > 0)
+    topics = read_topics(bag, {"/clock", "/d2m2/wrench_command"})
+    assert len(topics["/clock"]) == 200  # the plant never waits in real time
+    commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
+    assert len(commands) > 0 and np.isfinite(commands).all()

@@ -1,7 +1,7 @@
 """kb_run: start the suite's nodes as processes, record the run into a bag, stop cleanly.
 
     kb_run [--scenario paper] [--controller fixed|adaptive] [--duration S] [--rate HZ]
-           [--seed N] [--bag PATH] [--overwrite]
+           [--seed N] [--bag PATH] [--overwrite] [--realtime]
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
@@ -54,6 +54,8 @@ def parse_args(argv):
     p.add_argument("--seed", type=int, help="sensor noise seed (default: the scenario's)")
     p.add_argument("--bag", type=Path, help="bag directory to write (default: bags/<scenario>_<controller>_<time>)")
     p.add_argument("--overwrite", action="store_true", help="replace the bag directory if it exists")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace the plant by the wall clock instead of lock-step; reports late commands")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     return p.parse_args(argv)
 
@@ -135,6 +137,7 @@ class Run:
             "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)},
             self.expected, period_ns(self.plan.rate))
         self.safe_stop = None
+        self.plant_status = {}
         self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
         self._spin_thread = threading.Thread(target=lean.spin, args=(self.recorder, self._stop_spin.is_set),
                                              daemon=True)
@@ -142,6 +145,8 @@ class Run:
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
+            if status.name == "d2m2_plant":
+                self.plant_status = {kv.key: kv.value for kv in status.values}
             if status.name == CONTROLLER and status.level == status.ERROR and self.safe_stop is None:
                 self.safe_stop = status.message
                 self._say(f"{CONTROLLER}: {status.message}")
@@ -220,6 +225,9 @@ class Run:
 
     def _complete(self) -> bool:
         r = self.recorder
+        if self.plan.realtime:  # periods may be skipped downstream: done once the plant is, and the rest settled
+            return r.covered["/clock"] >= self.expected and all(
+                r.last_ns.get(t) == self.final_ns for t, _ in loop_topics() if t in r.covered)
         return all(r.covered.get(t, r.counts[t]) >= self.expected for t, _ in loop_topics())
 
     def _diagnose_stall(self) -> str:
@@ -247,7 +255,12 @@ class Run:
         on a suite topic) are reported, not hidden."""
         r = self.recorder
         gaps = {t: r.covered[t] for t, _ in loop_topics() if t in r.covered and r.covered[t] != self.expected}
-        if gaps:
+        if self.plan.realtime:
+            late = self.plant_status
+            self._say(f"real time: {late.get('late periods', '?')} of {self.expected} periods had a late command, "
+                      f"worst lateness {late.get('worst lateness (s)', '?')} s"
+                      + (f"; periods recorded per topic: {gaps}" if gaps else ""))
+        elif gaps:
             raise RunFailed(f"lock-step broken: expected {self.expected} periods per topic, recorded {gaps}")
         extra = {t: r.counts[t] - self.expected for t, _ in loop_topics() if r.counts[t] > self.expected}
         if extra:
@@ -257,7 +270,8 @@ class Run:
 def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        plan = make_plan(args.scenario, args.controller, args.duration, args.rate, args.seed)
+        plan = make_plan(args.scenario, args.controller, args.duration, args.rate, args.seed,
+                         True if args.realtime else None)
         bag = bag_path(args, plan)
         env = ros_environment()
     except (ConfigError, FileNotFoundError) as err:

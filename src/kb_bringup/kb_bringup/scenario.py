@@ -36,8 +36,12 @@ class Plan:
     def rate(self) -> float:
         return self.values["d2m2_plant"]["control_rate"]
 
+    @property
+    def realtime(self) -> bool:
+        return self.values["d2m2_plant"]["realtime"]
 
-def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None) -> Plan:
+
+def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None, realtime=None) -> Plan:
     path = find_scenario(scenario)
     sections = param_file.load(str(path))
     names = {n.name for n in NODES}
@@ -46,7 +50,7 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         raise ConfigError(f"{path}: no node of the suite is called {', '.join(strays)} "
                           f"(nodes: {', '.join(sorted(names))})")
     plan = Plan(scenario=path, controller=controller)
-    run_wide = {"duration": duration, "control_rate": rate, "seed": seed}
+    run_wide = {"duration": duration, "control_rate": rate, "seed": seed, "realtime": realtime}
     for node in NODES:
         known = {p.name for p in node.specs}
         given = param_file.for_node(sections, node.name)

@@ -38,13 +38,17 @@ def values(msg) -> list:
 
 class Inbox:
     def __init__(self, names, on_complete: Callable[[int, dict], None], frame_id: str, period_ns: int,
-                 expected_sizes: dict | None = None, first_ns: int = 0):
+                 expected_sizes: dict | None = None, first_ns: int = 0, lockstep: bool = True,
+                 rejected: Counter | None = None):
+        """lockstep False (kb_run --realtime): any newer stamp on the grid is accepted, periods
+        may be skipped. `rejected` may be shared by several inboxes of a node."""
         self.sync = StampSync(names, on_complete)
         self.sync.last_ns = first_ns - period_ns  # the next period expected is first_ns
         self.frame_id = frame_id
         self.period_ns = period_ns
+        self.lockstep = lockstep
         self.expected_sizes = expected_sizes or {}
-        self.rejected = Counter()
+        self.rejected = Counter() if rejected is None else rejected
 
     def offer(self, name: str, msg):
         ns = to_ns(msg.header.stamp)
@@ -68,7 +72,7 @@ class Inbox:
         last = self.sync.last_ns
         if ns <= last:
             return "stamp not newer than the last period"
-        if ns != last + self.period_ns:
+        if self.lockstep and ns != last + self.period_ns:
             return "stamp ahead of the next period"
         return None
 

@@ -14,7 +14,7 @@ from kb_force_control.controller import REGRESSORS, AdaptiveForceLaw, ForceGains
 from kb_force_control.kalman import ForceFilter
 from kb_force_control.reference import ForceReference
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
-from kb_tissue_sim.config import CONTROL_RATE, FRAME_ID
+from kb_tissue_sim.config import CONTROL_RATE, FRAME_ID, REALTIME
 
 AUTOSTART = Param("autostart", True, "configure and activate this managed node at start (kb_run: false, it "
                   "drives the lifecycle itself)", read_only=True)
@@ -22,6 +22,7 @@ AUTOSTART = Param("autostart", True, "configure and activate this managed node a
 FILTER_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    REALTIME,
     AUTOSTART,
     Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
     Param("measurement_std", 0.01 / math.sqrt(3.0), "Kalman measurement noise standard deviation, N", 1e-9, 100.0),
@@ -39,6 +40,7 @@ REFERENCE_PARAMS = (
 CONTROLLER_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    REALTIME,
     AUTOSTART,
     Param("k", 0.5, "gain on the sliding variable s in u (eq. 14), s", 0.0, 100.0),
     Param("a", 0.5, "force-error gain in Ḟs = Ḟd − a·ΔF (eq. 11), 1/s", 0.0, 1000.0),

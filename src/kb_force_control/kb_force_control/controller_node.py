@@ -71,7 +71,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._pub_theta = self.create_publisher(Float64MultiArray, "~/parameter_estimates", LOOP_QOS)
         self._pub_u = self.create_publisher(AccelStamped, "~/control_input", LOOP_QOS)
         step_ns = period_ns(self.params["control_rate"])
-        self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, step_ns, {"joints": 10})
+        self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, step_ns, {"joints": 10},
+                           lockstep=not self.params["realtime"])
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         for name, (msg_type, topic) in INPUTS.items():

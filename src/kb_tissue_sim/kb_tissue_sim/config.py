@@ -13,10 +13,13 @@ from kb_tissue_sim.tissue_model import KelvinBoltzmann
 CONTROL_RATE = Param("control_rate", 1000.0, "control rate, Hz (one lock-step period per command)",
                      10.0, 20000.0, read_only=True)
 FRAME_ID = Param("frame_id", "world", "frame of every pose, twist and wrench published", read_only=True)
+REALTIME = Param("realtime", False, "pace the loop by the wall clock (plant: the latest command each period; "
+                 "others: any newer period) instead of lock-step", read_only=True)
 
 PLANT_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    REALTIME,
     Param("substeps", 10, "RK4 integration steps per control period", 1, 1000, read_only=True),
     Param("initial_tip_position", [0.4, 0.0, 0.15],
           "tool-tip position at t = 0, the first contact with the tissue, m (world)", -1.0, 1.0, read_only=True),
@@ -32,6 +35,7 @@ _AXES = "per axis x, y, z"
 TISSUE_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    REALTIME,
     Param("alpha", 0.0567, "Kelvin-Boltzmann α = b/(k1+k2), s (eq. 6, 27)", 1e-6, 100.0, read_only=True),
     Param("beta", 30.705, "Kelvin-Boltzmann β = b·k2/(k1+k2), N·s/m (eq. 6, 27)", 1e-6, 1e6, read_only=True),
     Param("gamma", 100.65, "Kelvin-Boltzmann γ = k1·k2/(k1+k2), N/m (eq. 6, 27)", 1e-6, 1e7, read_only=True),

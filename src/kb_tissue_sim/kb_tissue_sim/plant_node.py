@@ -1,7 +1,10 @@
-"""d2m2_plant: the simulated D2M2 and the sim-time master of the lock-step loop.
+"""d2m2_plant: the simulated D2M2 and the sim-time master of the loop.
 
-Publishes /clock, /d2m2/ee_pose, /d2m2/ee_twist and /d2m2/joint_states stamped t; advances one
-control period only once it holds /d2m2/wrench_command and /tissue/contact_wrench stamped t.
+Publishes /clock, /d2m2/ee_pose, /d2m2/ee_twist and /d2m2/joint_states stamped t. In lock-step
+(default) it advances one control period only once it holds /d2m2/wrench_command and
+/tissue/contact_wrench stamped t. With `realtime` it advances on a wall-clock timer at the control
+rate, as a real robot would, with the latest command it has; a period whose own command has not
+arrived is late, and the plant counts such periods and the worst lateness (on /diagnostics).
 """
 from __future__ import annotations
 
@@ -50,12 +53,22 @@ class D2M2PlantNode(Node):
         self._pub_pose = self.create_publisher(PoseStamped, "/d2m2/ee_pose", LOOP_QOS)
         self._pub_twist = self.create_publisher(TwistStamped, "/d2m2/ee_twist", LOOP_QOS)
         self._pub_joints = self.create_publisher(JointState, "/d2m2/joint_states", LOOP_QOS)
-        self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, self.period_ns)
         self._last_valid = {"command": np.zeros(6), "contact": np.zeros(3)}
-        self.held = 0
+        self._latest_ns = {"command": -1, "contact": -1}
+        self.held = self.late = 0
+        self.worst_late_ns = 0
+        if v["realtime"]:  # one inbox per input: each is used as it comes, no lock-step sync
+            inboxes = {n: Inbox((n,), self._on_latest, self.frame_id, self.period_ns, lockstep=False) for n in INPUTS}
+            shared = inboxes["command"].rejected
+            inboxes["contact"].rejected = shared
+            self.inbox = inboxes["command"]
+            offer = lambda n, m: inboxes[n].offer(n, m)  # noqa: E731
+        else:
+            self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, self.period_ns)
+            offer = self.inbox.offer
         self.diagnostics = NodeDiagnostics(self, self._status, self.period_ns, self.inbox)
         for name, topic in INPUTS.items():
-            self.create_subscription(WrenchStamped, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS)
+            self.create_subscription(WrenchStamped, topic, lambda m, n=name: offer(n, m), LOOP_QOS)
         self._gate = self.create_timer(0.01, self._try_start)
         self.create_timer(0.1, self._watchdog)
 
@@ -65,14 +78,19 @@ class D2M2PlantNode(Node):
         if missing or self.count_publishers(INPUTS["command"]) == 0:
             return
         self._gate.cancel()
-        self.get_logger().info(f"all nodes up, starting the loop at {1e9 / self.period_ns:g} Hz")
+        mode = "real time (wall clock)" if self.params["realtime"] else "lock-step"
+        self.get_logger().info(f"all nodes up, starting the loop at {1e9 / self.period_ns:g} Hz, {mode}")
         self._publish_state()
+        if self.params["realtime"]:
+            self.create_timer(self.period_ns / 1e9, self._tick)
 
     def _status(self):
         state = "run complete" if self.done else ("stepping" if self._started_wall else "waiting for nodes")
+        extra = {"inputs held": self.held, "late periods": self.late,
+                 "worst lateness (s)": f"{seconds(self.worst_late_ns):.6f}"}
         if self.held:
-            return WARN, f"{state}; held the last valid input {self.held} time(s)", {"inputs held": self.held}
-        return OK, state, {"inputs held": 0}
+            return WARN, f"{state}; held the last valid input {self.held} time(s)", extra
+        return OK, state, extra
 
     def _valid(self, name: str, msg) -> np.ndarray:
         """The wrench of msg, or the last valid one when msg was rejected (NaN, Inf)."""
@@ -84,16 +102,40 @@ class D2M2PlantNode(Node):
         self._last_valid[name] = value
         return value
 
+    def _on_latest(self, ns: int, m: dict):
+        """Real time: keep the newest valid command and contact force as they come."""
+        (name, msg), = m.items()
+        self._valid(name, msg)
+        self._latest_ns[name] = ns
+        if name == "command":
+            self._started_wall = time.monotonic()  # the watchdog: commands keep coming
+
+    def _tick(self):
+        """Real time: one period with the latest inputs, whatever their stamp."""
+        if self.done:
+            return
+        lag = self.t_ns - self._latest_ns["command"]
+        if lag > 0:
+            self.late += 1
+            self.worst_late_ns = max(self.worst_late_ns, lag)
+        self._advance(self._last_valid["command"], self._last_valid["contact"])
+
     def _on_inputs(self, ns: int, m: dict):
         if ns != self.t_ns or self.done:
             return
-        self.diagnostics.tick(ns)
-        self.plant.advance(self._valid("command", m["command"]), self._valid("contact", m["contact"]))
+        self._advance(self._valid("command", m["command"]), self._valid("contact", m["contact"]))
+        self._started_wall = time.monotonic()
+
+    def _advance(self, wrench: np.ndarray, f_contact: np.ndarray):
+        self.diagnostics.tick(self.t_ns)
+        self.plant.advance(wrench, f_contact)
         self.t_ns += self.period_ns
         duration_ns = round(self.params["duration"] * NS)
         if duration_ns and self.t_ns >= duration_ns:
             self.done = True
-            self.get_logger().info(f"run complete at t = {seconds(self.t_ns):.3f} s")
+            self.get_logger().info(f"run complete at t = {seconds(self.t_ns):.3f} s; late periods: {self.late}, "
+                                   f"worst lateness {seconds(self.worst_late_ns):.6f} s")
+            self.diagnostics.publish()
             return
         self._publish_state()
 
@@ -109,7 +151,8 @@ class D2M2PlantNode(Node):
         self._pub_joints.publish(joints)
         self._pub_pose.publish(msgs.pose(ns, frame, tool.p, tool_quaternion_xyzw(tool.R)))
         self._pub_twist.publish(msgs.twist(ns, frame, tool.v_lin, tool.omega))
-        self._started_wall = time.monotonic()
+        if self._started_wall is None:
+            self._started_wall = time.monotonic()
 
     def _watchdog(self):
         if self._started_wall is None or self.done:

@@ -40,7 +40,7 @@ class TissueSimNode(Node):
         self._pub_contact = pub(WrenchStamped, "/tissue/contact_wrench")
         self._pub_raw = pub(WrenchStamped, "/force_sensor/wrench_raw")
         step_ns = period_ns(self.params["control_rate"])
-        self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns)
+        self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox)
         self.create_subscription(PoseStamped, "/d2m2/ee_pose", lambda m: self.inbox.offer("pose", m), LOOP_QOS)
