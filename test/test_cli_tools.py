@@ -15,6 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from conftest import BIN, next_domain, wait_for
+from kb_bringup import param_cli
 from kb_common.qos import LOOP_QOS
 
 CTRL = "adaptive_force_controller"
@@ -119,12 +120,20 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     assert second.poll() is None
 
 
-def test_a_node_that_is_not_running_is_an_error_within_the_timeout(procs):
+def test_a_node_or_topic_that_is_not_there_is_an_error_within_the_timeout(procs, capsys):
     start = time.monotonic()
-    error(kb(procs, "kb_param", "get", "nobody", "k", "--timeout", "2"), "node /nobody does not answer")
-    error(kb(procs, "kb_param", "dump", "/nobody", "--timeout", "1"), "node /nobody does not answer")
-    error(kb(procs, "kb_topic", "echo", "/nothing", "--timeout", "1"), "topic /nothing", "no publisher")
-    error(kb(procs, "kb_topic", "hz", "/nothing", "--timeout", "1"), "topic /nothing")
+    calls = [procs.start([BIN / "kb_param", "get", "nobody", "k", "--timeout", "2"]),
+             procs.start([BIN / "kb_param", "dump", "/nobody", "--timeout", "1"]),
+             procs.start([BIN / "kb_topic", "echo", "/nothing", "--timeout", "1"]),
+             procs.start([BIN / "kb_topic", "hz", "/nothing", "--timeout", "1"])]
+    # main(argv) in this process too: a context of its own, the status returned.
+    assert param_cli.main(["list", "/nobody", "--timeout", "1"]) == 1
+    assert capsys.readouterr().err == "kb_param: error: node /nobody does not answer (no service /nobody/list_parameters)\n"
+    get, dump, echo, hz = [subprocess.CompletedProcess(p.args, p.wait(30), *p.communicate()) for p in calls]
+    error(get, "node /nobody does not answer")
+    error(dump, "node /nobody does not answer")
+    error(echo, "topic /nothing does not exist (no publisher) within 1 s")
+    error(hz, "topic /nothing")
     assert time.monotonic() - start < 15.0
 
 

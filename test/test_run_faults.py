@@ -1,12 +1,17 @@
 """kb_run's clear errors and clean stops: bad configuration, a node that dies, Ctrl-C."""
 import os
+import re
 import signal
 import time
 
+import numpy as np
 import pytest
+import rclpy
 
 from bag_io import read_topics
 from conftest import CONFIG, wait_for
+from kb_bringup.lifecycle_client import LifecycleClient
+from kb_bringup.param_client import ParamClient
 from kb_bringup.suite import NODES
 
 
@@ -107,24 +112,30 @@ def test_ctrl_c_or_sigterm_stops_the_run_and_closes_the_bag(procs, tmp_path, sig
     assert n > 10 and abs(len(topics["/tissue/contact_wrench"]) - n) <= 1
 
 
-def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp_path, ros_env):
-    import numpy as np
-    import rclpy
-    from kb_bringup.param_client import ParamClient
-    bag = tmp_path / "bag"
-    proc = procs.node("kb_run", "--duration", "3", "--bag", bag)
+def during_a_run(procs, bag, duration, client_class, act):
+    """Start kb_run, and once its loop runs, act(client) with a service client of client_class."""
+    proc = procs.node("kb_run", "--duration", duration, "--bag", bag)
     started_pids(proc)
     wait_running(proc)
     rclpy.init()
     try:
-        node = rclpy.create_node("retuner")
+        node = rclpy.create_node("operator")
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
-        client = ParamClient(node, executor)
-        for name in ("L1", "L2", "L3"):
-            client.set("adaptive_force_controller", name, 0.0)
+        act(client_class(node, executor))
     finally:
         rclpy.shutdown()
+    return proc
+
+
+def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp_path, ros_env):
+    bag = tmp_path / "bag"
+
+    def freeze(client):
+        for name in ("L1", "L2", "L3"):
+            client.set("adaptive_force_controller", name, 0.0)
+
+    proc = during_a_run(procs, bag, "3", ParamClient, freeze)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     topics = read_topics(bag, {"/adaptive_force_controller/parameter_estimates", "/parameter_events"})
@@ -139,21 +150,9 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
 
 
 def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_path, ros_env):
-    import numpy as np
-    import rclpy
-    from kb_bringup.lifecycle_client import LifecycleClient
     bag = tmp_path / "bag"
-    proc = procs.node("kb_run", "--duration", "4", "--bag", bag)
-    started_pids(proc)
-    wait_running(proc)
-    rclpy.init()
-    try:
-        node = rclpy.create_node("operator")
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        LifecycleClient(node, executor).change("adaptive_force_controller", "deactivate")
-    finally:
-        rclpy.shutdown()
+    proc = during_a_run(procs, bag, "4", LifecycleClient,
+                        lambda client: client.change("adaptive_force_controller", "deactivate"))
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 3, err
     assert "controller deactivated (lifecycle)" in err
@@ -163,9 +162,6 @@ def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_p
 
 
 def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, tmp_path):
-    import re
-
-    import numpy as np
     bag = tmp_path / "bag"
     result = procs.run("kb_run", "--realtime", "--rate", "200", "--duration", "1", "--bag", bag)
     assert result.returncode in (0, 3), result.stderr  # 3: the safe stop (a slow loop may destabilise)

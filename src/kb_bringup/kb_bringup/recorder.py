@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import struct
 import threading
+import time
 from importlib import import_module
 
 from rclpy.node import Node
@@ -36,8 +37,10 @@ class Recorder(Node):
     """Writes every message of `topics`; counts them, and marks which of `periods` periods of
     `period_ns` each stamped topic covers (so that a run can check lock-step: no gap)."""
 
-    def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1):
+    def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1,
+                 timing: bool = False):
         super().__init__("kb_recorder")
+        self.arrivals = {} if timing else None  # topic -> [(stamp ns, wall ns at reception)] (kb_bench)
         self._lock = threading.Lock()
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
@@ -68,6 +71,8 @@ class Recorder(Node):
         self._watchers[topic] = (message_class(msgtype), callback)
 
     def _write(self, conn, stamped: bool, data: bytes):
+        if self.arrivals is not None and stamped:
+            self.arrivals.setdefault(conn.topic, []).append((_STAMP.unpack_from(data, 4), time.monotonic_ns()))
         watcher = self._watchers.get(conn.topic)
         if watcher is not None:
             watcher[1](deserialize_message(data, watcher[0]))

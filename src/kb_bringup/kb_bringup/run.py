@@ -103,8 +103,8 @@ def node_argv(node, plan: Plan, overrides: Path) -> list[str]:
 class Run:
     """One run: processes, the recorder in this process, the watch loop, the clean stop."""
 
-    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool):
-        self.plan, self.bag, self.env, self.quiet = plan, bag, env, quiet
+    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False):
+        self.plan, self.bag, self.env, self.quiet, self.timing = plan, bag, env, quiet, timing
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
         self.recorder = None
@@ -135,7 +135,7 @@ class Run:
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
             "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)},
-            self.expected, period_ns(self.plan.rate))
+            self.expected, period_ns(self.plan.rate), self.timing)
         self.safe_stop = None
         self.plant_status = {}
         self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
@@ -267,25 +267,12 @@ class Run:
             self._say(f"warning: messages beyond one per period (another publisher?): {extra}")
 
 
-def main(argv=None) -> int:
-    args = parse_args(sys.argv[1:] if argv is None else argv)
-    try:
-        plan = make_plan(args.scenario, args.controller, args.duration, args.rate, args.seed,
-                         True if args.realtime else None)
-        bag = bag_path(args, plan)
-        env = ros_environment()
-    except (ConfigError, FileNotFoundError) as err:
-        print(f"kb_run: error: {err}", file=sys.stderr)
-        return 2
-    run = Run(plan, bag, env, args.quiet)
-
+def execute(run: Run) -> int:
+    """Start, watch, verify and stop a run (Ctrl-C and SIGTERM stop it cleanly); its exit status."""
     def on_signal(signum, _frame):
         run.stop_signal = signum
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    print(f"kb_run: {plan.scenario.name}, {plan.controller} controller, {plan.duration:g} s at {plan.rate:g} Hz, "
-          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, bag {bag}", flush=True)
-    t0 = time.monotonic()
     code = 0
     try:
         run.start()
@@ -307,7 +294,24 @@ def main(argv=None) -> int:
             signal.signal(s, handler)
     if run.stop_signal is not None:
         code = 128 + run.stop_signal
-        print(f"kb_run: stopped by signal {run.stop_signal}; bag {bag} closed", file=sys.stderr)
+        print(f"kb_run: stopped by signal {run.stop_signal}; bag {run.bag} closed", file=sys.stderr)
+    return code
+
+
+def main(argv=None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        plan = make_plan(args.scenario, args.controller, args.duration, args.rate, args.seed,
+                         True if args.realtime else None)
+        bag = bag_path(args, plan)
+        env = ros_environment()
+    except (ConfigError, FileNotFoundError) as err:
+        print(f"kb_run: error: {err}", file=sys.stderr)
+        return 2
+    print(f"kb_run: {plan.scenario.name}, {plan.controller} controller, {plan.duration:g} s at {plan.rate:g} Hz, "
+          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, bag {bag}", flush=True)
+    t0 = time.monotonic()
+    code = execute(Run(plan, bag, env, args.quiet))
     wall = time.monotonic() - t0
     print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall "
           f"(real-time factor {plan.duration / wall:.2f}); bag: {bag}", flush=True)

@@ -6,7 +6,7 @@ indentation, xt the tissue's motion towards the tool, Fe the contact force (> 0 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -93,8 +93,3 @@ class AdaptiveForceLaw:
 
     def _project(self, theta: np.ndarray) -> np.ndarray:
         return np.clip(theta, self.gains.theta_min, self.gains.theta_max)
-
-
-def with_gains(gains: ForceGains, **changes) -> ForceGains:
-    """A copy of gains with some fields changed (validated again)."""
-    return replace(gains, **changes)

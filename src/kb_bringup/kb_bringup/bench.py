@@ -1,0 +1,228 @@
+"""kb_bench (`make bench`): where the time of a run goes; writes docs/BENCHMARKS.md.
+
+    kb_bench [--repeats 3] [--duration 5] [--out docs/BENCHMARKS.md]
+
+Measures, each `--repeats` times: the node pipeline's real-time factor (kb_run, lock-step,
+1 kHz, every topic recorded; start-up included and excluded), each process's CPU time per period (where the time goes), the in-process engine's
+real-time factor, the controller's own compute per period, and the transport floor (a
+WrenchStamped ping-pong between two processes). No test asserts any of these numbers.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kb_bringup import engine, run
+from kb_bringup.scenario import CONFIG_DIR, make_plan
+
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime + stime
+
+
+class CpuSampler(threading.Thread):
+    """CPU seconds of every node process and of this one (the recorder), at the loop's first
+    period and as late as possible before each process ends."""
+
+    def __init__(self, r: run.Run):
+        super().__init__(daemon=True)
+        self.r, self.first, self.last, self.done = r, {}, {}, threading.Event()
+
+    def sample(self) -> dict:
+        values = {"kb_recorder (kb_run process)": sum(os.times()[:2])}
+        for proc in self.r.procs:
+            if proc.exit_code() is None:
+                values[proc.name] = cpu_seconds(proc.pid)
+        return values
+
+    def run(self):
+        while not self.done.is_set():
+            recorder = self.r.recorder
+            if recorder is not None and recorder.latest_ns > 0:
+                values = self.sample()
+                self.first = self.first or values
+                self.last.update(values)
+            time.sleep(0.2)
+
+
+def spread(values) -> str:
+    v = np.asarray(values, float)
+    return f"{np.median(v):.3g} (min {v.min():.3g}, max {v.max():.3g}, n = {v.size})"
+
+
+def pipeline_once(duration: float) -> dict:
+    plan = make_plan("paper", "adaptive", duration=duration)
+    with tempfile.TemporaryDirectory() as tmp:
+        r = run.Run(plan, Path(tmp) / "bag", run.ros_environment(), quiet=True, timing=True)
+        sampler = CpuSampler(r)
+        sampler.start()
+        t0 = time.monotonic()
+        code = run.execute(r)
+        wall = time.monotonic() - t0
+        sampler.done.set()
+    if code != 0:
+        raise SystemExit(f"kb_bench: the pipeline run failed (status {code})")
+    clock = sorted(r.recorder.arrivals["/clock"])
+    loop_wall = (clock[-1][1] - clock[0][1]) / 1e9
+    periods = len(clock)
+    cpu = {name: (sampler.last[name] - sampler.first[name]) / periods * 1e6 for name in sampler.first}
+    return {"rtf_total": duration / wall, "rtf_loop": (duration - 1.0 / plan.rate) / loop_wall,
+            "cpu_us": cpu}
+
+
+def engine_once(duration: float) -> dict:
+    plan = make_plan("paper", "adaptive", duration=duration)
+    loop = engine.Loop(plan.values)
+    update = loop.controller.update
+    compute = []
+
+    def timed(*args):
+        t0 = time.perf_counter_ns()
+        out = update(*args)
+        compute.append(time.perf_counter_ns() - t0)
+        return out
+
+    loop.controller.update = timed
+    step = round(1e9 / plan.rate)
+    t0 = time.monotonic()
+    for i in range(round(duration * plan.rate)):
+        loop.step(i * step)
+    return {"rtf": duration / (time.monotonic() - t0), "compute_us": np.array(compute) / 1e3}
+
+
+def ping_pong(n: int = 2000) -> np.ndarray:
+    """Round trips (µs) of a WrenchStamped to an echo process and back, both on the lean loop."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+
+    from kb_common import lean
+    from kb_common.qos import LOOP_QOS
+    echo = subprocess.Popen([sys.executable, "-m", "kb_bringup.bench", "--echo"], env=dict(os.environ))
+    rclpy.init()
+    node = rclpy.create_node("kb_bench_ping")
+    times, sent = [], {}
+    pub = node.create_publisher(WrenchStamped, "/kb_bench/ping", LOOP_QOS)
+
+    def on_pong(msg):
+        times.append(time.perf_counter_ns() - sent[msg.header.stamp.nanosec])
+        if len(times) < n:
+            send(len(times))
+
+    def send(i):
+        msg = WrenchStamped()
+        msg.header.stamp.nanosec = i
+        sent[i] = time.perf_counter_ns()
+        pub.publish(msg)
+
+    node.create_subscription(WrenchStamped, "/kb_bench/pong", on_pong, LOOP_QOS)
+    try:
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() == 0 or node.count_publishers("/kb_bench/pong") == 0:
+            if time.monotonic() > deadline:
+                raise SystemExit("kb_bench: the echo process did not come up")
+            time.sleep(0.05)
+        time.sleep(0.5)
+        send(0)
+        lean.spin(node, until=lambda: len(times) >= n)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        echo.terminate()
+        echo.wait(10)
+    return np.array(times[100:]) / 1e3  # the first round trips warm up
+
+
+def echo_main():
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+
+    from kb_common import lean
+    from kb_common.qos import LOOP_QOS
+    rclpy.init()
+    node = rclpy.create_node("kb_bench_echo")
+    pub = node.create_publisher(WrenchStamped, "/kb_bench/pong", LOOP_QOS)
+    node.create_subscription(WrenchStamped, "/kb_bench/ping", pub.publish, LOOP_QOS)
+    try:
+        lean.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+def percentiles(values) -> str:
+    v = np.asarray(values, float)
+    return f"{np.percentile(v, 50):.0f} / {np.percentile(v, 99):.0f}"
+
+
+def machine() -> str:
+    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                if ln.startswith("model name")), platform.processor())
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
+def report(args, pipes, engines, pings) -> str:
+    cpu = {name: [p["cpu_us"].get(name, np.nan) for p in pipes] for name in pipes[0]["cpu_us"]}
+    compute = np.concatenate([e["compute_us"] for e in engines])
+    floor = np.concatenate(pings)
+    lines = [
+        "# Benchmarks", "",
+        f"Written by `make bench` (`kb_bench --repeats {args.repeats} --duration {args.duration:g}`) on "
+        f"{time.strftime('%Y-%m-%d')}.", f"Machine: {machine()}.", "",
+        "The paper scenario (config/paper.yaml), adaptive, 1 kHz. Median (min, max) over the repeats.", "",
+        "## Real-time factor (simulated s per wall s; 1.0 is real time)", "",
+        "| mode | real-time factor |", "|---|---|",
+        f"| node pipeline, lock-step, all topics recorded, start-up included | {spread([p['rtf_total'] for p in pipes])} |",
+        f"| node pipeline, the loop alone (first to last period) | {spread([p['rtf_loop'] for p in pipes])} |",
+        f"| in-process engine (same core modules, no transport, no bag) | {spread([e['rtf'] for e in engines])} |", "",
+        "## Where the time goes", "",
+        "CPU time per period of each process, µs (user + system, from /proc, over the loop; median (min, max)):",
+        "", "| process | CPU per period (µs) |", "|---|---|",
+        *[f"| {name} | {spread(v)} |" for name, v in sorted(cpu.items())], "",
+        "Sum over the processes: "
+        f"{spread([sum(p['cpu_us'].values()) for p in pipes])} µs of CPU per 1000 µs period, on 2 cores.", "",
+        "## Controller compute per period (µs, p50 / p99)", "",
+        f"`CartesianController.update` (force law, update law, Pinocchio dynamics and operational-space terms), "
+        f"in the engine: {percentiles(compute)} µs against a 1000 µs period.", "",
+        "## Transport floor", "",
+        f"WrenchStamped ping-pong between two processes on the lean loop: round trip p50 / p99 = "
+        f"{percentiles(floor)} µs. A lock-step period needs at least 4 such hops in sequence (plant -> tissue -> "
+        "filter -> controller -> plant), each carrying several messages, plus each node's work.", "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="kb_bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--duration", type=float, default=5.0, help="simulated s per run")
+    p.add_argument("--out", type=Path, default=CONFIG_DIR.parent / "docs" / "BENCHMARKS.md")
+    p.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.echo:
+        echo_main()
+        return 0
+    run.ros_environment()
+    pipes = [pipeline_once(args.duration) for _ in range(args.repeats)]
+    engines = [engine_once(args.duration) for _ in range(args.repeats)]
+    pings = [ping_pong() for _ in range(args.repeats)]
+    text = report(args, pipes, engines, pings)
+    args.out.write_text(text, encoding="utf-8")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
