@@ -10,7 +10,6 @@ from kb_bringup import engine
 from kb_bringup.scenario import make_plan
 from kb_common import msgs
 from kb_common.qos import LOOP_QOS
-from kb_force_control.kalman import SensorFault
 from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor
 
 LIMITS = SafetyLimits(force_limit=8.0, release_force=0.5, retract_speed=0.01, u_limit=50.0, wrench_limit=60.0)
@@ -26,11 +25,19 @@ def test_the_safe_stop_latches_and_keeps_its_first_reason():
     assert s.mode is Mode.RETRACT and s.stop_time == 1.2 and "8.200 N above the limit 8 N" in s.reason
 
 
-def test_saturation():
+def test_saturation_of_accelerations():
     s = SafetySupervisor(LIMITS)
     assert np.array_equal(s.saturate_acceleration(np.array([100.0, -80.0, 3.0, 0.0, 60.0])), [50, -50, 3, 0, 50])
-    w = s.saturate_wrench(np.array([0.0, 80.0, 60.0, 1.0, 2.0, 0.0]))
-    assert np.linalg.norm(w[:3]) == pytest.approx(60.0) and list(w[3:]) == [1.0, 2.0, 0.0]
+
+
+def test_the_force_limit_scales_the_translation_only():
+    s = SafetySupervisor(LIMITS)
+    Mx, bias, f = np.diag([2.0, 2.0, 2.0, 0.1, 0.1]), np.array([0.0, 0.0, 20.0, 0.3, 0.0]), np.zeros(3)
+    u = np.array([0.0, 0.0, 40.0, 5.0, 0.0])  # force 2·40 + 20 = 100 N > 60 N
+    lam = s.translation_scale(Mx, bias, u, f)
+    assert lam == pytest.approx((60.0 - 20.0) / 80.0)
+    assert s.translation_scale(Mx, bias, u * 0.1, f) == 1.0  # 28 N: within the limit
+    assert s.translation_scale(Mx, np.array([0.0, 0.0, 70.0, 0.0, 0.0]), u, f) == 0.0  # gravity alone > 60 N
 
 
 def test_release_force_must_be_below_the_limit():
@@ -67,8 +74,9 @@ def test_a_short_sensor_dropout_is_coasted_over_and_never_reaches_the_command():
 
 def test_a_long_sensor_dropout_stops_the_filter_instead_of_extrapolating():
     values = paper_values(1.0, tissue_sim={"sensor_dropout": [0.5, 0.6]})
-    with pytest.raises(SensorFault, match="no valid force reading for 6 periods"):
-        engine.run(values, 1.0)
+    trace = engine.run(values, 1.0)
+    assert "at t = 0.505 s: no valid force reading for 6 periods" in trace.fault
+    assert trace.t[-1] == pytest.approx(0.504) and np.isfinite(trace.u).all()
 
 
 def kb_run_scenario(procs, tmp_path, text_edits, duration="1.0", extra=()):

@@ -45,6 +45,8 @@ def scenario_values(controller: str, changes: dict, duration: float) -> dict:
 
 
 def last10(trace: engine.Trace) -> tuple:
+    if trace.fault:
+        return (trace.fault,) * 2 + ("-",)
     if trace.safe_stop_at is not None:
         return (f"safe stop at {trace.safe_stop_at:.2f} s: {trace.safe_stop_reason}",) * 2 + ("-",)
     window = trace.t > trace.t[-1] - 10.0

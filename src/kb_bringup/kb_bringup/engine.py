@@ -14,6 +14,7 @@ import numpy as np
 from kb_common.stamps import period_ns, seconds
 from kb_force_control import config as control
 from kb_force_control.cartesian import Measurement
+from kb_force_control.kalman import SensorFault
 from kb_tissue_sim import config as world
 
 TRACE_FIELDS = ("t", "f_e", "f_d", "f_raw", "u", "theta_hat", "tool_p", "tissue_p")
@@ -31,6 +32,7 @@ class Trace:
     tissue_p: np.ndarray  # (n, 3)
     safe_stop_at: float | None = None  # s, when the controller latched its safe stop
     safe_stop_reason: str = ""
+    fault: str = ""  # why the run ended early (as force_filter would end it), or ""
 
     @property
     def error(self) -> np.ndarray:
@@ -70,9 +72,14 @@ def run(values: dict, duration: float, on_step=None) -> Trace:
     step_ns = period_ns(values["d2m2_plant"]["control_rate"])
     n = round(duration * 1e9 / step_ns)
     rec = {name: [] for name in TRACE_FIELDS}
+    fault = ""
     for i in range(n):
         ns = i * step_ns
-        result = loop.step(ns)
+        try:
+            result = loop.step(ns)
+        except SensorFault as err:
+            fault = f"force_filter at t = {seconds(ns):.3f} s: {err}"
+            break
         (tool, _), contact, _, reference, command = result
         if on_step is not None:
             on_step(ns, result)
@@ -82,4 +89,4 @@ def run(values: dict, duration: float, on_step=None) -> Trace:
             rec[name].append(value)
     safety = loop.controller.safety
     return Trace(**{k: np.array(v) for k, v in rec.items()}, safe_stop_at=safety.stop_time,
-                 safe_stop_reason=safety.reason)
+                 safe_stop_reason=safety.reason, fault=fault)

@@ -78,12 +78,13 @@ class CartesianController:
         u_task = self.safety.saturate_acceleration(u_task)
         rows = list(TASK_ROWS)
         Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
+        u_task[:3] *= self.safety.translation_scale(Mx, bias, u_task, m.force)
         f_task = Mx @ u_task + bias
         f_task[:3] -= m.force  # cancel the measured contact force (eq. 4)
         wrench = np.zeros(6)
         wrench[rows] = f_task
         theta_hat = force.theta_hat if force is not None else self.law.theta_hat.copy()
-        return Command(wrench=self.safety.saturate_wrench(wrench), u_task=u_task, theta_hat=theta_hat, force=force)
+        return Command(wrench=wrench, u_task=u_task, theta_hat=theta_hat, force=force)
 
     def _task_acceleration(self, tool, m: Measurement, u_force: float) -> np.ndarray:
         g = self.tracking

@@ -5,7 +5,9 @@ the node: stale or invalid inputs, a non-finite command) the controller leaves f
 a latched safe stop: it retracts along the contact normal (+Z, away from the tissue) at
 `retract_speed` until the measured force is below `release_force`, then moves `clearance` further
 away (beyond the tissue's own motion) and holds that position.
-Every command is saturated: task accelerations to `u_limit`, the actuated force to `wrench_limit`.
+Every command is saturated: task accelerations to `u_limit`; and the actuated force to
+`wrench_limit` by scaling the translational acceleration (the command stays dynamically
+consistent: clipping the wrench itself would leave the tool-axis torque unbalanced).
 """
 from __future__ import annotations
 
@@ -75,9 +77,18 @@ class SafetySupervisor:
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:
         return np.clip(u, -self.limits.u_limit, self.limits.u_limit)
 
-    def saturate_wrench(self, wrench: np.ndarray) -> np.ndarray:
-        norm = np.linalg.norm(wrench[:3])
-        if norm > self.limits.wrench_limit:
-            wrench = wrench.copy()
-            wrench[:3] *= self.limits.wrench_limit / norm
-        return wrench
+    def translation_scale(self, Mx: np.ndarray, bias: np.ndarray, u: np.ndarray, f_measured: np.ndarray) -> float:
+        """The largest λ in [0, 1] such that the actuated force of Mx·[λ·u_xyz, u_axis] + bias − f
+        stays within wrench_limit (0 if even the gravity and contact terms exceed it)."""
+        u_axis = np.concatenate((np.zeros(3), u[3:]))
+        a = (Mx @ u_axis + bias)[:3] - f_measured  # the force without translational acceleration
+        b = Mx[:3, :3] @ u[:3]
+        limit = self.limits.wrench_limit
+        if np.linalg.norm(a + b) <= limit:
+            return 1.0
+        # |a + λ b|² = limit²: b·b λ² + 2 a·b λ + a·a − limit² = 0, largest root, clipped to [0, 1]
+        bb, ab, aa = b @ b, a @ b, a @ a - limit * limit
+        disc = ab * ab - bb * aa
+        if bb == 0.0 or disc < 0.0:
+            return 0.0
+        return float(np.clip((-ab + np.sqrt(disc)) / bb, 0.0, 1.0))
