@@ -128,7 +128,8 @@ def test_a_node_or_topic_that_is_not_there_is_an_error_within_the_timeout(procs,
              procs.start([BIN / "kb_topic", "hz", "/nothing", "--timeout", "1"])]
     # main(argv) in this process too: a context of its own, the status returned.
     assert param_cli.main(["list", "/nobody", "--timeout", "1"]) == 1
-    assert capsys.readouterr().err == "kb_param: error: node /nobody does not answer (no service /nobody/list_parameters)\n"
+    err = capsys.readouterr().err
+    assert err == "kb_param: error: node /nobody does not answer (no service /nobody/list_parameters)\n"
     get, dump, echo, hz = [subprocess.CompletedProcess(p.args, p.wait(30), *p.communicate()) for p in calls]
     error(get, "node /nobody does not answer")
     error(dump, "node /nobody does not answer")

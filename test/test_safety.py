@@ -151,3 +151,25 @@ def test_node_run_past_the_force_limit_exits_3_in_the_safe_stop(procs, tmp_path)
     fe = np.array([m.wrench.force.z for _, m in topics["/tissue/contact_wrench"]])
     assert fe.max() < 8.5 and fe[-1] < 0.5
     assert any(s.level == s.ERROR and "SAFE STOP" in s.message for s in diagnostics_of(topics, "adaptive_force_controller"))
+
+
+def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_path):
+    import os
+    import signal
+    from test_run_faults import started_pids, wait_running
+    text = (CONFIG / "paper.yaml").read_text().replace("    k: 0.5\n", "    k: 0.1\n", 1)  # slow enough at 200 Hz
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(text)
+    bag = tmp_path / "bag"
+    proc = procs.node("kb_run", "--scenario", scenario, "--realtime", "--rate", "200", "--duration", "12",
+                      "--controller", "fixed", "--bag", bag)
+    pids = started_pids(proc)
+    wait_running(proc)
+    os.kill(pids["tissue_sim"], signal.SIGSTOP)  # the tracker freezes; the plant goes on in real time
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode in (1, 3), err
+    topics = read_topics(bag, {"/diagnostics", "/d2m2/wrench_command"})
+    stops = [s.message for s in diagnostics_of(topics, "adaptive_force_controller") if s.level == s.ERROR]
+    assert stops and "inputs older than 5 periods" in stops[0] and "/tissue/pose" in stops[0]
+    commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
+    assert np.isfinite(commands).all()

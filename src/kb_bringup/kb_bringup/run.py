@@ -38,6 +38,7 @@ from kb_bringup.suite import CONTROLLER, NODES, loop_topics, publisher_of, recor
 BAGS_DIR = CONFIG_DIR.parent / "bags"
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
 EXIT_SAFE_STOP = 3
+REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done
 
 
 class RunFailed(Exception):
@@ -111,6 +112,7 @@ class Run:
         self.stop_signal = None
         self._spin_thread = None
         self._stop_spin = threading.Event()
+        self._plant_done = None
         n_periods = round(plan.duration * plan.rate)
         self.expected = n_periods
         self.final_ns = (n_periods - 1) * period_ns(plan.rate)
@@ -225,9 +227,12 @@ class Run:
 
     def _complete(self) -> bool:
         r = self.recorder
-        if self.plan.realtime:  # periods may be skipped downstream: done once the plant is, and the rest settled
-            return r.covered["/clock"] >= self.expected and all(
-                r.last_ns.get(t) == self.final_ns for t, _ in loop_topics() if t in r.covered)
+        if self.plan.realtime:  # periods may be skipped downstream: done once the plant is, and the rest
+            if r.covered["/clock"] < self.expected:  # settled (or REALTIME_SETTLE s later)
+                return False
+            self._plant_done = self._plant_done or time.monotonic()
+            settled = all(r.last_ns.get(t) == self.final_ns for t, _ in loop_topics() if t in r.covered)
+            return settled or time.monotonic() - self._plant_done > REALTIME_SETTLE
         return all(r.covered.get(t, r.counts[t]) >= self.expected for t, _ in loop_topics())
 
     def _diagnose_stall(self) -> str:

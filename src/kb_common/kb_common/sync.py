@@ -38,6 +38,16 @@ class StampSync:
             self._complete(ns)
         return True
 
+    def newest_pending(self) -> tuple:
+        """(stamp, names held) of the newest incomplete period, or (None, set())."""
+        if not self._pending:
+            return None, set()
+        ns = max(self._pending)
+        return ns, set(self._pending[ns])
+
+    def pending_messages(self, ns: int) -> dict:
+        return dict(self._pending.get(ns, {}))
+
     def pending(self, ns: int) -> set:
         """Names of the inputs already held for stamp ns."""
         return set(self._pending.get(ns, {}))

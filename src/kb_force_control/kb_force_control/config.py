@@ -55,6 +55,7 @@ CONTROLLER_PARAMS = (
     Param("tracking_kd", 40.0, "damping of tissue-point tracking on X, Y, 1/s", 0.0, 1e4),
     Param("axis_kp", 400.0, "stiffness of keeping the tool axis down, 1/s²", 0.0, 1e6),
     Param("axis_kd", 40.0, "damping of keeping the tool axis down, 1/s", 0.0, 1e4),
+    Param("stale_periods", 5, "real time: inputs older than this many periods latch the safe stop", 1, 10000),
     Param("force_limit", 8.0, "contact force above which the controller latches the safe stop, N", 0.1, 100.0),
     Param("release_force", 0.5, "the safe stop retracts until the force is below this, then holds, N", 0.0, 100.0),
     Param("retract_speed", 0.05, "retract speed of the safe stop along the contact normal, m/s", 0.0, 1.0),

@@ -14,6 +14,7 @@ configure starts afresh. `autostart` (default true) configures and activates at 
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
@@ -77,9 +78,32 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         for name, (msg_type, topic) in INPUTS.items():
             self.create_subscription(msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS)
+        self._last_complete_wall = None
+        self._last_command_ns = -1
+        self._reported_stop = False
+        if self.params["realtime"]:
+            self.create_timer(self.period, self._watchdog)
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()
+
+    def _watchdog(self):
+        """Real time: inputs older than stale_periods latch the safe stop; the stop is then
+        commanded from the newest robot state, stamped with the newest period seen."""
+        if not self.commanding or self._last_complete_wall is None:
+            return
+        age = time.monotonic() - self._last_complete_wall
+        if age <= self.params["stale_periods"] * self.period:
+            return
+        ns, held = self.inbox.sync.newest_pending()
+        if ns is None or ns <= self._last_command_ns:
+            return
+        stale = [INPUTS[n][1] for n in INPUTS if n not in held]
+        self.controller.safety.trigger(seconds(ns), f"inputs older than {self.params['stale_periods']} periods: "
+                                                    f"{', '.join(stale)}")
+        m = dict(self._last_valid)
+        m.update({n: msg for n, msg in self.inbox.sync.pending_messages(ns).items() if msg is not None})
+        self._command(ns, m)
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)
@@ -97,7 +121,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self.controller, self.commanding = None, False
+        self.controller, self.commanding, self._reported_stop = None, False, False
         return TransitionCallbackReturn.SUCCESS
 
     def _status(self):
@@ -133,11 +157,17 @@ class AdaptiveForceControllerNode(LifecycleNode):
         if None in m.values():
             return  # no valid message yet on some input: nothing safe to compute from
         self.diagnostics.tick(ns)
-        was_stopped = self.controller.safety.stopped
+        self._last_complete_wall = time.monotonic()
+        self._command(ns, m)
+
+    def _command(self, ns: int, m: dict):
         cmd = self.controller.update(seconds(ns), measurement(m), self.period)
-        if self.controller.safety.stopped and not was_stopped:
-            self.get_logger().error(f"safe stop: {self.controller.safety.reason}")
+        safety = self.controller.safety
+        if safety.stopped and not self._reported_stop:
+            self._reported_stop = True
+            self.get_logger().error(f"safe stop: {safety.reason}")
             self.diagnostics.publish()  # now, not at the next 1 s tick
+        self._last_command_ns = ns
         frame = self.frame_id
         self._pub_command.publish(msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))
         self._pub_theta.publish(Float64MultiArray(data=cmd.theta_hat.tolist()))
