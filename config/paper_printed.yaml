@@ -2,7 +2,8 @@
 # regressor F̈s, Ḟs, at the suite's default 1 kHz with the Kalman-filtered force rate.
 # What it does and why: docs/DEPARTURES.md. In short, the force-rate loop of eq. 14 has a pole
 # near (1 + k·β)/α ≈ 1.6·10³ rad/s with k = 3, too fast for a 1 kHz loop closed through a
-# causal filter of the noisy force; the run is unstable. Try it: kb_run --scenario paper_printed
+# causal filter of the noisy force; the run is unstable and ends in the controller's safe stop
+# (force limit 8 N) within the first second. Try it: kb_run --scenario paper_printed --duration 2
 /**:
   ros__parameters:
     control_rate: 1000.0

@@ -55,6 +55,12 @@ def test_the_paper_file_is_accepted_and_a_set_is_validated(procs, client):
     with pytest.raises(ParamError, match="read-only|read only"):
         client.set("adaptive_force_controller", "control_rate", 500.0)
     assert client.get("adaptive_force_controller", ["k", "L1"]) == {"k": 0.8, "L1": 0.2}
+    client.set("adaptive_force_controller", "theta_max", [2.0, 20.0, 300.0])  # a double array, live
+    assert list(client.get("adaptive_force_controller", ["theta_max"])["theta_max"]) == [2.0, 20.0, 300.0]
+    with pytest.raises(ParamError, match="theta_min must be below theta_max"):
+        client.set("adaptive_force_controller", "theta_max", [-5.0, 20.0, 300.0])
+    with pytest.raises(ParamError, match="has no parameter"):
+        client.get("adaptive_force_controller", ["k_typo"])
 
 
 @pytest.mark.parametrize("text, message", [

@@ -41,6 +41,8 @@ class ParamClient:
     def get(self, target: str, names) -> dict:
         names = list(names)
         reply = self._call(target, GetParameters, "get_parameters", GetParameters.Request(names=names))
+        if len(reply.values) != len(names):
+            raise ParamError(f"node {node_path(target)} has no parameter among {', '.join(names)}")
         values = {n: parameter_value_to_python(v) for n, v in zip(names, reply.values)}
         missing = [n for n, v in zip(names, reply.values) if v.type == 0]
         if missing:

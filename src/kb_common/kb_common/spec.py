@@ -5,9 +5,13 @@ would run with (defaults, then the overrides), refusing unknown names and bad va
 """
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass
 from typing import Any
+
+
+SEQUENCES = (list, tuple, array.array)  # rclpy hands double arrays over as array('d')
 
 
 class ConfigError(Exception):
@@ -30,7 +34,7 @@ class Param:
             return f"{self.name}={value!r} has the wrong type: expected {_type_name(self.default)}"
         if self.choices and value not in self.choices:
             return f"{self.name}={value!r} is not one of {list(self.choices)}"
-        numbers = value if isinstance(value, (list, tuple)) else [value]
+        numbers = value if isinstance(value, SEQUENCES) else [value]
         for v in numbers:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 continue
@@ -42,7 +46,7 @@ class Param:
 
 
 def _type_name(value) -> str:
-    if isinstance(value, (list, tuple)):
+    if isinstance(value, SEQUENCES):
         return "a list of " + (_type_name(value[0]) if value else "values")
     names = {bool: "bool", int: "integer", float: "floating-point number (write 1.0, not 1)", str: "string"}
     return names.get(type(value), type(value).__name__)
@@ -50,8 +54,8 @@ def _type_name(value) -> str:
 
 def _same_type(default, value) -> bool:
     """ROS 2's rule: a parameter keeps its type; an integer is not a double."""
-    if isinstance(default, (list, tuple)):
-        return isinstance(value, (list, tuple)) and all(_same_type(default[0], v) for v in value)
+    if isinstance(default, SEQUENCES):
+        return isinstance(value, SEQUENCES) and all(_same_type(default[0], v) for v in value)
     return type(value) is type(default)
 
 
