@@ -34,3 +34,18 @@ def test_the_in_process_engine_gives_the_pipelines_contact_force(procs, tmp_path
     assert pipeline.shape == trace.f_e.shape
     assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6
     assert np.max(np.abs(pipeline)) > 0.1  # the comparison is not between two zero series
+
+
+def test_kb_run_inprocess_writes_the_pipelines_topics_and_values(procs, tmp_path):
+    nodes = run(procs, tmp_path / "nodes", 6)
+    result = procs.run("kb_run", "--engine", "inprocess", "--duration", DURATION, "--seed", 6,
+                       "--bag", tmp_path / "inprocess")
+    assert result.returncode == 0, result.stderr
+    a, b = read_topics(nodes), read_topics(tmp_path / "inprocess")
+    for topic in set(a) - {"/parameter_events", "/diagnostics"}:
+        assert len(a[topic]) == len(b[topic]), topic
+    for topic in ("/tissue/contact_wrench", "/d2m2/wrench_command", "/force_sensor/wrench_filtered"):
+        stamps_a = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in a[topic]]
+        stamps_b = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in b[topic]]
+        assert stamps_a == stamps_b, topic
+        assert np.max(np.abs(forces(nodes, topic) - forces(tmp_path / "inprocess", topic))) <= 1e-6, topic

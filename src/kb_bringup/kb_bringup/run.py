@@ -28,6 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 from kb_common import lean
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns
+from kb_bringup import engine
 from kb_bringup.lifecycle_client import LifecycleClient
 from kb_bringup.param_client import ParamClient, ParamError
 from kb_bringup.processes import NodeProcess, executable
@@ -55,6 +56,9 @@ def parse_args(argv):
     p.add_argument("--seed", type=int, help="sensor noise seed (default: the scenario's)")
     p.add_argument("--bag", type=Path, help="bag directory to write (default: bags/<scenario>_<controller>_<time>)")
     p.add_argument("--overwrite", action="store_true", help="replace the bag directory if it exists")
+    p.add_argument("--engine", choices=("nodes", "inprocess"), default="nodes",
+                   help="nodes: every node its own process over DDS (default); inprocess: the same core "
+                        "modules in this process, no transport, the same topics in the bag")
     p.add_argument("--realtime", action="store_true",
                    help="pace the plant by the wall clock instead of lock-step; reports late commands")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -303,6 +307,29 @@ def execute(run: Run) -> int:
     return code
 
 
+def execute_inprocess(plan: Plan, bag: Path) -> int:
+    """The in-process engine writing the pipeline's topics; 3 if the run ended in the safe stop."""
+    if plan.realtime:
+        print("kb_run: error: --realtime needs the node engine", file=sys.stderr)
+        return 2
+    run_info = {"scenario": str(plan.scenario), "controller": plan.controller, "duration": plan.duration,
+                "rate": plan.rate, "seed": plan.values["tissue_sim"]["seed"], "engine": "inprocess"}
+    writer = engine.BagWriter(str(bag), plan.values, {
+        "kb.parameters": yaml.safe_dump(plan.values, sort_keys=True), "kb.run": yaml.safe_dump(run_info)})
+    try:
+        trace = engine.run(plan.values, plan.duration, on_step=writer)
+    finally:
+        writer.close()
+    if trace.fault:
+        print(f"kb_run: error: {trace.fault}", file=sys.stderr)
+        return 1
+    if trace.safe_stop_at is not None:
+        print(f"kb_run: error: the run ended in the controller's safe stop at t = {trace.safe_stop_at:.3f} s: "
+              f"{trace.safe_stop_reason}", file=sys.stderr)
+        return EXIT_SAFE_STOP
+    return 0
+
+
 def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
@@ -314,9 +341,9 @@ def main(argv=None) -> int:
         print(f"kb_run: error: {err}", file=sys.stderr)
         return 2
     print(f"kb_run: {plan.scenario.name}, {plan.controller} controller, {plan.duration:g} s at {plan.rate:g} Hz, "
-          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, bag {bag}", flush=True)
+          f"{args.engine} engine, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, bag {bag}", flush=True)
     t0 = time.monotonic()
-    code = execute(Run(plan, bag, env, args.quiet))
+    code = execute_inprocess(plan, bag) if args.engine == "inprocess" else execute(Run(plan, bag, env, args.quiet))
     wall = time.monotonic() - t0
     print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall "
           f"(real-time factor {plan.duration / wall:.2f}); bag: {bag}", flush=True)
