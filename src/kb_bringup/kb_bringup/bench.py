@@ -177,6 +177,7 @@ def report(args, pipes, engines, pings) -> str:
     cpu = {name: [p["cpu_us"].get(name, np.nan) for p in pipes] for name in pipes[0]["cpu_us"]}
     compute = np.concatenate([e["compute_us"] for e in engines])
     floor = np.concatenate(pings)
+    cpu_total = float(np.median([sum(p["cpu_us"].values()) for p in pipes]))
     lines = [
         "# Benchmarks", "",
         f"Written by `make bench` (`kb_bench --repeats {args.repeats} --duration {args.duration:g}`) on "
@@ -200,6 +201,15 @@ def report(args, pipes, engines, pings) -> str:
         f"WrenchStamped ping-pong between two processes on the lean loop: round trip p50 / p99 = "
         f"{percentiles(floor)} µs. A lock-step period needs at least 4 such hops in sequence (plant -> tissue -> "
         "filter -> controller -> plant), each carrying several messages, plus each node's work.", "",
+        "## Compared with the floor", "",
+        f"- Transport alone: 4 one-way hops at p50 ({4 * np.percentile(floor, 50) / 2:.0f} µs per period) "
+        f"would allow {500 / np.percentile(floor, 50):.2f}x real time if the nodes did no work.",
+        f"- CPU: the processes spend {cpu_total:.0f} µs of CPU per 1000 µs period; on 2 cores that allows at "
+        f"most {2000 / cpu_total:.2f}x real time, whatever the scheduling. The measured loop runs at "
+        f"{np.median([p['rtf_loop'] for p in pipes]):.2f}x.",
+        f"- The algorithms are a small part of it: the controller's compute is {np.percentile(compute, 50):.0f} µs "
+        "(p50); the rest of each node's CPU is building, publishing and taking messages through rclpy and "
+        "DDS (about a dozen messages per period, each received by one or two nodes and the recorder).", "",
     ]
     return "\n".join(lines)
 
