@@ -111,7 +111,7 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     # The same node name in a domain of its own, started from the dump.
     other = dict(procs.env, ROS_DOMAIN_ID=next_domain())
     second, _ = start_controller(procs, "--ros-args", "--params-file", path, env=other)
-    dump2 = procs.start([BIN / "kb_param", "dump", CTRL], env=other)
+    dump2 = procs.start([BIN / "kb_param", "dump", CTRL, "--timeout", "20"], env=other)
     out, err = dump2.communicate(timeout=30)
     assert dump2.returncode == 0, err
     again = yaml.safe_load(out)[f"/{CTRL}"]["ros__parameters"]

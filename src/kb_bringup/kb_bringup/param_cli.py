@@ -14,12 +14,11 @@ a node that does not answer within it is an error. Errors print one line
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
-import os
 import sys
 
 import yaml
+
+from kb_bringup.cli import CliError, run_tool, tool_node
 
 PROG = "kb_param"
 
@@ -30,41 +29,6 @@ _TYPE_NAMES = {
     1: "Boolean", 2: "Integer", 3: "Double", 4: "String", 5: "Byte array", 6: "Boolean array",
     7: "Integer array", 8: "Double array", 9: "String array",
 }
-
-
-class CliError(Exception):
-    pass
-
-
-@contextlib.contextmanager
-def dds_noise_to_stderr():
-    """While the tool runs, what the DDS library prints on file descriptor 1 (e.g. Fast DDS's
-    `RTPS_TRANSPORT_SHM Error ... open_and_lock_file failed` when processes start together) goes
-    to stderr, so that stdout holds only the tool's output (a dump redirected to a file stays a
-    valid parameter file). Python's sys.stdout keeps writing to the real stdout. Nothing is done
-    when sys.stdout is not file descriptor 1 (e.g. captured by a test)."""
-    try:
-        sys.stdout.flush()
-        redirect = sys.stdout.fileno() == 1
-    except (AttributeError, OSError, ValueError):
-        redirect = False
-    if not redirect:
-        yield
-        return
-    saved = os.dup(1)
-    original = sys.stdout
-    stream = io.TextIOWrapper(io.FileIO(saved, "w", closefd=False), encoding=original.encoding,
-                              errors=original.errors, line_buffering=True)
-    os.dup2(2, 1)
-    sys.stdout = stream
-    try:
-        yield
-    finally:
-        with contextlib.suppress(Exception):
-            stream.flush()
-        sys.stdout = original
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -166,19 +130,9 @@ def describe_text(descriptor) -> str:
 
 
 def _run(args) -> int:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from kb_bringup.param_client import ParamClient, ParamError, node_path
 
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)
-    node = executor = None
-    try:
-        node = rclpy.create_node(f"_kb_param_{os.getpid()}", context=context, start_parameter_services=False,
-                                 enable_rosout=False)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+    with tool_node("kb_param") as (node, executor):
         client = ParamClient(node, executor, timeout=args.timeout)
         target = node_path(args.node)
         try:
@@ -208,12 +162,6 @@ def _run(args) -> int:
         except ParamError as err:
             raise CliError(str(err)) from None
         return 0
-    finally:  # executor first: its __del__ after the context's shutdown prints a traceback
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def main(argv=None) -> int:
@@ -221,20 +169,7 @@ def main(argv=None) -> int:
     if args.timeout <= 0:
         print(f"{PROG}: error: --timeout must be positive", file=sys.stderr)
         return 2
-    try:
-        with dds_noise_to_stderr():
-            return _run(args)
-    except KeyboardInterrupt:
-        return 0
-    except CliError as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
-        return 1
-    except Exception as err:  # noqa: BLE001 - one line, never a traceback
-        from rclpy.executors import ExternalShutdownException
-        if isinstance(err, ExternalShutdownException):
-            return 0
-        print(f"{PROG}: error: {type(err).__name__}: {' '.join(str(err).split())}", file=sys.stderr)
-        return 1
+    return run_tool(PROG, lambda: _run(args))
 
 
 if __name__ == "__main__":

@@ -17,22 +17,17 @@ from __future__ import annotations
 import argparse
 import array
 import math
-import os
 import sys
 import time
 from importlib import import_module
 
 import yaml
 
-from kb_bringup.param_cli import dds_noise_to_stderr
+from kb_bringup.cli import CliError, run_tool, tool_node
 
 PROG = "kb_topic"
 DISCOVERY_S = 2.0  # Fast DDS here: most participants within 0.3 s, some only at the next
                   # 3 s announcement; --wait 3.5 sees everything
-
-
-class CliError(Exception):
-    pass
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -266,24 +261,8 @@ def cmd_hz(node, executor, args) -> int:
 
 
 def _run(args) -> int:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)
-    node = executor = None
-    try:
-        node = rclpy.create_node(f"_kb_topic_{os.getpid()}", context=context, start_parameter_services=False,
-                                 enable_rosout=False)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+    with tool_node("kb_topic") as (node, executor):
         return {"list": cmd_list, "echo": cmd_echo, "hz": cmd_hz}[args.command](node, executor, args)
-    finally:  # executor first: its __del__ after the context's shutdown prints a traceback
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def main(argv=None) -> int:
@@ -295,23 +274,7 @@ def main(argv=None) -> int:
     if getattr(args, "timeout", 1.0) <= 0:
         print(f"{PROG}: error: --timeout must be positive", file=sys.stderr)
         return 2
-    try:
-        with dds_noise_to_stderr():
-            return _run(args)
-    except KeyboardInterrupt:
-        return 0
-    except BrokenPipeError:  # kb_topic echo ... | head
-        sys.stderr.close()
-        return 0
-    except CliError as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
-        return 1
-    except Exception as err:  # noqa: BLE001 - one line, never a traceback
-        from rclpy.executors import ExternalShutdownException
-        if isinstance(err, ExternalShutdownException):
-            return 0
-        print(f"{PROG}: error: {type(err).__name__}: {' '.join(str(err).split())}", file=sys.stderr)
-        return 1
+    return run_tool(PROG, lambda: _run(args))
 
 
 if __name__ == "__main__":

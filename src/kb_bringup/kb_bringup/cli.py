@@ -1,0 +1,89 @@
+"""What kb_param and kb_topic share: a throwaway node of their own, clean stdout, one-line errors."""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import sys
+
+
+class CliError(Exception):
+    pass
+
+
+@contextlib.contextmanager
+def dds_noise_to_stderr():
+    """While the tool runs, what the DDS library prints on file descriptor 1 (e.g. Fast DDS's
+    `RTPS_TRANSPORT_SHM Error ... open_and_lock_file failed` when processes start together) goes
+    to stderr, so that stdout holds only the tool's output (a dump redirected to a file stays a
+    valid parameter file). Python's sys.stdout keeps writing to the real stdout. Nothing is done
+    when sys.stdout is not file descriptor 1 (e.g. captured by a test)."""
+    try:
+        sys.stdout.flush()
+        redirect = sys.stdout.fileno() == 1
+    except (AttributeError, OSError, ValueError):
+        redirect = False
+    if not redirect:
+        yield
+        return
+    saved = os.dup(1)
+    original = sys.stdout
+    stream = io.TextIOWrapper(io.FileIO(saved, "w", closefd=False), encoding=original.encoding,
+                              errors=original.errors, line_buffering=True)
+    os.dup2(2, 1)
+    sys.stdout = stream
+    try:
+        yield
+    finally:
+        with contextlib.suppress(Exception):
+            stream.flush()
+        sys.stdout = original
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+@contextlib.contextmanager
+def tool_node(prefix: str):
+    """(node, executor) in a context of their own, without parameter services or rosout; all
+    shut down on the way out (the executor first: its __del__ after the context's shutdown prints
+    a traceback)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    node = executor = None
+    try:
+        node = rclpy.create_node(f"_{prefix}_{os.getpid()}", context=context, start_parameter_services=False,
+                                 enable_rosout=False)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        yield node, executor
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def run_tool(prog: str, body) -> int:
+    """body() -> exit status, with DDS noise off stdout; Ctrl-C and a closed pipe exit 0, errors
+    print one line (never a traceback) and exit 1."""
+    try:
+        with dds_noise_to_stderr():
+            return body()
+    except KeyboardInterrupt:
+        return 0
+    except BrokenPipeError:  # kb_topic echo ... | head
+        sys.stderr.close()
+        return 0
+    except CliError as err:
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return 1
+    except Exception as err:  # noqa: BLE001 - one line, never a traceback
+        from rclpy.executors import ExternalShutdownException
+        if isinstance(err, ExternalShutdownException):
+            return 0
+        print(f"{prog}: error: {type(err).__name__}: {' '.join(str(err).split())}", file=sys.stderr)
+        return 1
