@@ -157,7 +157,8 @@ def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_pat
     import os
     import signal
     from test_run_faults import started_pids, wait_running
-    text = (CONFIG / "paper.yaml").read_text().replace("    k: 0.5\n", "    k: 0.1\n", 1)  # slow enough at 200 Hz
+    text = (CONFIG / "paper.yaml").read_text().replace(  # k slow enough at 200 Hz; a lagging loop is not stale
+        "    k: 0.5\n", "    k: 0.1\n    stale_periods: 100\n", 1)
     scenario = tmp_path / "scenario.yaml"
     scenario.write_text(text)
     bag = tmp_path / "bag"
@@ -170,6 +171,6 @@ def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_pat
     assert proc.returncode in (1, 3), err
     topics = read_topics(bag, {"/diagnostics", "/d2m2/wrench_command"})
     stops = [s.message for s in diagnostics_of(topics, "adaptive_force_controller") if s.level == s.ERROR]
-    assert stops and "inputs older than 5 periods" in stops[0] and "/tissue/pose" in stops[0]
+    assert stops and "inputs older than 100 periods" in stops[0] and "/tissue/pose" in stops[0]
     commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
     assert np.isfinite(commands).all()

@@ -69,6 +69,7 @@ class CartesianController:
         force = None
         if self.safety.stopped:
             u_task = self.safety.stop_acceleration(tool, m.force[2], m.tissue_p, m.tissue_v, m.tissue_a, self.tracking)
+            u_task[3:] = self._axis_acceleration(tool)
         else:
             f_d, f_d_dot, f_d_ddot = m.reference
             force = self.law.update(ForceInputs(
@@ -78,9 +79,13 @@ class CartesianController:
         u_task = self.safety.saturate_acceleration(u_task)
         rows = list(TASK_ROWS)
         Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
-        u_task[:3] *= self.safety.translation_scale(Mx, bias, u_task, m.force)
+        # Cancel the measured contact force (eq. 4) while tracking, where it is below force_limit; in
+        # the safe stop the tissue's push is left to help the retract (a glitch of the sensor must
+        # never make the robot push harder).
+        cancel = np.zeros(3) if self.safety.stopped else m.force
+        u_task[:3] *= self.safety.translation_scale(Mx, bias, u_task, cancel)
         f_task = Mx @ u_task + bias
-        f_task[:3] -= m.force  # cancel the measured contact force (eq. 4)
+        f_task[:3] -= cancel
         wrench = np.zeros(6)
         wrench[rows] = f_task
         theta_hat = force.theta_hat if force is not None else self.law.theta_hat.copy()
@@ -91,6 +96,10 @@ class CartesianController:
         u = np.empty(5)
         u[:2] = m.tissue_a[:2] + g.kd * (m.tissue_v[:2] - tool.v_lin[:2]) + g.kp * (m.tissue_p[:2] - tool.p[:2])
         u[2] = -u_force
-        axis = tool.R[:, 2]  # tool +z, out of the tool
-        u[3:] = g.kp_axis * np.cross(axis, TOOL_DOWN)[:2] - g.kd_axis * tool.omega[:2]
+        u[3:] = self._axis_acceleration(tool)
         return u
+
+    def _axis_acceleration(self, tool) -> np.ndarray:
+        """Keep the tool axis (tool +z, out of the tool) pointing down: PD on its tilt."""
+        g = self.tracking
+        return g.kp_axis * np.cross(tool.R[:, 2], TOOL_DOWN)[:2] - g.kd_axis * tool.omega[:2]

@@ -26,6 +26,7 @@ from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import ERROR, OK, NodeDiagnostics
 from kb_common.inbox import Inbox
+from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import period_ns, seconds
@@ -162,6 +163,9 @@ class AdaptiveForceControllerNode(LifecycleNode):
 
     def _command(self, ns: int, m: dict):
         cmd = self.controller.update(seconds(ns), measurement(m), self.period)
+        if not np.all(np.isfinite(cmd.wrench)):  # even the safe stop failed: send nothing, end the node
+            raise RuntimeFailure(f"no finite command at t = {seconds(ns):.3f} s, not even the safe stop's; "
+                                 "nothing was sent")
         safety = self.controller.safety
         if safety.stopped and not self._reported_stop:
             self._reported_stop = True

@@ -3,8 +3,8 @@
 Nothing that breaks makes the robot push harder: above `force_limit` (or on any fault named by
 the node: stale or invalid inputs, a non-finite command) the controller leaves force tracking for
 a latched safe stop: it retracts along the contact normal (+Z, away from the tissue) at
-`retract_speed` until the measured force is below `release_force`, then moves `clearance` further
-away (beyond the tissue's own motion) and holds that position.
+`retract_speed` until the measured force is below `release_force`, then moves to `clearance` above
+the tracked tissue point (beyond the tissue's own motion) and holds that position.
 Every command is saturated: task accelerations to `u_limit`; and the actuated force to
 `wrench_limit` by scaling the translational acceleration (the command stays dynamically
 consistent: clipping the wrench itself would leave the tool-axis torque unbalanced).
@@ -62,10 +62,16 @@ class SafetySupervisor:
             self.trigger(t, f"contact force {f_e:.3f} N above the limit {self.limits.force_limit:g} N")
 
     def stop_acceleration(self, tool, f_e: float, tissue_p, tissue_v, tissue_a, tracking) -> np.ndarray:
-        """Task acceleration of the safe stop: retract on Z (X, Y follow the tissue), then hold."""
+        """Task acceleration of the safe stop: retract on Z (X, Y follow the tissue), then hold.
+        The tool-axis part (u[3:]) is the caller's: it keeps the tool axis down as in tracking."""
         u = np.zeros(5)
         if self.mode is Mode.RETRACT and f_e < self.limits.release_force:
-            self.mode, self._hold = Mode.HOLD, tool.p + np.array([0.0, 0.0, self.limits.clearance])
+            # hold `clearance` above the tool or the tracked tissue point, whichever is higher: the
+            # force can drop below the release threshold while the tool is still in the tissue
+            # (the viscous part of eq. 6 while retracting)
+            self._hold = tool.p.copy()
+            self._hold[2] = max(tool.p[2], tissue_p[2]) + self.limits.clearance
+            self.mode = Mode.HOLD
         if self.mode is Mode.RETRACT:
             u[:2] = tissue_a[:2] + tracking.kd * (tissue_v[:2] - tool.v_lin[:2]) + tracking.kp * (
                 tissue_p[:2] - tool.p[:2])
