@@ -22,6 +22,16 @@ def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
     assert "started" not in result.stdout and not (tmp_path / "b").exists()
 
 
+@pytest.mark.parametrize("args, message", [
+    (("--rate", "3000"), "control_rate=3000.0 Hz gives a period of 333333.333 ns"),
+    (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0]"),
+    (("--duration", "0"), "a run needs a duration > 0"),
+])
+def test_a_rate_or_duration_the_loop_cannot_run_is_refused(procs, tmp_path, args, message):
+    result = procs.run("kb_run", *args, "--bag", tmp_path / "b")
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+
+
 @pytest.mark.parametrize("edit, message", [
     (("k: 0.5", "k_typo: 0.5"), "unknown parameter(s) k_typo"),
     (("k: 0.5", "k: -1.0"), "k=-1.0 is outside"),

@@ -8,7 +8,7 @@ from __future__ import annotations
 import array
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 
 SEQUENCES = (list, tuple, array.array)  # rclpy hands double arrays over as array('d')
@@ -27,6 +27,7 @@ class Param:
     hi: float | None = None
     read_only: bool = False
     choices: tuple = ()
+    validate: Callable[[Any], str | None] | None = None  # a further check of the value: a reason, or None
 
     def problem(self, value) -> str | None:
         """Why value is not acceptable, or None."""
@@ -42,7 +43,7 @@ class Param:
                 return f"{self.name}={value!r} must be finite"
             if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
                 return f"{self.name}={value!r} is outside [{self.lo}, {self.hi}]"
-        return None
+        return self.validate(value) if self.validate else None
 
 
 def _type_name(value) -> str:

@@ -10,8 +10,15 @@ from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.tissue import TissueContact
 from kb_tissue_sim.tissue_model import KelvinBoltzmann
 
+def _whole_period(rate: float) -> str | None:
+    ns = 1e9 / rate
+    return None if abs(ns - round(ns)) < 1e-6 else (
+        f"control_rate={rate!r} Hz gives a period of {ns:.3f} ns; the loop needs a whole number of ns "
+        "(e.g. 1000, 2000, 2500, 5000 Hz)")
+
+
 CONTROL_RATE = Param("control_rate", 1000.0, "control rate, Hz (one lock-step period per command)",
-                     10.0, 20000.0, read_only=True)
+                     10.0, 20000.0, read_only=True, validate=_whole_period)
 FRAME_ID = Param("frame_id", "world", "frame of every pose, twist and wrench published", read_only=True)
 REALTIME = Param("realtime", False, "pace the loop by the wall clock (plant: the latest command each period; "
                  "others: any newer period) instead of lock-step", read_only=True)
