@@ -56,18 +56,20 @@ class ParamClient:
         request = DescribeParameters.Request(names=list(names))
         return list(self._call(target, DescribeParameters, "describe_parameters", request).descriptors)
 
-    def set(self, target: str, name: str, value):
-        """Set one parameter; raises ParamError with the node's reason when refused."""
+    def set(self, target: str, name: str, value, ptype: int = ParameterType.PARAMETER_NOT_SET):
+        """Set one parameter (as type ptype when given: needed for an empty list); raises ParamError
+        with the node's reason when refused."""
         try:
-            msg = Parameter(name, value=value).to_parameter_msg()
+            if ptype != ParameterType.PARAMETER_NOT_SET and isinstance(value, list) and not value:
+                msg = Parameter(name, Parameter.Type(ptype), value).to_parameter_msg()
+            else:
+                msg = Parameter(name, value=value).to_parameter_msg()
         except (TypeError, ValueError) as err:
             raise ParamError(f"cannot set {name} to {value!r}: {err}") from None
         reply = self._call(target, SetParameters, "set_parameters", SetParameters.Request(parameters=[msg]))
         result = reply.results[0]
         if not result.successful:
             raise ParamError(f"{node_path(target)} refused {name}={value!r}: {result.reason}")
-
-    # --- used by kb_param (additions; the methods above keep their behaviour) ---
 
     def descriptor(self, target: str, name: str):
         """The ParameterDescriptor of one parameter; ParamError if the node has no such parameter."""
@@ -88,18 +90,7 @@ class ParamClient:
         type where that is lossless (1 -> 1.0 for a double, [1, 2] -> [1.0, 2.0], [] -> an empty
         array of the parameter's type); refusals raise ParamError with the node's reason."""
         ptype = self.descriptor(target, name).type
-        value = coerce(value, ptype)
-        try:
-            if ptype != ParameterType.PARAMETER_NOT_SET and isinstance(value, list) and not value:
-                msg = Parameter(name, Parameter.Type(ptype), value).to_parameter_msg()
-            else:
-                msg = Parameter(name, value=value).to_parameter_msg()
-        except (TypeError, ValueError) as err:
-            raise ParamError(f"cannot set {name} to {value!r}: {err}") from None
-        reply = self._call(target, SetParameters, "set_parameters", SetParameters.Request(parameters=[msg]))
-        result = reply.results[0]
-        if not result.successful:
-            raise ParamError(f"{node_path(target)} refused {name}={value!r}: {result.reason}")
+        self.set(target, name, coerce(value, ptype), ptype)
 
 
 def coerce(value, ptype: int):
