@@ -3,8 +3,9 @@
 Publishes /clock, /d2m2/ee_pose, /d2m2/ee_twist and /d2m2/joint_states stamped t. In lock-step
 (default) it advances one control period only once it holds /d2m2/wrench_command and
 /tissue/contact_wrench stamped t. With `realtime` it advances on a wall-clock timer at the control
-rate, as a real robot would, with the latest command it has; a period whose own command has not
-arrived is late, and the plant counts such periods and the worst lateness (on /diagnostics).
+rate, as a real robot would, with the latest command it has (from the first command on: before it,
+the robot waits for its controller); a period whose own command has not arrived is late, and the
+plant counts such periods and the worst lateness (on /diagnostics).
 """
 from __future__ import annotations
 
@@ -56,6 +57,7 @@ class D2M2PlantNode(Node):
         self._last_valid = {"command": np.zeros(6), "contact": np.zeros(3)}
         self._latest_ns = {"command": -1, "contact": -1}
         self.held = self.late = 0
+        self._ticker = None
         self.worst_late_ns = 0
         if v["realtime"]:  # one inbox per input: each is used as it comes, no lock-step sync
             inboxes = {n: Inbox((n,), self._on_latest, self.frame_id, self.period_ns, lockstep=False) for n in INPUTS}
@@ -80,9 +82,7 @@ class D2M2PlantNode(Node):
         self._gate.cancel()
         mode = "real time (wall clock)" if self.params["realtime"] else "lock-step"
         self.get_logger().info(f"all nodes up, starting the loop at {1e9 / self.period_ns:g} Hz, {mode}")
-        self._publish_state()
-        if self.params["realtime"]:
-            self.create_timer(self.period_ns / 1e9, self._tick)
+        self._publish_state()  # in real time, the wall-clock ticks start with the first command (_on_latest)
 
     def _status(self):
         state = "run complete" if self.done else ("stepping" if self._started_wall else "waiting for nodes")
@@ -109,6 +109,8 @@ class D2M2PlantNode(Node):
         self._latest_ns[name] = ns
         if name == "command":
             self._started_wall = time.monotonic()  # the watchdog: commands keep coming
+            if self._ticker is None:  # the controller is up: from now on the wall clock paces the robot
+                self._ticker = self.create_timer(self.period_ns / 1e9, self._tick)
 
     def _tick(self):
         """Real time: one period with the latest inputs, whatever their stamp."""
