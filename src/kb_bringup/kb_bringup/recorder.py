@@ -71,8 +71,6 @@ class Recorder(Node):
         self._watchers[topic] = (message_class(msgtype), callback)
 
     def _write(self, conn, stamped: bool, data: bytes):
-        if self.arrivals is not None and stamped:
-            self.arrivals.setdefault(conn.topic, []).append((_STAMP.unpack_from(data, 4), time.monotonic_ns()))
         watcher = self._watchers.get(conn.topic)
         if watcher is not None:
             watcher[1](deserialize_message(data, watcher[0]))
@@ -80,6 +78,8 @@ class Recorder(Node):
             sec, nanosec = _STAMP.unpack_from(data, 4)  # after the 4-byte CDR encapsulation header
             ns = sec * 1_000_000_000 + nanosec
             self.latest_ns = max(self.latest_ns, ns)
+            if self.arrivals is not None:
+                self.arrivals.setdefault(conn.topic, []).append((ns, time.monotonic_ns()))
         else:
             ns = self.latest_ns
         with self._lock:

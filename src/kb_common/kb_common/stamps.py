@@ -7,7 +7,8 @@ def period_ns(rate_hz: float) -> int:
     """The control period in ns; the rate must give a whole number of ns."""
     ns = round(NS / rate_hz)
     if ns <= 0 or abs(ns - NS / rate_hz) > 1e-6:
-        raise ValueError(f"control rate {rate_hz} Hz does not give a whole period in ns")
+        raise ValueError(f"control_rate={rate_hz!r} Hz gives a period of {NS / rate_hz:.3f} ns; the loop needs a "
+                         "whole number of ns (e.g. 1000, 2000, 2500, 5000 Hz)")
     return ns
 
 

@@ -5,16 +5,18 @@ Shared by the ROS nodes and the in-process engine; defaults are the paper's scen
 from __future__ import annotations
 
 from kb_common.spec import Param
+from kb_common.stamps import period_ns
 from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
 from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.tissue import TissueContact
 from kb_tissue_sim.tissue_model import KelvinBoltzmann
 
 def _whole_period(rate: float) -> str | None:
-    ns = 1e9 / rate
-    return None if abs(ns - round(ns)) < 1e-6 else (
-        f"control_rate={rate!r} Hz gives a period of {ns:.3f} ns; the loop needs a whole number of ns "
-        "(e.g. 1000, 2000, 2500, 5000 Hz)")
+    try:
+        period_ns(rate)
+    except ValueError as err:
+        return str(err)
+    return None
 
 
 CONTROL_RATE = Param("control_rate", 1000.0, "control rate, Hz (one lock-step period per command)",
