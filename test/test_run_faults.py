@@ -98,7 +98,8 @@ def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     assert "the loop stalled at t =" in err
-    assert "node force_filter published no /force_sensor/wrench_filtered for that period" in err
+    # stopped before its first output of the period, or between its two
+    assert re.search(r"node force_filter published no /force_sensor/wrench_(filtered|rate) for that period", err)
     assert time.monotonic() - t0 < 30.0
     with pytest.raises(ProcessLookupError):
         os.kill(pids["force_filter"], 0)  # ended by the runner (SIGKILL after SIGINT went unanswered)
