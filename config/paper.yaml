@@ -10,7 +10,7 @@
 
 d2m2_plant:
   ros__parameters:
-    substeps: 10
+    substeps: 1
     initial_tip_position: [0.4, 0.0, 0.15]
     duration: 45.0
     command_timeout: 5.0

@@ -4,6 +4,7 @@ Pinocchio style: an immutable ``pin.Model`` plus a scratch ``pin.Data``; free
 functions of (model, data, q, v) with no hidden state. SI units throughout.
 """
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib.resources import files
 from pathlib import Path
 
@@ -51,6 +52,7 @@ def load_model(urdf_path=URDF_PATH, mass_scale=1.0):
     return model
 
 
+@lru_cache(maxsize=8)
 def tool_frame_id(model):
     if not model.existFrame(TOOL_FRAME):
         raise ValueError(f"model has no frame named {TOOL_FRAME!r}")
@@ -59,8 +61,9 @@ def tool_frame_id(model):
 
 def dynamics_terms(model, data, q, v):
     """Eq. 2: joint-space inertia M(q) (full symmetric) and h = C(q,q̇)q̇ + g(q)."""
-    upper = np.triu(pin.crba(model, data, q))  # crba fills the upper triangle only
-    M = upper + np.triu(upper, 1).T
+    M = pin.crba(model, data, q).copy()  # crba fills the upper triangle only
+    lower = np.tril_indices(model.nv, -1)
+    M[lower] = M.T[lower]
     h = pin.nonLinearEffects(model, data, q, v).copy()
     return M, h
 

@@ -102,4 +102,6 @@ class CartesianController:
     def _axis_acceleration(self, tool) -> np.ndarray:
         """Keep the tool axis (tool +z, out of the tool) pointing down: PD on its tilt."""
         g = self.tracking
-        return g.kp_axis * np.cross(tool.R[:, 2], TOOL_DOWN)[:2] - g.kd_axis * tool.omega[:2]
+        z, d = tool.R[:, 2], TOOL_DOWN
+        tilt = np.array((z[1] * d[2] - z[2] * d[1], z[2] * d[0] - z[0] * d[2]))  # (z × d)[:2], no np.cross overhead
+        return g.kp_axis * tilt - g.kd_axis * tool.omega[:2]

@@ -6,6 +6,7 @@ m/s², world frame), all zero-position at t = 0: the tissue is at rest position 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -32,22 +33,25 @@ class PhysiologicalMotion:
     heart_phase: tuple  # rad, per axis
     heart_harmonics: tuple  # relative amplitude of harmonics 1, 2, ...
 
+    @cached_property
     def _terms(self):
-        """(angular frequency, amplitude per axis, phase per axis) of every sinusoid."""
-        yield (2 * np.pi * self.respiration_frequency,
-               np.asarray(self.respiration_amplitude, float), np.asarray(self.respiration_phase, float))
+        """Every sinusoid as arrays: angular frequency (K, 1), amplitude and phase (K, 3)."""
+        w = [2 * np.pi * self.respiration_frequency]
+        amp = [np.asarray(self.respiration_amplitude, float)]
+        phase = [np.asarray(self.respiration_phase, float)]
         for n, weight in enumerate(self.heart_harmonics, start=1):
-            yield (2 * np.pi * n * self.heart_frequency,
-                   weight * np.asarray(self.heart_amplitude, float),
-                   n * np.asarray(self.heart_phase, float))
+            w.append(2 * np.pi * n * self.heart_frequency)
+            amp.append(weight * np.asarray(self.heart_amplitude, float))
+            phase.append(n * np.asarray(self.heart_phase, float))
+        w, amp, phase = np.array(w)[:, None], np.array(amp), np.array(phase)
+        return w, amp, phase, np.sin(phase)
 
     def sample(self, t: float) -> MotionSample:
-        p, v, a = np.zeros(3), np.zeros(3), np.zeros(3)
-        for w, amp, phase in self._terms():
-            p += amp * (np.sin(w * t + phase) - np.sin(phase))
-            v += amp * w * np.cos(w * t + phase)
-            a -= amp * w * w * np.sin(w * t + phase)
-        return MotionSample(p, v, a)
+        w, amp, phase, sin_phase_0 = self._terms
+        arg = w * t + phase
+        sin, cos = np.sin(arg), np.cos(arg)
+        return MotionSample((amp * (sin - sin_phase_0)).sum(axis=0), (amp * w * cos).sum(axis=0),
+                            -(amp * (w * w) * sin).sum(axis=0))
 
 
 class ReplayedMotion:
