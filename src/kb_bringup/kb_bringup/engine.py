@@ -105,54 +105,22 @@ class BagWriter:
         self.writer.open()
         for key, value in custom_data.items():
             self.writer.set_custom_data(key, value)
-        self.typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.conns = {t: self.writer.add_connection(t, msgtype, typestore=self.typestore)
-                      for t, msgtype in loop_topics()}
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.conns = {t: self.writer.add_connection(t, msgtype, typestore=typestore) for t, msgtype in loop_topics()}
 
     def __call__(self, ns: int, result):
-        for topic, msg in self.messages(ns, result):
-            conn = self.conns[topic]
-            data = self.typestore.serialize_cdr(self._to_rosbags(msg), conn.msgtype)
-            self.writer.write(conn, ns, data)
-
-    def _to_rosbags(self, msg):
-        """An rclpy message as the rosbags message of the same type (rosbags serializes it; rclpy's
-        serialize_message pads some types in a way rosbags' reader refuses)."""
-        cls = type(msg)
-        rb = self.typestore.types[f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"]
-        fields = {}
-        for name, ftype in msg.get_fields_and_field_types().items():
-            value = getattr(msg, name)
-            if hasattr(value, "get_fields_and_field_types"):
-                value = self._to_rosbags(value)
-            elif ftype.startswith("sequence<double"):
-                value = np.asarray(value, dtype=np.float64)
-            elif ftype.startswith("sequence<") and value and hasattr(value[0], "get_fields_and_field_types"):
-                value = [self._to_rosbags(v) for v in value]
-            elif ftype.startswith("sequence<"):
-                value = list(value)
-            fields[name] = value
-        return rb(**fields)
+        for topic, data in self.messages(ns, result):
+            self.writer.write(self.conns[topic], ns, data)
 
     def messages(self, ns: int, result):
-        """(topic, message) of one period, built by the same helpers as the nodes."""
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray
-
+        """(topic, serialized message) of one period, made by the same encoders as the nodes'."""
         from d2m2_description.model import JOINT_NAMES
         from kb_common import msgs
-        from kb_common.stamps import set_stamp
         from kb_tissue_sim.plant import tool_quaternion_xyzw
         (tool, state), contact, (f_hat, f_hat_dot), reference, cmd = result
         f, c = self.frame, contact
-        clock = Clock()
-        set_stamp(clock.clock, ns)
-        joints = JointState(name=list(JOINT_NAMES), position=state.q.tolist(), velocity=state.v.tolist())
-        set_stamp(joints.header.stamp, ns)
-        joints.header.frame_id = f
-        yield "/clock", clock
-        yield "/d2m2/joint_states", joints
+        yield "/clock", msgs.clock(ns)
+        yield "/d2m2/joint_states", msgs.joint_state(ns, f, JOINT_NAMES, state.q, state.v)
         yield "/d2m2/ee_pose", msgs.pose(ns, f, tool.p, tool_quaternion_xyzw(tool.R))
         yield "/d2m2/ee_twist", msgs.twist(ns, f, tool.v_lin, tool.omega)
         yield "/tissue/pose", msgs.pose(ns, f, c.tissue.position)
@@ -167,7 +135,7 @@ class BagWriter:
         yield "/d2m2/wrench_command", msgs.wrench(ns, f, cmd.wrench[:3], cmd.wrench[3:])
         yield "/adaptive_force_controller/control_input", msgs.accel(ns, f, cmd.u_task[:3],
                                                                       (cmd.u_task[3], cmd.u_task[4], 0.0))
-        yield "/adaptive_force_controller/parameter_estimates", Float64MultiArray(data=cmd.theta_hat.tolist())
+        yield "/adaptive_force_controller/parameter_estimates", msgs.float64_array(cmd.theta_hat)
 
     def close(self):
         self.writer.close()

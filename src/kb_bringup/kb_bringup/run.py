@@ -1,7 +1,7 @@
 """kb_run: start the suite's nodes as processes, record the run into a bag, stop cleanly.
 
     kb_run [--scenario paper] [--controller fixed|adaptive] [--duration S] [--rate HZ]
-           [--seed N] [--bag PATH] [--overwrite] [--realtime]
+           [--seed N] [--bag PATH] [--overwrite] [--realtime] [--engine nodes|composed|inprocess]
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
@@ -28,7 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 from kb_common import lean
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns
-from kb_bringup import engine
+from kb_bringup import composed, engine
 from kb_bringup.lifecycle_client import LifecycleClient
 from kb_bringup.param_client import ParamClient, ParamError
 from kb_bringup.processes import NodeProcess, executable
@@ -56,9 +56,10 @@ def parse_args(argv):
     p.add_argument("--seed", type=int, help="sensor noise seed (default: the scenario's)")
     p.add_argument("--bag", type=Path, help="bag directory to write (default: bags/<scenario>_<controller>_<time>)")
     p.add_argument("--overwrite", action="store_true", help="replace the bag directory if it exists")
-    p.add_argument("--engine", choices=("nodes", "inprocess"), default="nodes",
-                   help="nodes: every node its own process over DDS (default); inprocess: the same core "
-                        "modules in this process, no transport, the same topics in the bag")
+    p.add_argument("--engine", choices=("nodes", "composed", "inprocess"), default="nodes",
+                   help="nodes: every node its own process over DDS (default); composed: the same nodes in "
+                        "one process (kb_composed), one wait set; inprocess: the same core modules in this "
+                        "process, no transport, the same topics in the bag")
     p.add_argument("--realtime", action="store_true",
                    help="pace the plant by the wall clock instead of lock-step; reports late commands")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -100,16 +101,16 @@ def write_overrides(plan: Plan, path: Path) -> Path:
     return path
 
 
-def node_argv(node, plan: Plan, overrides: Path) -> list[str]:
-    return [executable(node.executable), "--ros-args", "--params-file", str(plan.scenario),
-            "--params-file", str(overrides)]
+def node_argv(name: str, plan: Plan, overrides: Path) -> list[str]:
+    return [executable(name), "--ros-args", "--params-file", str(plan.scenario), "--params-file", str(overrides)]
 
 
 class Run:
     """One run: processes, the recorder in this process, the watch loop, the clean stop."""
 
-    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False):
+    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False, composed: bool = False):
         self.plan, self.bag, self.env, self.quiet, self.timing = plan, bag, env, quiet, timing
+        self.composed = composed  # every node in one kb_composed process
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
         self.recorder = None
@@ -124,11 +125,11 @@ class Run:
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
         overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
-        for node in NODES:
-            proc = NodeProcess(node.name, node_argv(node, self.plan, overrides), self.logs / f"{node.name}.log",
-                               self.env)
+        programs = [(composed.NAME, composed.NAME)] if self.composed else [(n.name, n.executable) for n in NODES]
+        for name, program in programs:
+            proc = NodeProcess(name, node_argv(program, self.plan, overrides), self.logs / f"{name}.log", self.env)
             self.procs.append(proc)
-            self._say(f"started {node.name} (pid {proc.pid})")
+            self._say(f"started {name} (pid {proc.pid})")
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.helper = rclpy.create_node("kb_run")
         self.executor = SingleThreadedExecutor()
@@ -137,6 +138,7 @@ class Run:
         self._activate_managed_nodes(LifecycleClient(self.helper, self.executor))
         self._wait_for_publishers()
         run_info = {"scenario": str(self.plan.scenario), "controller": self.plan.controller,
+                    "engine": "composed" if self.composed else "nodes",
                     "duration": self.plan.duration, "rate": self.plan.rate,
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
@@ -164,13 +166,13 @@ class Run:
     def _fetch_parameters(self, client: ParamClient) -> dict:
         deadline = time.monotonic() + STARTUP_TIMEOUT
         params = {}
-        for proc in self.procs:
-            while proc.name not in params:
+        for name in (n.name for n in NODES):
+            while name not in params:
                 self._check_processes()
                 if time.monotonic() > deadline:
-                    raise RunFailed(f"node {proc.name} did not come up within {STARTUP_TIMEOUT:g} s")
+                    raise RunFailed(f"node {name} did not come up within {STARTUP_TIMEOUT:g} s")
                 try:
-                    params[proc.name] = client.dump(proc.name)
+                    params[name] = client.dump(name)
                 except ParamError:
                     time.sleep(0.2)
         return params
@@ -343,7 +345,10 @@ def main(argv=None) -> int:
     print(f"kb_run: {plan.scenario.name}, {plan.controller} controller, {plan.duration:g} s at {plan.rate:g} Hz, "
           f"{args.engine} engine, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, bag {bag}", flush=True)
     t0 = time.monotonic()
-    code = execute_inprocess(plan, bag) if args.engine == "inprocess" else execute(Run(plan, bag, env, args.quiet))
+    if args.engine == "inprocess":
+        code = execute_inprocess(plan, bag)
+    else:
+        code = execute(Run(plan, bag, env, args.quiet, composed=args.engine == "composed"))
     wall = time.monotonic() - t0
     print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall "
           f"(real-time factor {plan.duration / wall:.2f}); bag: {bag}", flush=True)

@@ -236,9 +236,10 @@ def float64_array(values) -> bytes:
 def _read_string(body, off: int):
     (n,) = _U32.unpack_from(body, off)
     end = off + 4 + n
-    if n == 0 or end > len(body) or body[end - 1] != 0:
-        raise CdrError(f"string of length {n} at body offset {off} is not NUL-terminated within the "
-                       f"{len(body)}-byte body")
+    if n == 0 or end > len(body):
+        raise CdrError(f"string length {n} at body offset {off} does not fit the {len(body)}-byte body")
+    if body[end - 1] != 0:
+        raise CdrError(f"string of length {n} at body offset {off} is not NUL-terminated")
     return str(body[off + 4:end - 1], "utf-8"), end
 
 

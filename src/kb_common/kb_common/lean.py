@@ -1,10 +1,12 @@
-"""A lean single-node spin loop for the 1 kHz lock-step loop.
+"""A lean spin loop for the 1 kHz lock-step loop, for one node or several in one process.
 
 rclpy's SingleThreadedExecutor rebuilds its wait set from Python objects and schedules every
 callback as a coroutine task: about half a millisecond per message on these machines, more than
 the control work itself (docs/BENCHMARKS.md). This loop keeps the node's entities, waits on one
-rcl wait set, drains every ready subscription and runs timers and services (so the parameter
-services keep working) directly. Exceptions from callbacks propagate as they do from rclpy.spin.
+rcl wait set (one for all the nodes it spins: a composed process), drains every ready
+subscription and runs timers and services (so the parameter services keep working) directly.
+Exceptions from callbacks propagate as they do from rclpy.spin, with the name of the node whose
+callback raised in `err.node_name`.
 """
 from __future__ import annotations
 
@@ -14,18 +16,17 @@ WAKE_NS = 100_000_000  # re-check shutdown at least every 0.1 s
 
 
 class _Entities:
-    def __init__(self, node):
-        self.node = node
-        self.subs = list(node.subscriptions)
-        self.timers = list(node.timers)
-        self.services = list(node.services)
+    def __init__(self, nodes):
+        self.nodes = nodes
+        self.subs = [(n, s) for n in nodes for s in n.subscriptions]
+        self.timers = [(n, t) for n in nodes for t in n.timers]
+        self.services = [(n, s) for n in nodes for s in n.services]
         self.key = self._key()
         self.wait_set = _rclpy.WaitSet(len(self.subs), 0, len(self.timers), 0, len(self.services), 0,
-                                       node.context.handle)
+                                       nodes[0].context.handle)
 
     def _key(self):
-        n = self.node
-        return (len(list(n.subscriptions)), len(list(n.timers)), len(list(n.services)))
+        return tuple((len(list(n.subscriptions)), len(list(n.timers)), len(list(n.services))) for n in self.nodes)
 
     def stale(self) -> bool:
         return self._key() != self.key
@@ -33,11 +34,11 @@ class _Entities:
     def wait(self):
         ws = self.wait_set
         ws.clear_entities()
-        for s in self.subs:
+        for _, s in self.subs:
             ws.add_subscription(s.handle)
-        for t in self.timers:
+        for _, t in self.timers:
             ws.add_timer(t.handle)
-        for s in self.services:
+        for _, s in self.services:
             ws.add_service(s.handle)
         ws.wait(WAKE_NS)
         return (set(ws.get_ready_entities("subscription")), set(ws.get_ready_entities("timer")),
@@ -50,6 +51,11 @@ def _drain(sub):
         if taken is None:
             return
         sub.callback(taken[0])
+
+
+def _fire(tmr):
+    tmr.handle.call_timer()
+    tmr.callback()
 
 
 def _serve(node, srv):
@@ -67,20 +73,30 @@ def _serve(node, srv):
     srv.send_response(response, header)
 
 
-def spin(node, until=lambda: False):
-    """Spin node until its context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown) or until()."""
-    entities = _Entities(node)
-    while node.context.ok() and not until():
+def _dispatch(entities, ready):
+    subs_ready, timers_ready, services_ready = ready
+    for node, sub in entities.subs:
+        if sub.handle.pointer in subs_ready:
+            yield node, _drain, sub
+    for node, tmr in entities.timers:
+        if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready():
+            yield node, _fire, tmr
+    for node, srv in entities.services:
+        if srv.handle.pointer in services_ready:
+            yield node, lambda s, n=node: _serve(n, s), srv
+
+
+def spin(nodes, until=lambda: False):
+    """Spin one node, or a list of nodes in one wait set, until their context shuts down
+    (Ctrl-C, SIGTERM, rclpy.shutdown) or until()."""
+    nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+    entities = _Entities(nodes)
+    while nodes[0].context.ok() and not until():
         if entities.stale():
-            entities = _Entities(node)
-        subs_ready, timers_ready, services_ready = entities.wait()
-        for sub in entities.subs:
-            if sub.handle.pointer in subs_ready:
-                _drain(sub)
-        for tmr in entities.timers:
-            if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready():
-                tmr.handle.call_timer()
-                tmr.callback()
-        for srv in entities.services:
-            if srv.handle.pointer in services_ready:
-                _serve(node, srv)
+            entities = _Entities(nodes)
+        for node, run, entity in _dispatch(entities, entities.wait()):
+            try:
+                run(entity)
+            except Exception as err:
+                err.node_name = node.get_name()
+                raise

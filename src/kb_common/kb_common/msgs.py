@@ -1,10 +1,18 @@
-"""Conversions between numpy vectors and the geometry messages of the suite."""
+"""The suite's loop messages on the wire: pre-serialized publish, raw take (kb_common.cdr).
+
+Publishers of the loop publish the bytes of `pose`, `twist`, `accel`, `wrench`, `joint_state`,
+`clock` and `float64_array` (Publisher.publish accepts serialized bytes); `subscribe` takes raw
+bytes and hands the callback a decoded message with the attribute structure of the rclpy one.
+A message that does not decode (malformed bytes from another publisher) is counted in `rejected`
+under its topic, never passed on.
+"""
 from __future__ import annotations
 
-import numpy as np
-from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
+from collections import Counter
 
-from kb_common.stamps import set_stamp
+import numpy as np
+
+from kb_common.cdr import CdrError, accel, clock, decoder, float64_array, joint_state, pose, twist, wrench  # noqa: F401
 
 
 def vec(v) -> np.ndarray:
@@ -12,42 +20,20 @@ def vec(v) -> np.ndarray:
     return np.array((v.x, v.y, v.z))
 
 
-def fill(dst, a):
-    """Write a 3-vector into a Vector3 or Point in place."""
-    dst.x, dst.y, dst.z = float(a[0]), float(a[1]), float(a[2])
+def msgtype(msg_class) -> str:
+    """rclpy message class -> its rosbags-style name, e.g. geometry_msgs/msg/WrenchStamped."""
+    return f"{msg_class.__module__.split('.')[0]}/msg/{msg_class.__name__}"
 
 
-def _stamped(msg_type, ns: int, frame_id: str):
-    msg = msg_type()
-    set_stamp(msg.header.stamp, ns)
-    msg.header.frame_id = frame_id
-    return msg
+def subscribe(node, msg_class, topic: str, callback, qos, rejected: Counter):
+    """A raw subscription of node on topic whose callback gets the decoded message."""
+    decode = decoder(msgtype(msg_class))
 
-
-def pose(ns, frame_id, p, quat_xyzw=(0.0, 0.0, 0.0, 1.0)) -> PoseStamped:
-    msg = _stamped(PoseStamped, ns, frame_id)
-    fill(msg.pose.position, p)
-    o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = (float(c) for c in quat_xyzw)
-    return msg
-
-
-def twist(ns, frame_id, linear, angular=(0.0, 0.0, 0.0)) -> TwistStamped:
-    msg = _stamped(TwistStamped, ns, frame_id)
-    fill(msg.twist.linear, linear)
-    fill(msg.twist.angular, angular)
-    return msg
-
-
-def accel(ns, frame_id, linear, angular=(0.0, 0.0, 0.0)) -> AccelStamped:
-    msg = _stamped(AccelStamped, ns, frame_id)
-    fill(msg.accel.linear, linear)
-    fill(msg.accel.angular, angular)
-    return msg
-
-
-def wrench(ns, frame_id, force, torque=(0.0, 0.0, 0.0)) -> WrenchStamped:
-    msg = _stamped(WrenchStamped, ns, frame_id)
-    fill(msg.wrench.force, force)
-    fill(msg.wrench.torque, torque)
-    return msg
+    def on_data(data: bytes):
+        try:
+            msg = decode(data)
+        except CdrError:
+            rejected[f"{topic}: malformed message"] += 1
+            return
+        callback(msg)
+    return node.create_subscription(msg_class, topic, on_data, qos, raw=True)

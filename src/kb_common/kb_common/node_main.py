@@ -32,7 +32,13 @@ def _fail(name: str, message: str, code: int):
 
 def run(node_class, args=None) -> int:
     """Create node_class() in a fresh context and spin it until shutdown."""
-    name = getattr(node_class, "NODE_NAME", node_class.__name__)
+    return run_nodes((node_class,), args)
+
+
+def run_nodes(node_classes, args=None, name: str | None = None) -> int:
+    """Create every class of node_classes in one fresh context and spin them in one wait set
+    until shutdown (a composed process when there are several). Errors name the node."""
+    name = name or getattr(node_classes[0], "NODE_NAME", node_classes[0].__name__)
     try:
         for path in params_files(sys.argv if args is None else args):
             param_file.load(path)  # a clear error naming the file, before rcl's own parser
@@ -42,26 +48,26 @@ def run(node_class, args=None) -> int:
         rclpy.init(args=args)
     except Exception as err:  # rcl reports a malformed --params-file here  # noqa: BLE001
         return _fail(name, f"cannot start: {err}".replace("\n", " "), EXIT_CONFIG)
-    node = None
+    nodes = []
     try:
-        node = node_class()
-        lean.spin(node)
+        for node_class in node_classes:
+            name = getattr(node_class, "NODE_NAME", node_class.__name__)
+            nodes.append(node_class())
+        lean.spin(nodes)
         return 0
     except ConfigError as err:
         return _fail(name, str(err), EXIT_CONFIG)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     except RuntimeFailure as err:
-        return _fail(name, str(err), EXIT_RUNTIME)
+        return _fail(getattr(err, "node_name", name), str(err), EXIT_RUNTIME)
     except Exception as err:  # noqa: BLE001 - one line, not a traceback; KB_DEBUG=1 shows it
         if not rclpy.ok():
             return 0  # a callback publishing while Ctrl-C / SIGTERM shuts the context down
         if os.environ.get("KB_DEBUG"):
             traceback.print_exc()
-        return _fail(name, f"internal error: {type(err).__name__}: {err}", EXIT_RUNTIME)
+        return _fail(getattr(err, "node_name", name), f"internal error: {type(err).__name__}: {err}", EXIT_RUNTIME)
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-
-

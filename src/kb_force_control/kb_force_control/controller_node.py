@@ -78,7 +78,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
         for name, (msg_type, topic) in INPUTS.items():
-            self.create_subscription(msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS)
+            msgs.subscribe(self, msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS,
+                           self.inbox.rejected)
         self._last_complete_wall = None
         self._last_command_ns = -1
         self._reported_stop = False
@@ -174,7 +175,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_command_ns = ns
         frame = self.frame_id
         self._pub_command.publish(msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))
-        self._pub_theta.publish(Float64MultiArray(data=cmd.theta_hat.tolist()))
+        self._pub_theta.publish(msgs.float64_array(cmd.theta_hat))
         self._pub_u.publish(msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0)))
 
 

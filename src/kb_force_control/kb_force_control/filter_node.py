@@ -39,8 +39,8 @@ class ForceFilterNode(LifecycleNode):
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
-        self.create_subscription(WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
-                                 LOOP_QOS)
+        msgs.subscribe(self, WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
+                       LOOP_QOS, self.inbox.rejected)
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()

@@ -26,7 +26,7 @@ from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
-from kb_common.stamps import NS, period_ns, seconds, set_stamp
+from kb_common.stamps import NS, period_ns, seconds
 from kb_tissue_sim.config import PLANT_PARAMS, make_plant
 from kb_tissue_sim.plant import tool_quaternion_xyzw
 
@@ -70,7 +70,7 @@ class D2M2PlantNode(Node):
             offer = self.inbox.offer
         self.diagnostics = NodeDiagnostics(self, self._status, self.period_ns, self.inbox)
         for name, topic in INPUTS.items():
-            self.create_subscription(WrenchStamped, topic, lambda m, n=name: offer(n, m), LOOP_QOS)
+            msgs.subscribe(self, WrenchStamped, topic, lambda m, n=name: offer(n, m), LOOP_QOS, self.inbox.rejected)
         self._gate = self.create_timer(0.01, self._try_start)
         self.create_timer(0.1, self._watchdog)
 
@@ -144,13 +144,8 @@ class D2M2PlantNode(Node):
     def _publish_state(self):
         ns, frame = self.t_ns, self.frame_id
         tool, state = self.plant.tool, self.plant.state
-        clock = Clock()
-        set_stamp(clock.clock, ns)
-        self._pub_clock.publish(clock)
-        joints = JointState(name=list(JOINT_NAMES), position=state.q.tolist(), velocity=state.v.tolist())
-        set_stamp(joints.header.stamp, ns)
-        joints.header.frame_id = frame
-        self._pub_joints.publish(joints)
+        self._pub_clock.publish(msgs.clock(ns))
+        self._pub_joints.publish(msgs.joint_state(ns, frame, JOINT_NAMES, state.q, state.v))
         self._pub_pose.publish(msgs.pose(ns, frame, tool.p, tool_quaternion_xyzw(tool.R)))
         self._pub_twist.publish(msgs.twist(ns, frame, tool.v_lin, tool.omega))
         if self._started_wall is None:

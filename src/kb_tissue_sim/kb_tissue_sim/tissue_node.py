@@ -43,8 +43,9 @@ class TissueSimNode(Node):
         self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox)
-        self.create_subscription(PoseStamped, "/d2m2/ee_pose", lambda m: self.inbox.offer("pose", m), LOOP_QOS)
-        self.create_subscription(TwistStamped, "/d2m2/ee_twist", lambda m: self.inbox.offer("twist", m), LOOP_QOS)
+        for name, msg_class, topic in (("pose", PoseStamped, "/d2m2/ee_pose"), ("twist", TwistStamped, "/d2m2/ee_twist")):
+            msgs.subscribe(self, msg_class, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS,
+                           self.inbox.rejected)
 
     def _on_tool(self, ns: int, m: dict):
         m = {name: msg if msg is not None else self._last_valid.get(name) for name, msg in m.items()}

@@ -1,0 +1,31 @@
+"""kb_composed: every node of the suite in one process, spun in one wait set.
+
+    kb_composed --ros-args --params-file SCENARIO.yaml [--params-file MORE.yaml]
+
+The same node classes, parameters, topics and services as the separate processes; DDS delivers
+between them inside the one participant, without a process switch per hop. `kb_run --engine
+composed` starts it (the recorder stays in kb_run's process). Exit statuses as every node's
+(kb_common.node_main); errors name the node that raised.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+from kb_common import node_main
+from kb_bringup.suite import NODES
+
+NAME = "kb_composed"
+
+
+def node_class(path: str):
+    module, cls = path.split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def main(args=None):
+    sys.exit(node_main.run_nodes([node_class(n.node_class) for n in NODES], args, name=NAME))
+
+
+if __name__ == "__main__":
+    main()
