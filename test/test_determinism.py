@@ -49,3 +49,18 @@ def test_kb_run_inprocess_writes_the_pipelines_topics_and_values(procs, tmp_path
         stamps_b = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in b[topic]]
         assert stamps_a == stamps_b, topic
         assert np.max(np.abs(forces(nodes, topic) - forces(tmp_path / "inprocess", topic))) <= 1e-6, topic
+
+
+def test_the_composed_process_gives_the_same_bag_as_the_in_process_engine(procs, tmp_path):
+    composed = procs.run("kb_run", "--engine", "composed", "--duration", DURATION, "--seed", 7,
+                         "--bag", tmp_path / "composed", "--quiet")
+    assert composed.returncode == 0, composed.stderr
+    assert "started kb_composed" not in composed.stdout  # --quiet
+    inprocess = procs.run("kb_run", "--engine", "inprocess", "--duration", DURATION, "--seed", 7,
+                          "--bag", tmp_path / "inprocess")
+    assert inprocess.returncode == 0, inprocess.stderr
+    a, b = read_topics(tmp_path / "composed"), read_topics(tmp_path / "inprocess")
+    assert set(b) <= set(a)
+    for topic in ("/tissue/contact_wrench", "/d2m2/wrench_command", "/force_sensor/wrench_filtered"):
+        assert len(a[topic]) == len(b[topic]) == round(DURATION * 1000), topic
+        assert np.max(np.abs(forces(tmp_path / "composed", topic) - forces(tmp_path / "inprocess", topic))) <= 1e-6

@@ -59,10 +59,15 @@ def tool_frame_id(model):
     return model.getFrameId(TOOL_FRAME)
 
 
+@lru_cache(maxsize=8)
+def _strictly_lower(n: int):
+    return np.tril_indices(n, -1)
+
+
 def dynamics_terms(model, data, q, v):
     """Eq. 2: joint-space inertia M(q) (full symmetric) and h = C(q,q̇)q̇ + g(q)."""
     M = pin.crba(model, data, q).copy()  # crba fills the upper triangle only
-    lower = np.tril_indices(model.nv, -1)
+    lower = _strictly_lower(model.nv)
     M[lower] = M.T[lower]
     h = pin.nonLinearEffects(model, data, q, v).copy()
     return M, h

@@ -1,11 +1,13 @@
 """kb_bench (`make bench`): where the time of a run goes; writes docs/BENCHMARKS.md.
 
-    kb_bench [--repeats 3] [--duration 5] [--out docs/BENCHMARKS.md]
+    kb_bench [--repeats 3] [--duration 45] [--out docs/BENCHMARKS.md]
 
 Measures, each `--repeats` times: the node pipeline's real-time factor (kb_run, lock-step,
-1 kHz, every topic recorded; start-up included and excluded), each process's CPU time per period (where the time goes), the in-process engine's
-real-time factor, the controller's own compute per period, and the transport floor (a
-WrenchStamped ping-pong between two processes). No test asserts any of these numbers.
+1 kHz, every topic recorded; start-up included and excluded), as separate processes and composed
+in one process; each process's CPU time per period and each hop's latency as the recorder sees it
+(where the time goes); the in-process engine's real-time factor, without and with its bag; the
+controller's own compute per period; and the transport floor (a WrenchStamped ping-pong between
+two processes). No test asserts any of these numbers.
 """
 from __future__ import annotations
 
@@ -62,10 +64,37 @@ def spread(values) -> str:
     return f"{np.median(v):.3g} (min {v.min():.3g}, max {v.max():.3g}, n = {v.size})"
 
 
-def pipeline_once(duration: float) -> dict:
+# (name, upstream topic, downstream topic, periods later): from the recorder's receipt of the first
+# to its receipt of the second, i.e. one hop and the downstream node's work
+HOPS = (("d2m2_plant -> tissue_sim", "/d2m2/ee_pose", "/tissue/contact_wrench", 0),
+        ("tissue_sim -> force_filter", "/force_sensor/wrench_raw", "/force_sensor/wrench_filtered", 0),
+        ("force_filter -> controller", "/force_sensor/wrench_filtered", "/d2m2/wrench_command", 0),
+        ("controller -> d2m2_plant", "/d2m2/wrench_command", "/d2m2/ee_pose", 1))
+MODES = (("nodes", "node pipeline, separate processes"), ("composed", "node pipeline, composed (one process)"))
+
+
+def hop_latencies(arrivals: dict, step_ns: int) -> dict:
+    """µs per period of each hop, from the recorder's (stamp, receipt time) of each topic."""
+    at = {topic: dict(pairs) for topic, pairs in arrivals.items()}
+    out = {}
+    for name, up, down, later in HOPS:
+        pairs = [(t, at[down].get(ns + later * step_ns)) for ns, t in at[up].items()]
+        out[name] = np.array([b - a for a, b in pairs if b is not None]) / 1e3
+    return out
+
+
+def own_domain() -> dict:
+    """The environment of one run with a ROS_DOMAIN_ID of its own (runs one after another in
+    this process must not see each other's endpoints)."""
+    own_domain.runs = getattr(own_domain, "runs", 0) + 1
+    os.environ["ROS_DOMAIN_ID"] = str(10 + (os.getpid() + own_domain.runs) % 90)
+    return run.ros_environment()
+
+
+def pipeline_once(duration: float, composed: bool) -> dict:
     plan = make_plan("paper", "adaptive", duration=duration)
     with tempfile.TemporaryDirectory() as tmp:
-        r = run.Run(plan, Path(tmp) / "bag", run.ros_environment(), quiet=True, timing=True)
+        r = run.Run(plan, Path(tmp) / "bag", own_domain(), quiet=True, timing=True, composed=composed)
         sampler = CpuSampler(r)
         sampler.start()
         t0 = time.monotonic()
@@ -79,7 +108,7 @@ def pipeline_once(duration: float) -> dict:
     periods = len(clock)
     cpu = {name: (sampler.last[name] - sampler.first[name]) / periods * 1e6 for name in sampler.first}
     return {"rtf_total": duration / wall, "rtf_loop": (duration - 1.0 / plan.rate) / loop_wall,
-            "cpu_us": cpu}
+            "cpu_us": cpu, "hops_us": hop_latencies(r.recorder.arrivals, round(1e9 / plan.rate))}
 
 
 def engine_once(duration: float) -> dict:
@@ -99,7 +128,13 @@ def engine_once(duration: float) -> dict:
     t0 = time.monotonic()
     for i in range(round(duration * plan.rate)):
         loop.step(i * step)
-    return {"rtf": duration / (time.monotonic() - t0), "compute_us": np.array(compute) / 1e3}
+    rtf = duration / (time.monotonic() - t0)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.monotonic()
+        if run.execute_inprocess(plan, Path(tmp) / "bag") != 0:
+            raise SystemExit("kb_bench: the in-process run failed")
+        rtf_bag = duration / (time.monotonic() - t0)
+    return {"rtf": rtf, "rtf_bag": rtf_bag, "compute_us": np.array(compute) / 1e3}
 
 
 def ping_pong(n: int = 2000) -> np.ndarray:
@@ -173,27 +208,47 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
-def report(args, pipes, engines, pings) -> str:
+def _cpu_table(pipes) -> list:
     cpu = {name: [p["cpu_us"].get(name, np.nan) for p in pipes] for name in pipes[0]["cpu_us"]}
+    return ["| process | CPU per period (µs) |", "|---|---|", *[f"| {name} | {spread(v)} |" for name, v in sorted(cpu.items())],
+            "", f"Sum over the processes: {spread([sum(p['cpu_us'].values()) for p in pipes])} µs of CPU per "
+            "1000 µs period, on 2 cores.", ""]
+
+
+def _hop_table(pipes) -> list:
+    rows = []
+    for name, *_ in HOPS:
+        rows.append(f"| {name} | {percentiles(np.concatenate([p['hops_us'][name] for p in pipes]))} |")
+    return ["| hop (and the downstream node's work) | p50 / p99 (µs) |", "|---|---|", *rows, ""]
+
+
+def report(args, runs, engines, pings) -> str:
     compute = np.concatenate([e["compute_us"] for e in engines])
     floor = np.concatenate(pings)
-    cpu_total = float(np.median([sum(p["cpu_us"].values()) for p in pipes]))
+    median = {mode: float(np.median([p["rtf_loop"] for p in runs[mode]])) for mode, _ in MODES}
+    cpu_total = {mode: float(np.median([sum(p["cpu_us"].values()) for p in runs[mode]])) for mode, _ in MODES}
     lines = [
         "# Benchmarks", "",
         f"Written by `make bench` (`kb_bench --repeats {args.repeats} --duration {args.duration:g}`) on "
         f"{time.strftime('%Y-%m-%d')}.", f"Machine: {machine()}.", "",
-        "The paper scenario (config/paper.yaml), adaptive, 1 kHz. Median (min, max) over the repeats.", "",
+        f"The paper scenario (config/paper.yaml), adaptive, 1 kHz, {args.duration:g} s simulated per run. "
+        "Median (min, max) over the repeats.", "",
         "## Real-time factor (simulated s per wall s; 1.0 is real time)", "",
         "| mode | real-time factor |", "|---|---|",
-        f"| node pipeline, lock-step, all topics recorded, start-up included | {spread([p['rtf_total'] for p in pipes])} |",
-        f"| node pipeline, the loop alone (first to last period) | {spread([p['rtf_loop'] for p in pipes])} |",
-        f"| in-process engine (same core modules, no transport, no bag) | {spread([e['rtf'] for e in engines])} |", "",
-        "## Where the time goes", "",
-        "CPU time per period of each process, µs (user + system, from /proc, over the loop; median (min, max)):",
-        "", "| process | CPU per period (µs) |", "|---|---|",
-        *[f"| {name} | {spread(v)} |" for name, v in sorted(cpu.items())], "",
-        "Sum over the processes: "
-        f"{spread([sum(p['cpu_us'].values()) for p in pipes])} µs of CPU per 1000 µs period, on 2 cores.", "",
+    ]
+    for mode, label in MODES:
+        lines += [f"| {label}, lock-step, all topics recorded, start-up included (`kb_run --engine {mode}`) | "
+                  f"{spread([p['rtf_total'] for p in runs[mode]])} |",
+                  f"| {label}, the loop alone (first to last period) | {spread([p['rtf_loop'] for p in runs[mode]])} |"]
+    lines += [
+        f"| in-process engine, no bag (`engine.run`) | {spread([e['rtf'] for e in engines])} |",
+        f"| in-process engine writing the bag (`kb_run --engine inprocess`) | {spread([e['rtf_bag'] for e in engines])} |",
+        "", "## Where the time goes", "",
+        "CPU time per period of each process, µs (user + system, from /proc, over the loop; median (min, max)), "
+        "and the latency of each hop of the loop as the recorder receives the topics (all runs pooled).", ""]
+    for mode, label in MODES:
+        lines += [f"### {label}", "", *_cpu_table(runs[mode]), *_hop_table(runs[mode])]
+    lines += [
         "## Controller compute per period (µs, p50 / p99)", "",
         f"`CartesianController.update` (force law, update law, Pinocchio dynamics and operational-space terms), "
         f"in the engine: {percentiles(compute)} µs against a 1000 µs period.", "",
@@ -204,12 +259,10 @@ def report(args, pipes, engines, pings) -> str:
         "## Compared with the floor", "",
         f"- Transport alone: 4 one-way hops at p50 ({4 * np.percentile(floor, 50) / 2:.0f} µs per period) "
         f"would allow {500 / np.percentile(floor, 50):.2f}x real time if the nodes did no work.",
-        f"- CPU: the processes spend {cpu_total:.0f} µs of CPU per 1000 µs period; on 2 cores that allows at "
-        f"most {2000 / cpu_total:.2f}x real time, whatever the scheduling. The measured loop runs at "
-        f"{np.median([p['rtf_loop'] for p in pipes]):.2f}x.",
-        f"- The algorithms are a small part of it: the controller's compute is {np.percentile(compute, 50):.0f} µs "
-        "(p50); the rest of each node's CPU is building, publishing and taking messages through rclpy and "
-        "DDS (about a dozen messages per period, each received by one or two nodes and the recorder).", "",
+        *[f"- {label}: {cpu_total[mode]:.0f} µs of CPU per 1000 µs period; on 2 cores that allows at most "
+          f"{2000 / cpu_total[mode]:.2f}x real time whatever the scheduling, and the loop runs at {median[mode]:.2f}x."
+          for mode, label in MODES],
+        f"- The controller's own compute is {np.percentile(compute, 50):.0f} µs (p50) of each period.", "",
     ]
     return "\n".join(lines)
 
@@ -217,18 +270,20 @@ def report(args, pipes, engines, pings) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="kb_bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--duration", type=float, default=5.0, help="simulated s per run")
+    p.add_argument("--duration", type=float, default=45.0, help="simulated s per run (default: the paper's 45 s)")
     p.add_argument("--out", type=Path, default=CONFIG_DIR.parent / "docs" / "BENCHMARKS.md")
     p.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.echo:
         echo_main()
         return 0
-    run.ros_environment()
-    pipes = [pipeline_once(args.duration) for _ in range(args.repeats)]
+    runs = {mode: [pipeline_once(args.duration, mode == "composed") for _ in range(args.repeats)] for mode, _ in MODES}
     engines = [engine_once(args.duration) for _ in range(args.repeats)]
-    pings = [ping_pong() for _ in range(args.repeats)]
-    text = report(args, pipes, engines, pings)
+    pings = []
+    for _ in range(args.repeats):
+        own_domain()
+        pings.append(ping_pong())
+    text = report(args, runs, engines, pings)
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0

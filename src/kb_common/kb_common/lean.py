@@ -10,18 +10,24 @@ callback raised in `err.node_name`.
 """
 from __future__ import annotations
 
+import time
+
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 WAKE_NS = 100_000_000  # re-check shutdown at least every 0.1 s
+CHECK_S = 0.01  # look for entities a node added (e.g. a timer) at most this often
 
 
 class _Entities:
+    """The entities of the nodes, with their rcl handles and wait-set keys looked up once."""
+
     def __init__(self, nodes):
         self.nodes = nodes
-        self.subs = [(n, s) for n in nodes for s in n.subscriptions]
-        self.timers = [(n, t) for n in nodes for t in n.timers]
-        self.services = [(n, s) for n in nodes for s in n.services]
+        self.subs = [(n, s, s.handle) for n in nodes for s in n.subscriptions]
+        self.timers = [(n, t, t.handle) for n in nodes for t in n.timers]
+        self.services = [(n, s, s.handle) for n in nodes for s in n.services]
         self.key = self._key()
+        self.checked = time.monotonic()
         self.wait_set = _rclpy.WaitSet(len(self.subs), 0, len(self.timers), 0, len(self.services), 0,
                                        nodes[0].context.handle)
 
@@ -29,32 +35,37 @@ class _Entities:
         return tuple((len(list(n.subscriptions)), len(list(n.timers)), len(list(n.services))) for n in self.nodes)
 
     def stale(self) -> bool:
+        """Whether a node added or removed an entity (looked at every CHECK_S, not every wake-up)."""
+        now = time.monotonic()
+        if now - self.checked < CHECK_S:
+            return False
+        self.checked = now
         return self._key() != self.key
 
     def wait(self):
         ws = self.wait_set
         ws.clear_entities()
-        for _, s in self.subs:
-            ws.add_subscription(s.handle)
-        for _, t in self.timers:
-            ws.add_timer(t.handle)
-        for _, s in self.services:
-            ws.add_service(s.handle)
+        for _, _, h in self.subs:
+            ws.add_subscription(h)
+        for _, _, h in self.timers:
+            ws.add_timer(h)
+        for _, _, h in self.services:
+            ws.add_service(h)
         ws.wait(WAKE_NS)
         return (set(ws.get_ready_entities("subscription")), set(ws.get_ready_entities("timer")),
                 set(ws.get_ready_entities("service")))
 
 
-def _drain(sub):
+def _drain(sub, handle):
     while True:
-        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        taken = handle.take_message(sub.msg_type, sub.raw)
         if taken is None:
             return
         sub.callback(taken[0])
 
 
-def _fire(tmr):
-    tmr.handle.call_timer()
+def _fire(tmr, handle):
+    handle.call_timer()
     tmr.callback()
 
 
@@ -75,15 +86,15 @@ def _serve(node, srv):
 
 def _dispatch(entities, ready):
     subs_ready, timers_ready, services_ready = ready
-    for node, sub in entities.subs:
-        if sub.handle.pointer in subs_ready:
-            yield node, _drain, sub
-    for node, tmr in entities.timers:
-        if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready():
-            yield node, _fire, tmr
-    for node, srv in entities.services:
-        if srv.handle.pointer in services_ready:
-            yield node, lambda s, n=node: _serve(n, s), srv
+    for node, sub, h in entities.subs:
+        if h.pointer in subs_ready:
+            yield node, _drain, sub, h
+    for node, tmr, h in entities.timers:
+        if h.pointer in timers_ready and h.is_timer_ready():
+            yield node, _fire, tmr, h
+    for node, srv, h in entities.services:
+        if h.pointer in services_ready:
+            yield node, lambda s, _h, n=node: _serve(n, s), srv, h
 
 
 def spin(nodes, until=lambda: False):
@@ -94,9 +105,9 @@ def spin(nodes, until=lambda: False):
     while nodes[0].context.ok() and not until():
         if entities.stale():
             entities = _Entities(nodes)
-        for node, run, entity in _dispatch(entities, entities.wait()):
+        for node, run, entity, handle in _dispatch(entities, entities.wait()):
             try:
-                run(entity)
+                run(entity, handle)
             except Exception as err:
                 err.node_name = node.get_name()
                 raise
