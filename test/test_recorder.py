@@ -60,3 +60,38 @@ def test_close_twice_is_harmless(ros, tmp_path):
     recorder.close()
     assert read_topics(tmp_path / "bag") == {}
     recorder.destroy_node()
+
+
+def test_messages_the_recorder_lost_are_named_not_blamed_on_a_node(ros, ros_env, tmp_path):
+    from kb_bringup import run
+    from kb_bringup.scenario import make_plan
+    from kb_bringup.suite import recorded_topics
+    plan = make_plan("paper", "adaptive", duration=0.01)
+    r = run.Run(plan, tmp_path / "bag", dict(ros_env), quiet=True)
+    r.recorder = Recorder(str(tmp_path / "bag"), recorded_topics(), {}, 10, 1_000_000)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lean.spin, args=(r.recorder, stop.is_set))
+    spinner.start()
+    talker = rclpy.create_node("talker")
+    pub_c = talker.create_publisher(WrenchStamped, "/d2m2/wrench_command", LOOP_QOS)
+    pub_t = talker.create_publisher(Float64MultiArray, "/adaptive_force_controller/parameter_estimates", LOOP_QOS)
+    try:
+        wait_for(lambda: pub_c.get_subscription_count() and pub_t.get_subscription_count(), 20.0, "the recorder")
+        for i in (0, 1, 2, 3, 5, 6, 7, 8, 9):  # period 4 lost
+            pub_c.publish(msgs.wrench(i * 1_000_000, "world", (0.0, 0.0, 1.0)))
+        for _ in range(7):
+            pub_t.publish(msgs.float64_array((0.04, 0.5, 50.0)))
+        counts = r.recorder.counts
+        wait_for(lambda: counts["/d2m2/wrench_command"] == 9 and counts["/adaptive_force_controller/parameter_estimates"] == 7,
+                 20.0, "9 commands and 7 estimates")
+        message = r._diagnose_stall()
+    finally:
+        stop.set()
+        spinner.join(10)
+        r.recorder.close()
+        talker.destroy_node()
+        r.recorder.destroy_node()
+    assert r.lost() == {"/d2m2/wrench_command": 1, "/adaptive_force_controller/parameter_estimates": 2}
+    assert message.startswith("the recorder lost 1 message(s) of /d2m2/wrench_command, 2 message(s) of "
+                              "/adaptive_force_controller/parameter_estimates")
+    assert "bag is incomplete" in message

@@ -1,15 +1,18 @@
 """kb_ablation: the departures from the printed paper, one at a time, through the in-process engine.
 
-    kb_ablation [--duration 45] [--only NAME ...]
+    kb_ablation [--duration 45] [--only NAME ...] [--jobs N]
 
 Runs each variant of the paper scenario with fixed (L = 0) and adaptive gains and prints a
-Markdown table of the force error |Fe − Fd| over the last 10 s. The engine runs the same core
+Markdown table of the force error |Fe − Fd| over the last 10 s; the runs are spread over N
+worker processes (default: one per core). The engine runs the same core
 modules as the node pipeline and gives the same contact force (see docs/BENCHMARKS.md).
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -57,21 +60,28 @@ def last10(trace: engine.Trace) -> tuple:
     return f"{np.sqrt(np.mean(err**2)):.4f}", f"{np.abs(err).max():.4f}", f"{np.abs(trace.u).max():.1f}"
 
 
+def variant_run(name: str, controller: str, duration: float) -> tuple:
+    """One engine run of a variant: its last10 row cells (runs in a worker process)."""
+    return last10(engine.run(scenario_values(controller, VARIANTS[name][1], duration), duration))
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="kb_ablation", description=__doc__.split("\n\n")[0])
     p.add_argument("--duration", type=float, default=45.0)
     p.add_argument("--only", nargs="+", choices=sorted(VARIANTS))
+    p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
     args = p.parse_args(argv)
+    if args.jobs < 1:
+        p.error("--jobs must be >= 1")
     print("| variant | what | fixed RMS (N) | fixed peak (N) | adaptive RMS (N) | adaptive peak (N) | adaptive max abs u |")
     print("|---|---|---|---|---|---|---|")
-    for name in args.only or VARIANTS:
-        what, changes = VARIANTS[name]
-        row = []
-        for controller in ("fixed", "adaptive"):
-            trace = engine.run(scenario_values(controller, changes, args.duration), args.duration)
-            row.append(last10(trace))
-        print(f"| {name} | {what} | {row[0][0]} | {row[0][1]} | {row[1][0]} | {row[1][1]} | {row[1][2]} |",
-              flush=True)
+    names = args.only or list(VARIANTS)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        rows = {(n, c): pool.submit(variant_run, n, c, args.duration) for n in names for c in ("fixed", "adaptive")}
+        for name in names:  # in table order, each as soon as both of its runs are done
+            fixed, adaptive = rows[name, "fixed"].result(), rows[name, "adaptive"].result()
+            print(f"| {name} | {VARIANTS[name][0]} | {fixed[0]} | {fixed[1]} | {adaptive[0]} | {adaptive[1]} | "
+                  f"{adaptive[2]} |", flush=True)
     return 0
 
 

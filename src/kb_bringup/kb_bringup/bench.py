@@ -111,30 +111,48 @@ def pipeline_once(duration: float, composed: bool) -> dict:
             "cpu_us": cpu, "hops_us": hop_latencies(r.recorder.arrivals, round(1e9 / plan.rate))}
 
 
-def engine_once(duration: float) -> dict:
-    plan = make_plan("paper", "adaptive", duration=duration)
-    loop = engine.Loop(plan.values)
-    update = loop.controller.update
-    compute = []
+# (label, Loop attribute, method): the core modules one engine period runs, in order
+STAGES = (("tissue contact (motion, Kelvin-Boltzmann, sensor)", "tissue", "update"),
+          ("Kalman filter (filterpy)", "filter", "update"), ("force reference", "reference", "sample"),
+          ("controller (CartesianController.update)", "controller", "update"),
+          ("plant (RK4 with Pinocchio ABA)", "plant", "advance"))
+
+
+def _timed(obj, method: str, out: list):
+    """Wrap obj.method so that each call's duration (ns) is appended to out."""
+    call = getattr(obj, method)
 
     def timed(*args):
         t0 = time.perf_counter_ns()
-        out = update(*args)
-        compute.append(time.perf_counter_ns() - t0)
-        return out
+        result = call(*args)
+        out.append(time.perf_counter_ns() - t0)
+        return result
+    object.__setattr__(obj, method, timed)  # some stages are frozen dataclasses
 
-    loop.controller.update = timed
+
+def _engine_loop(plan, stages: dict | None = None) -> float:
+    """Run plan through the engine's Loop (stage durations into `stages` if given); wall s."""
+    loop = engine.Loop(plan.values)
+    for label, attr, method in STAGES if stages is not None else ():
+        _timed(getattr(loop, attr), method, stages.setdefault(label, []))
     step = round(1e9 / plan.rate)
     t0 = time.monotonic()
-    for i in range(round(duration * plan.rate)):
+    for i in range(round(plan.duration * plan.rate)):
         loop.step(i * step)
-    rtf = duration / (time.monotonic() - t0)
+    return time.monotonic() - t0
+
+
+def engine_once(duration: float) -> dict:
+    plan = make_plan("paper", "adaptive", duration=duration)
+    rtf = duration / _engine_loop(plan)
+    stages = {}
+    _engine_loop(plan, stages)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.monotonic()
         if run.execute_inprocess(plan, Path(tmp) / "bag") != 0:
             raise SystemExit("kb_bench: the in-process run failed")
         rtf_bag = duration / (time.monotonic() - t0)
-    return {"rtf": rtf, "rtf_bag": rtf_bag, "compute_us": np.array(compute) / 1e3}
+    return {"rtf": rtf, "rtf_bag": rtf_bag, "stages_us": {k: np.array(v) / 1e3 for k, v in stages.items()}}
 
 
 def ping_pong(n: int = 2000) -> np.ndarray:
@@ -223,7 +241,8 @@ def _hop_table(pipes) -> list:
 
 
 def report(args, runs, engines, pings) -> str:
-    compute = np.concatenate([e["compute_us"] for e in engines])
+    stages = {label: np.concatenate([e["stages_us"][label] for e in engines]) for label, *_ in STAGES}
+    compute = stages[STAGES[3][0]]
     floor = np.concatenate(pings)
     median = {mode: float(np.median([p["rtf_loop"] for p in runs[mode]])) for mode, _ in MODES}
     cpu_total = {mode: float(np.median([sum(p["cpu_us"].values()) for p in runs[mode]])) for mode, _ in MODES}
@@ -252,6 +271,12 @@ def report(args, runs, engines, pings) -> str:
         "## Controller compute per period (µs, p50 / p99)", "",
         f"`CartesianController.update` (force law, update law, Pinocchio dynamics and operational-space terms), "
         f"in the engine: {percentiles(compute)} µs against a 1000 µs period.", "",
+        "## Where the engine's time goes", "",
+        "Each core module's call per period in the engine (µs, p50 / p99, all repeats pooled); the rest of a "
+        "period is the engine's own glue (building the controller's measurement, the trace).", "",
+        "| stage | p50 / p99 (µs) |", "|---|---|", *[f"| {label} | {percentiles(v)} |" for label, v in stages.items()],
+        f"| sum of the p50s | {sum(np.percentile(v, 50) for v in stages.values()):.0f} |", "",
+        f"At 30x real time a period would have {1e6 / 1000 / 30:.0f} µs.", "",
         "## Transport floor", "",
         f"WrenchStamped ping-pong between two processes on the lean loop: round trip p50 / p99 = "
         f"{percentiles(floor)} µs. A lock-step period needs at least 4 such hops in sequence (plant -> tissue -> "

@@ -26,6 +26,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from kb_common import lean
+from kb_common.qos import LOOP_DEPTH
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns
 from kb_bringup import composed, engine
@@ -34,7 +35,7 @@ from kb_bringup.param_client import ParamClient, ParamError
 from kb_bringup.processes import NodeProcess, executable
 from kb_bringup.recorder import Recorder
 from kb_bringup.scenario import CONFIG_DIR, Plan, make_plan
-from kb_bringup.suite import CONTROLLER, NODES, loop_topics, publisher_of, recorded_topics
+from kb_bringup.suite import BY_NAME, CONTROLLER, NODES, loop_topics, publisher_of, recorded_topics
 
 BAGS_DIR = CONFIG_DIR.parent / "bags"
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
@@ -241,7 +242,26 @@ class Run:
             return settled or time.monotonic() - self._plant_done > REALTIME_SETTLE
         return all(r.covered.get(t, r.counts[t]) >= self.expected for t, _ in loop_topics())
 
+    def lost(self) -> dict:
+        """Messages the recorder lost, by topic: periods missing below a stamped topic's newest one,
+        or (a headerless topic) fewer than the same node's stamped topic. It loses them only when
+        it falls more than LOOP_DEPTH messages behind the loop (an overloaded machine)."""
+        r, step, lost = self.recorder, period_ns(self.plan.rate), {}
+        for topic, _ in loop_topics():
+            if topic in r.covered:
+                missing = (r.last_ns[topic] // step + 1 - r.covered[topic]) if topic in r.last_ns else 0
+            else:
+                sibling = next(t for t, _ in BY_NAME[publisher_of(topic)].topics if t in r.covered)
+                missing = r.covered[sibling] - r.counts[topic]
+            if missing > 0:
+                lost[topic] = missing
+        return lost
+
     def _diagnose_stall(self) -> str:
+        lost = self.lost()
+        if lost:
+            return (f"the recorder lost {', '.join(f'{n} message(s) of {t}' for t, n in lost.items())}: it fell "
+                    f"more than {LOOP_DEPTH} messages behind the loop (an overloaded machine?); the bag is incomplete")
         last = self.recorder.last_ns
         behind = [t for t, _ in loop_topics() if last.get(t, -1) < max(last.values(), default=0)]
         first = behind[0] if behind else "/d2m2/wrench_command"

@@ -144,10 +144,11 @@ class D2M2PlantNode(Node):
     def _publish_state(self):
         ns, frame = self.t_ns, self.frame_id
         tool, state = self.plant.tool, self.plant.state
-        self._pub_clock.publish(msgs.clock(ns))
-        self._pub_joints.publish(msgs.joint_state(ns, frame, JOINT_NAMES, state.q, state.v))
+        # the critical path first: tissue_sim waits for the pose and twist, the rest can follow
         self._pub_pose.publish(msgs.pose(ns, frame, tool.p, tool_quaternion_xyzw(tool.R)))
         self._pub_twist.publish(msgs.twist(ns, frame, tool.v_lin, tool.omega))
+        self._pub_clock.publish(msgs.clock(ns))
+        self._pub_joints.publish(msgs.joint_state(ns, frame, JOINT_NAMES, state.q, state.v))
         if self._started_wall is None:
             self._started_wall = time.monotonic()
 

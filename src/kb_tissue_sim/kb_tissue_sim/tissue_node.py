@@ -58,11 +58,11 @@ class TissueSimNode(Node):
             self.contact.noise_amplitude = self.params["noise_amplitude"]
         c = self.contact.update(seconds(ns), msgs.vec(m["pose"].pose.position), msgs.vec(m["twist"].twist.linear))
         frame = self.frame_id
+        self._pub_raw.publish(msgs.wrench(ns, frame, c.measured))  # force_filter, on the critical path, first
+        self._pub_contact.publish(msgs.wrench(ns, frame, c.force))
         self._pub_pose.publish(msgs.pose(ns, frame, c.tissue.position))
         self._pub_twist.publish(msgs.twist(ns, frame, c.tissue.velocity))
         self._pub_accel.publish(msgs.accel(ns, frame, c.tissue.acceleration))
-        self._pub_contact.publish(msgs.wrench(ns, frame, c.force))
-        self._pub_raw.publish(msgs.wrench(ns, frame, c.measured))
 
 
 def main(args=None):
