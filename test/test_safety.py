@@ -130,6 +130,8 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
             bad = (float("nan"), 0.0, float("inf")) if i % 2 else (0.0, float("-inf"), 1.0)
             pub.publish(msgs.wrench((i + 1) * 1_000_000, "world", bad))  # also ahead of the loop
         pub.publish(msgs.wrench(2_000_000, "tool0", (0.0, 0.0, 1.0)))  # wrong frame
+        pub.publish(msgs.wrench(3_000_000, "world", (0.0, 0.0, 1.0))[:30])  # truncated bytes
+        pub.publish(b"\x00\x01\x00\x00not a WrenchStamped")  # not CDR of the type
         result, bag = kb_run_scenario(procs, tmp_path, [], duration="1.0")
     finally:
         node.destroy_node()
@@ -141,6 +143,7 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
         assert len(values) == 1000 and np.isfinite(values).all(), topic
     status = {kv.key: kv.value for kv in diagnostics_of(topics, "force_filter")[-1].values}
     assert int(status["rejected messages"]) >= 1
+    assert status["rejected /force_sensor/wrench_raw: malformed message"] == "2"
 
 
 def test_node_run_past_the_force_limit_exits_3_in_the_safe_stop(procs, tmp_path):

@@ -16,6 +16,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 WAKE_NS = 100_000_000  # re-check shutdown at least every 0.1 s
 CHECK_S = 0.01  # look for entities a node added (e.g. a timer) at most this often
+POLL_S = 0.0005  # keep taking without a wait for at most this long (then timers and services)
 
 
 class _Entities:
@@ -56,12 +57,15 @@ class _Entities:
                 set(ws.get_ready_entities("service")))
 
 
-def _drain(sub, handle):
+def _drain(sub, handle) -> int:
+    """Take and handle every message sub holds; how many."""
+    n = 0
     while True:
         taken = handle.take_message(sub.msg_type, sub.raw)
         if taken is None:
-            return
+            return n
         sub.callback(taken[0])
+        n += 1
 
 
 def _fire(tmr, handle):
@@ -97,17 +101,34 @@ def _dispatch(entities, ready):
             yield node, lambda s, _h, n=node: _serve(n, s), srv, h
 
 
+def _run(node, run, entity, handle):
+    try:
+        return run(entity, handle)
+    except Exception as err:
+        err.node_name = node.get_name()
+        raise
+
+
+def _poll(entities) -> bool:
+    """Take what every subscription holds, without waiting; whether anything was taken."""
+    return any([_run(node, _drain, sub, h) for node, sub, h in entities.subs])
+
+
 def spin(nodes, until=lambda: False):
     """Spin one node, or a list of nodes in one wait set, until their context shuts down
-    (Ctrl-C, SIGTERM, rclpy.shutdown) or until()."""
+    (Ctrl-C, SIGTERM, rclpy.shutdown) or until().
+
+    After each wait the loop keeps taking from every subscription without waiting, for at most
+    POLL_S, while messages keep coming (in a composed process a callback's output is ready for
+    the next node at once): a wait costs more than a take. Timers and services are served at the
+    next wait."""
     nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
     entities = _Entities(nodes)
     while nodes[0].context.ok() and not until():
         if entities.stale():
             entities = _Entities(nodes)
-        for node, run, entity, handle in _dispatch(entities, entities.wait()):
-            try:
-                run(entity, handle)
-            except Exception as err:
-                err.node_name = node.get_name()
-                raise
+        for item in _dispatch(entities, entities.wait()):
+            _run(*item)
+        deadline = time.monotonic() + POLL_S
+        while time.monotonic() < deadline and _poll(entities):
+            pass
