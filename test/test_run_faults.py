@@ -184,3 +184,14 @@ def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, 
     assert len(topics["/clock"]) == 200  # the plant never waits in real time
     commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
     assert len(commands) > 0 and np.isfinite(commands).all()
+
+
+def test_a_composed_real_time_loop_that_cannot_keep_pace_reports_late_periods(procs, tmp_path):
+    # 10 kHz: no Python loop of 17 messages per period keeps a 0.1 ms pace; in one process the
+    # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are
+    result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.2",
+                       "--bag", tmp_path / "bag")
+    assert result.returncode in (0, 3), result.stderr
+    match = re.search(r"real time: (\d+) of 2000 periods had a late command, worst lateness ([\d.]+) s", result.stdout)
+    assert match, result.stdout
+    assert int(match.group(1)) > 0 and float(match.group(2)) > 0.0001

@@ -4,7 +4,8 @@ Publishes /clock, /d2m2/ee_pose, /d2m2/ee_twist and /d2m2/joint_states stamped t
 (default) it advances one control period only once it holds /d2m2/wrench_command and
 /tissue/contact_wrench stamped t. With `realtime` it advances on a wall-clock timer at the control
 rate, as a real robot would, with the latest command it has (from the first command on: before it,
-the robot waits for its controller); a period whose own command has not arrived is late, and the
+the robot waits for its controller); a period whose own command has not arrived, or whose tick
+comes more than a period after its wall-clock time (the loop does not keep pace), is late, and the
 plant counts such periods and the worst lateness (on /diagnostics).
 """
 from __future__ import annotations
@@ -58,6 +59,7 @@ class D2M2PlantNode(Node):
         self._latest_ns = {"command": -1, "contact": -1}
         self.held = self.late = 0
         self._ticker = None
+        self._wall_origin_ns = 0
         self.worst_late_ns = 0
         if v["realtime"]:  # one inbox per input: each is used as it comes, no lock-step sync
             inboxes = {n: Inbox((n,), self._on_latest, self.frame_id, self.period_ns, lockstep=False) for n in INPUTS}
@@ -111,12 +113,16 @@ class D2M2PlantNode(Node):
             self._started_wall = time.monotonic()  # the watchdog: commands keep coming
             if self._ticker is None:  # the controller is up: from now on the wall clock paces the robot
                 self._ticker = self.create_timer(self.period_ns / 1e9, self._tick)
+                self._wall_origin_ns = time.monotonic_ns() - self.t_ns  # sim time t is due at origin + t
 
     def _tick(self):
-        """Real time: one period with the latest inputs, whatever their stamp."""
+        """Real time: one period with the latest inputs, whatever their stamp. The period is late
+        when its own command has not arrived, or when the tick itself comes more than a period
+        after its wall-clock time (the loop does not keep pace: a timer skips missed periods)."""
         if self.done:
             return
-        lag = self.t_ns - self._latest_ns["command"]
+        behind = time.monotonic_ns() - (self._wall_origin_ns + self.t_ns + self.period_ns)  # after its due time
+        lag = max(self.t_ns - self._latest_ns["command"], behind if behind > self.period_ns else 0)
         if lag > 0:
             self.late += 1
             self.worst_late_ns = max(self.worst_late_ns, lag)
