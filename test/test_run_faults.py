@@ -14,6 +14,8 @@ from kb_bringup.lifecycle_client import LifecycleClient
 from kb_bringup.param_client import ParamClient
 from kb_bringup.suite import NODES
 
+LATE = r"real time: (\d+) of {} periods were late \(no command yet, or the tick behind the wall clock\), worst lateness ([\d.]+) s"
+
 
 def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
     result = procs.run("kb_run", "--scenario", "no_such_scenario", "--bag", tmp_path / "b")
@@ -176,7 +178,7 @@ def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, 
     bag = tmp_path / "bag"
     result = procs.run("kb_run", "--realtime", "--rate", "200", "--duration", "1", "--bag", bag)
     assert result.returncode in (0, 3), result.stderr  # 3: the safe stop (a slow loop may destabilise)
-    match = re.search(r"real time: (\d+) of 200 periods had a late command, worst lateness ([\d.]+) s", result.stdout)
+    match = re.search(LATE.format(200), result.stdout)
     assert match, result.stdout
     late, worst = int(match.group(1)), float(match.group(2))
     assert 0 <= late <= 200 and (worst > 0) == (late > 0)
@@ -192,6 +194,6 @@ def test_a_composed_real_time_loop_that_cannot_keep_pace_reports_late_periods(pr
     result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.2",
                        "--bag", tmp_path / "bag")
     assert result.returncode in (0, 3), result.stderr
-    match = re.search(r"real time: (\d+) of 2000 periods had a late command, worst lateness ([\d.]+) s", result.stdout)
+    match = re.search(LATE.format(2000), result.stdout)
     assert match, result.stdout
     assert int(match.group(1)) > 0 and float(match.group(2)) > 0.0001

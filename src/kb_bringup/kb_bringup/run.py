@@ -288,7 +288,8 @@ class Run:
         gaps = {t: r.covered[t] for t, _ in loop_topics() if t in r.covered and r.covered[t] != self.expected}
         if self.plan.realtime:
             late = self.plant_status
-            self._say(f"real time: {late.get('late periods', '?')} of {self.expected} periods had a late command, "
+            self._say(f"real time: {late.get('late periods', '?')} of {self.expected} periods were late "
+                      "(no command yet, or the tick behind the wall clock), "
                       f"worst lateness {late.get('worst lateness (s)', '?')} s"
                       + (f"; periods recorded per topic: {gaps}" if gaps else ""))
         elif gaps:
