@@ -100,3 +100,16 @@ def test_rk4_is_fourth_order():
     err = [np.linalg.norm(np.concatenate([r.q - ref.q, r.v - ref.v])) for r in runs]
     ratios = [err[0] / err[1], err[1] / err[2]]
     assert all(12.0 < r < 20.0 for r in ratios), ratios
+
+
+def test_one_rk4_step_per_period_gives_the_contact_force_of_ten():
+    from kb_bringup import engine
+    from kb_bringup.scenario import make_plan
+    forces = {}
+    for substeps in (1, 10):
+        plan = make_plan("paper", "adaptive", duration=1.0)
+        plan.values["d2m2_plant"]["substeps"] = substeps
+        forces[substeps] = engine.run(plan.values, 1.0).f_e
+    assert make_plan("paper", "adaptive").values["d2m2_plant"]["substeps"] == 1  # the scenario's default
+    assert np.max(np.abs(forces[10])) > 0.5  # in contact, pressing
+    assert np.max(np.abs(forces[1] - forces[10])) < 1e-9

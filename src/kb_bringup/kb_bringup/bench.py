@@ -155,6 +155,16 @@ def engine_once(duration: float) -> dict:
     return {"rtf": rtf, "rtf_bag": rtf_bag, "stages_us": {k: np.array(v) / 1e3 for k, v in stages.items()}}
 
 
+def substep_error(duration: float) -> float:
+    """Max |ΔFe| (N) between the default plant integration (substeps) and ten RK4 steps per period."""
+    forces = []
+    for substeps in (make_plan("paper", "adaptive").values["d2m2_plant"]["substeps"], 10):
+        plan = make_plan("paper", "adaptive", duration=duration)
+        plan.values["d2m2_plant"]["substeps"] = substeps
+        forces.append(engine.run(plan.values, duration).f_e)
+    return float(np.max(np.abs(forces[0] - forces[1])))
+
+
 def ping_pong(n: int = 2000) -> np.ndarray:
     """Round trips (µs) of a WrenchStamped to an echo process and back, both on the lean loop."""
     import rclpy
@@ -240,12 +250,14 @@ def _hop_table(pipes) -> list:
     return ["| hop (and the downstream node's work) | p50 / p99 (µs) |", "|---|---|", *rows, ""]
 
 
-def report(args, runs, engines, pings) -> str:
+def report(args, runs, engines, pings, substep_dfe: float) -> str:
     stages = {label: np.concatenate([e["stages_us"][label] for e in engines]) for label, *_ in STAGES}
     compute = stages[STAGES[3][0]]
     floor = np.concatenate(pings)
     median = {mode: float(np.median([p["rtf_loop"] for p in runs[mode]])) for mode, _ in MODES}
     cpu_total = {mode: float(np.median([sum(p["cpu_us"].values()) for p in runs[mode]])) for mode, _ in MODES}
+    busiest = {mode: max((float(np.median([p["cpu_us"][name] for p in runs[mode]])), name)
+                         for name in runs[mode][0]["cpu_us"]) for mode, _ in MODES}
     lines = [
         "# Benchmarks", "",
         f"Written by `make bench` (`kb_bench --repeats {args.repeats} --duration {args.duration:g}`) on "
@@ -277,6 +289,8 @@ def report(args, runs, engines, pings) -> str:
         "| stage | p50 / p99 (µs) |", "|---|---|", *[f"| {label} | {percentiles(v)} |" for label, v in stages.items()],
         f"| sum of the p50s | {sum(np.percentile(v, 50) for v in stages.values()):.0f} |", "",
         f"At 30x real time a period would have {1e6 / 1000 / 30:.0f} µs.", "",
+        f"The plant integrates with one RK4 step per period (`substeps: 1`); against ten, the contact force of "
+        f"the {args.duration:g} s run differs by at most {substep_dfe:.1e} N.", "",
         "## Transport floor", "",
         f"WrenchStamped ping-pong between two processes on the lean loop: round trip p50 / p99 = "
         f"{percentiles(floor)} µs. A lock-step period needs at least 4 such hops in sequence (plant -> tissue -> "
@@ -285,8 +299,9 @@ def report(args, runs, engines, pings) -> str:
         f"- Transport alone: 4 one-way hops at p50 ({4 * np.percentile(floor, 50) / 2:.0f} µs per period) "
         f"would allow {500 / np.percentile(floor, 50):.2f}x real time if the nodes did no work.",
         *[f"- {label}: {cpu_total[mode]:.0f} µs of CPU per 1000 µs period; on 2 cores that allows at most "
-          f"{2000 / cpu_total[mode]:.2f}x real time whatever the scheduling, and the loop runs at {median[mode]:.2f}x."
-          for mode, label in MODES],
+          f"{2000 / cpu_total[mode]:.2f}x real time whatever the scheduling; its busiest process, {busiest[mode][1]}, "
+          f"spends {busiest[mode][0]:.0f} µs (its Python thread runs on one core at a time). The loop runs at "
+          f"{median[mode]:.2f}x." for mode, label in MODES],
         f"- The controller's own compute is {np.percentile(compute, 50):.0f} µs (p50) of each period.", "",
     ]
     return "\n".join(lines)
@@ -308,7 +323,7 @@ def main(argv=None) -> int:
     for _ in range(args.repeats):
         own_domain()
         pings.append(ping_pong())
-    text = report(args, runs, engines, pings)
+    text = report(args, runs, engines, pings, substep_error(args.duration))
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0
