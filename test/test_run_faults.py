@@ -148,7 +148,8 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
         for name in ("L1", "L2", "L3"):
             client.set("adaptive_force_controller", name, 0.0)
 
-    proc = during_a_run(procs, bag, "3", ParamClient, freeze)
+    # long enough that the three sets (a service round trip each) land well before the end at any speed
+    proc = during_a_run(procs, bag, "10", ParamClient, freeze)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     topics = read_topics(bag, {"/adaptive_force_controller/parameter_estimates", "/parameter_events"})
@@ -156,7 +157,7 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
     changes = [(log_ns, p.name, p.value.double_value) for log_ns, e in topics["/parameter_events"]
                if e.node == "/adaptive_force_controller" for p in e.changed_parameters]
     assert [c[1:] for c in changes] == [("L1", 0.0), ("L2", 0.0), ("L3", 0.0)]
-    assert 0 < changes[-1][0] < 3_000_000_000  # logged in sim time, during the run
+    assert 0 < changes[-1][0] < 10_000_000_000  # logged in sim time, during the run
     moving = np.flatnonzero(np.any(np.diff(theta, axis=0) != 0, axis=1))
     assert moving.size > 0 and moving[-1] < len(theta) - 10  # adapted, then frozen to the end
     assert moving[-1] * 1_000_000 <= changes[-1][0] + 2_000_000  # frozen from (about) the change on
@@ -164,13 +165,13 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
 
 def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_path, ros_env):
     bag = tmp_path / "bag"
-    proc = during_a_run(procs, bag, "4", LifecycleClient,
+    proc = during_a_run(procs, bag, "6", LifecycleClient,
                         lambda client: client.change("adaptive_force_controller", "deactivate"))
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 3, err
     assert "controller deactivated (lifecycle)" in err
     topics = read_topics(bag, {"/tissue/contact_wrench", "/d2m2/wrench_command"})
-    assert len(topics["/d2m2/wrench_command"]) == 4000  # it went on commanding, every period
+    assert len(topics["/d2m2/wrench_command"]) == 6000  # it went on commanding, every period
     assert topics["/tissue/contact_wrench"][-1][1].wrench.force.z < 0.5  # retracted off the tissue
 
 
