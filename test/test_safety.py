@@ -121,6 +121,24 @@ def test_node_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, tmp_p
     assert len(commands) == 305 and np.isfinite(commands).all()  # every period up to the fault
 
 
+def test_composed_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, tmp_path):
+    result, bag = kb_run_scenario(procs, tmp_path, dropout(0.3, 0.4), duration="1.5", extra=("--engine", "composed"))
+    assert result.returncode == 1
+    assert "node force_filter failed: at t = 0.305 s: no valid force reading for 6 periods" in result.stderr
+    assert "Traceback" not in result.stderr
+    commands = read_topics(bag, {"/d2m2/wrench_command"})["/d2m2/wrench_command"]
+    assert len(commands) == 305  # every period up to the fault
+    assert list((bag / "logs").glob("*.log"))  # the composed nodes' log file, beside the bag
+
+
+@pytest.mark.parametrize("engine, status", [("nodes", 1), ("composed", 2)])  # nodes: the plant process exits 2
+def test_an_unreachable_start_pose_is_refused_naming_the_plant(procs, tmp_path, engine, status):
+    edit = [("    initial_tip_position: [0.4, 0.0, 0.15]\n", "    initial_tip_position: [0.9, 0.9, 0.9]\n")]
+    result, _ = kb_run_scenario(procs, tmp_path, edit, extra=("--engine", engine))
+    assert result.returncode == status, result.stderr
+    assert "cannot place the robot" in result.stderr and "Traceback" not in result.stderr
+
+
 def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_path):
     rclpy.init()
     node = rclpy.create_node("injector")

@@ -43,7 +43,8 @@ class CpuSampler(threading.Thread):
         self.r, self.first, self.last, self.done = r, {}, {}, threading.Event()
 
     def sample(self) -> dict:
-        values = {"kb_recorder (kb_run process)": sum(os.times()[:2])}
+        own = "kb_run process (recorder and the five nodes)" if self.r.composed else "kb_recorder (kb_run process)"
+        values = {own: sum(os.times()[:2])}
         for proc in self.r.procs:
             if proc.exit_code() is None:
                 values[proc.name] = cpu_seconds(proc.pid)
@@ -70,7 +71,8 @@ HOPS = (("d2m2_plant -> tissue_sim", "/d2m2/ee_pose", "/tissue/contact_wrench", 
         ("tissue_sim -> force_filter", "/force_sensor/wrench_raw", "/force_sensor/wrench_filtered", 0),
         ("force_filter -> controller", "/force_sensor/wrench_filtered", "/d2m2/wrench_command", 0),
         ("controller -> d2m2_plant", "/d2m2/wrench_command", "/d2m2/ee_pose", 1))
-MODES = (("nodes", "node pipeline, separate processes"), ("composed", "node pipeline, composed (one process)"))
+MODES = (("nodes", "node pipeline, separate processes"),
+         ("composed", "node pipeline, composed (the nodes and the recorder in kb_run's process)"))
 
 
 def hop_latencies(arrivals: dict, step_ns: int) -> dict:

@@ -3,8 +3,9 @@
     kb_composed --ros-args --params-file SCENARIO.yaml [--params-file MORE.yaml]
 
 The same node classes, parameters, topics and services as the separate processes; DDS delivers
-between them inside the one participant, without a process switch per hop. `kb_run --engine
-composed` starts it (the recorder stays in kb_run's process). Exit statuses as every node's
+between them inside the one participant, without a process switch per hop. For the composed nodes
+without kb_run (your own recorder, a real robot beside them); `kb_run --engine composed` builds the
+same nodes in its own process, together with its recorder. Exit statuses as every node's
 (kb_common.node_main); errors name the node that raised.
 """
 from __future__ import annotations

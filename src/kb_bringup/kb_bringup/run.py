@@ -111,12 +111,14 @@ class Run:
 
     def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False, composed: bool = False):
         self.plan, self.bag, self.env, self.quiet, self.timing = plan, bag, env, quiet, timing
-        self.composed = composed  # every node in one kb_composed process
+        self.composed = composed  # every node in this process, spun with the recorder in one wait set
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
         self.recorder = None
         self.stop_signal = None
         self._spin_thread = None
+        self._spun = []  # the nodes of this process's spin thread: the recorder (and, composed, the suite's)
+        self._spin_error = None
         self._stop_spin = threading.Event()
         self._plant_done = None
         n_periods = round(plan.duration * plan.rate)
@@ -126,13 +128,20 @@ class Run:
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
         overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
-        programs = [(composed.NAME, composed.NAME)] if self.composed else [(n.name, n.executable) for n in NODES]
-        for name, program in programs:
-            proc = NodeProcess(name, node_argv(program, self.plan, overrides), self.logs / f"{name}.log", self.env)
+        argv = node_argv("kb_run", self.plan, overrides)  # the nodes' parameter files, for composed nodes
+        for node in () if self.composed else NODES:
+            proc = NodeProcess(node.name, node_argv(node.executable, self.plan, overrides),
+                               self.logs / f"{node.name}.log", self.env)
             self.procs.append(proc)
-            self._say(f"started {name} (pid {proc.pid})")
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            self._say(f"started {node.name} (pid {proc.pid})")
+        if self.composed:  # the nodes' log files beside the bag, as the processes' logs are
+            os.environ["ROS_LOG_DIR"] = str(self.logs)
+        rclpy.init(args=argv if self.composed else None, signal_handler_options=SignalHandlerOptions.NO)
         self.helper = rclpy.create_node("kb_run")
+        if self.composed:
+            self._spun.extend(composed.node_class(n.node_class)() for n in NODES)
+            self._say(f"started {', '.join(n.name for n in NODES)} in this process (pid {os.getpid()})")
+            self._start_spin()
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)
         params = self._fetch_parameters(ParamClient(self.helper, self.executor))
@@ -148,8 +157,17 @@ class Run:
         self.safe_stop = None
         self.plant_status = {}
         self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
-        self._spin_thread = threading.Thread(target=lean.spin, args=(self.recorder, self._stop_spin.is_set),
-                                             daemon=True)
+        self._spun.append(self.recorder)  # joins the composed nodes' wait set, or is spun alone
+        if self._spin_thread is None:
+            self._start_spin()
+
+    def _start_spin(self):
+        def spin():
+            try:
+                lean.spin(self._spun, self._stop_spin.is_set)
+            except Exception as err:  # noqa: BLE001 - a node's callback raised: the run ends naming it
+                self._spin_error = err
+        self._spin_thread = threading.Thread(target=spin, daemon=True)
         self._spin_thread.start()
 
     def _on_diagnostics(self, msg):
@@ -206,6 +224,9 @@ class Run:
             time.sleep(0.05)
 
     def _check_processes(self):
+        err = self._spin_error
+        if err is not None:
+            raise RunFailed(f"node {getattr(err, 'node_name', 'kb_recorder')} failed: {err}")
         for proc in self.procs:
             code = proc.exit_code()
             if code is not None:
@@ -317,7 +338,7 @@ def execute(run: Run) -> int:
     except RunFailed as err:
         print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
         code = 1
-    except FileNotFoundError as err:
+    except (ConfigError, FileNotFoundError) as err:  # ConfigError: a composed node refused its parameters
         print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
         code = 2
     finally:

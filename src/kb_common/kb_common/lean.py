@@ -116,13 +116,13 @@ def _poll(entities) -> bool:
 
 def spin(nodes, until=lambda: False):
     """Spin one node, or a list of nodes in one wait set, until their context shuts down
-    (Ctrl-C, SIGTERM, rclpy.shutdown) or until().
+    (Ctrl-C, SIGTERM, rclpy.shutdown) or until(). Nodes appended to the list join the wait set.
 
     After each wait the loop keeps taking from every subscription without waiting, for at most
     POLL_S, while messages keep coming (in a composed process a callback's output is ready for
     the next node at once): a wait costs more than a take. Timers and services are served at the
     next wait."""
-    nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+    nodes = nodes if isinstance(nodes, list) else [nodes]  # a list may grow while spinning (kb_run)
     entities = _Entities(nodes)
     while nodes[0].context.ok() and not until():
         if entities.stale():
