@@ -128,7 +128,8 @@ class Run:
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
         overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
-        argv = node_argv("kb_run", self.plan, overrides)  # the nodes' parameter files, for composed nodes
+        # composed nodes: their parameter files; their log lines go to their file in BAG/logs, not the console
+        argv = node_argv("kb_run", self.plan, overrides) + ["--disable-stdout-logs"]
         for node in () if self.composed else NODES:
             proc = NodeProcess(node.name, node_argv(node.executable, self.plan, overrides),
                                self.logs / f"{node.name}.log", self.env)
