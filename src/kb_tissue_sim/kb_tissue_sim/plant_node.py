@@ -59,7 +59,7 @@ class D2M2PlantNode(Node):
         self._latest_ns = {"command": -1, "contact": -1}
         self.held = self.late = 0
         self._ticker = None
-        self._wall_origin_ns = 0
+        self._due_ns = None  # real time: the wall-clock time (monotonic ns) the next tick is due
         self.worst_late_ns = 0
         if v["realtime"]:  # one inbox per input: each is used as it comes, no lock-step sync
             inboxes = {n: Inbox((n,), self._on_latest, self.frame_id, self.period_ns, lockstep=False) for n in INPUTS}
@@ -113,7 +113,6 @@ class D2M2PlantNode(Node):
             self._started_wall = time.monotonic()  # the watchdog: commands keep coming
             if self._ticker is None:  # the controller is up: from now on the wall clock paces the robot
                 self._ticker = self.create_timer(self.period_ns / 1e9, self._tick)
-                self._wall_origin_ns = time.monotonic_ns() - self.t_ns  # sim time t is due at origin + t
 
     def _tick(self):
         """Real time: one period with the latest inputs, whatever their stamp. The period is late
@@ -121,7 +120,10 @@ class D2M2PlantNode(Node):
         after its wall-clock time (the loop does not keep pace: a timer skips missed periods)."""
         if self.done:
             return
-        behind = time.monotonic_ns() - (self._wall_origin_ns + self.t_ns + self.period_ns)  # after its due time
+        now = time.monotonic_ns()
+        due = now if self._due_ns is None else self._due_ns  # the first tick sets the wall-clock schedule
+        self._due_ns = due + self.period_ns
+        behind = now - due
         lag = max(self.t_ns - self._latest_ns["command"], behind if behind > self.period_ns else 0)
         if lag > 0:
             self.late += 1
