@@ -17,6 +17,13 @@ def read_topics(bag: Path, topics=None) -> dict:
     return out
 
 
+def read_raw(bag: Path, topic: str) -> list:
+    """[(log_ns, serialized bytes), ...] of one topic, as recorded."""
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(log_ns, bytes(raw)) for _, log_ns, raw in reader.messages(connections=conns)]
+
+
 def topic_types(bag: Path) -> dict:
     with AnyReader([Path(bag)]) as reader:
         return {c.topic: c.msgtype for c in reader.connections}

@@ -6,7 +6,9 @@ import rclpy
 from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64MultiArray
 
-from bag_io import custom_data, read_topics, stamp_ns
+from rosbags.typesys import Stores, get_typestore
+
+from bag_io import custom_data, read_raw, read_topics, stamp_ns
 from conftest import wait_for
 from kb_common import lean, msgs
 from kb_common.qos import LOOP_QOS
@@ -35,17 +37,22 @@ def test_round_trip_through_rosbags(ros, tmp_path):
     for i in range(50):
         pub_w.publish(msgs.wrench(i * 1_000_000 + 7, "world", (0.1 * i, -2.0, 3.5 + i), (0.0, 1e-3, 0.0)))
         pub_t.publish(Float64MultiArray(data=[0.04, 0.5, 50.0 + i]))
-    wait_for(lambda: recorder.counts["/test/wrench"] == 50 and recorder.counts["/test/theta"] == 50, 20.0,
-             "50 messages per topic")
+    pub_w.publish(b"\x00\x01\x00\x00ab")  # too short for a stamp: recorded all the same, the recorder goes on
+    pub_w.publish(msgs.wrench(50 * 1_000_000 + 7, "world", (5.0, -2.0, 53.5), (0.0, 1e-3, 0.0)))
+    wait_for(lambda: recorder.counts["/test/wrench"] == 52 and recorder.counts["/test/theta"] == 50, 20.0,
+             "52 and 50 messages")
     stop.set()
     spinner.join(10)
     recorder.close()
     talker.destroy_node()
     recorder.destroy_node()
 
-    topics = read_topics(bag)
-    wrenches = topics["/test/wrench"]
-    assert len(wrenches) == 50
+    raw = read_raw(bag, "/test/wrench")
+    assert len(raw) == 52 and raw[50] == (49 * 1_000_000 + 7, b"\x00\x01\x00\x00ab")  # at the latest stamp
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    wrenches = [(log_ns, typestore.deserialize_cdr(data, "geometry_msgs/msg/WrenchStamped"))
+                for log_ns, data in raw[:50] + raw[51:]]
+    topics = read_topics(bag, {"/test/theta"})
     for i, (log_ns, m) in enumerate(wrenches):
         assert log_ns == stamp_ns(m) == i * 1_000_000 + 7
         assert (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) == (0.1 * i, -2.0, 3.5 + i)

@@ -74,6 +74,8 @@ class Recorder(Node):
         watcher = self._watchers.get(conn.topic)
         if watcher is not None:
             watcher[1](deserialize_message(data, watcher[0]))
+        if stamped and len(data) < 4 + _STAMP.size:  # too short for a stamp (malformed): kept, as headerless
+            stamped = False
         if stamped:
             sec, nanosec = _STAMP.unpack_from(data, 4)  # after the 4-byte CDR encapsulation header
             ns = sec * 1_000_000_000 + nanosec
