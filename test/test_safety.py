@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
 
 from bag_io import read_topics
 from conftest import CONFIG, wait_for
@@ -150,6 +151,8 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
         pub.publish(msgs.wrench(2_000_000, "tool0", (0.0, 0.0, 1.0)))  # wrong frame
         pub.publish(msgs.wrench(3_000_000, "world", (0.0, 0.0, 1.0))[:30])  # truncated bytes
         pub.publish(b"\x00\x01\x00\x00not a WrenchStamped")  # not CDR of the type
+        clock = node.create_publisher(Clock, "/clock", LOOP_QOS)
+        clock.publish(b"\x00\x01\x00\x00x")  # too short even for a stamp (force_reference and the recorder)
         result, bag = kb_run_scenario(procs, tmp_path, [], duration="1.0")
     finally:
         node.destroy_node()
@@ -162,6 +165,8 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
     status = {kv.key: kv.value for kv in diagnostics_of(topics, "force_filter")[-1].values}
     assert int(status["rejected messages"]) >= 1
     assert status["rejected /force_sensor/wrench_raw: malformed message"] == "2"
+    reference = {kv.key: kv.value for kv in diagnostics_of(topics, "force_reference")[-1].values}
+    assert reference["rejected /clock: malformed message"] == "1"
 
 
 def test_node_run_past_the_force_limit_exits_3_in_the_safe_stop(procs, tmp_path):

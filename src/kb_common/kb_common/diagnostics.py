@@ -6,6 +6,7 @@ after the node, stamped with the latest sim time the node has seen.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -18,11 +19,13 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 class NodeDiagnostics:
     """`tick(ns)` once per period; `status()` of the node gives (level, message, {key: value})."""
 
-    def __init__(self, node, status: Callable[[], tuple], period_ns: int | None = None, inbox=None):
+    def __init__(self, node, status: Callable[[], tuple], period_ns: int | None = None,
+                 rejected: Counter | None = None):
+        """rejected: the node's rejected messages by reason (an Inbox's `rejected`), if it counts them."""
         self.node = node
         self._status = status
         self.period_ns = period_ns
-        self.inbox = inbox
+        self.rejected = rejected
         self.periods = 0
         self.missed = 0
         self.last_ns = None
@@ -44,11 +47,12 @@ class NodeDiagnostics:
         level, message, extra = self._status()
         values = {"periods": self.periods, "rate (periods per wall s)": f"{rate:.1f}", "missed periods": self.missed,
                   "sim time (s)": f"{seconds(self.last_ns or 0):.3f}"}
-        if self.inbox is not None:
-            values["rejected messages"] = self.inbox.rejected_total
-            values.update({f"rejected {k}": n for k, n in sorted(self.inbox.rejected.items())})
-            if self.inbox.rejected_total and level == OK:
-                level, message = WARN, f"{message}; {self.inbox.rejected_total} message(s) rejected"
+        if self.rejected is not None:
+            total = sum(self.rejected.values())
+            values["rejected messages"] = total
+            values.update({f"rejected {k}": n for k, n in sorted(self.rejected.items())})
+            if total and level == OK:
+                level, message = WARN, f"{message}; {total} message(s) rejected"
         values.update(extra)
         status = DiagnosticStatus(level=level, name=self.node.get_name(), message=message,
                                   hardware_id="kb_force_control_suite",

@@ -75,7 +75,3 @@ class Inbox:
         if self.lockstep and ns != last + self.period_ns:
             return "stamp ahead of the next period"
         return None
-
-    @property
-    def rejected_total(self) -> int:
-        return sum(self.rejected.values())

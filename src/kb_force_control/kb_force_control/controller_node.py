@@ -76,7 +76,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, step_ns, {"joints": 10},
                            lockstep=not self.params["realtime"])
         self._last_valid = {}
-        self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
+        self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox.rejected)
         for name, (msg_type, topic) in INPUTS.items():
             msgs.subscribe(self, msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS,
                            self.inbox.rejected)

@@ -38,7 +38,7 @@ class ForceFilterNode(LifecycleNode):
         self._pub_rate = self.create_publisher(WrenchStamped, "/force_sensor/wrench_rate", LOOP_QOS)
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns, lockstep=not self.params["realtime"])
-        self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox)
+        self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox.rejected)
         msgs.subscribe(self, WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
                        LOOP_QOS, self.inbox.rejected)
         if self.params["autostart"]:

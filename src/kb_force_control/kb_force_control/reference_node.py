@@ -14,7 +14,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from kb_common import msgs, node_main
-from kb_common.diagnostics import OK, WARN, NodeDiagnostics
+from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import seconds, to_ns
@@ -32,14 +32,9 @@ class ForceReferenceNode(Node):
         self.frame_id = self.params["frame_id"]
         pub = lambda topic: self.create_publisher(WrenchStamped, topic, LOOP_QOS)  # noqa: E731
         self._pubs = (pub("/force_reference"), pub("/force_reference/rate"), pub("/force_reference/accel"))
-        self.rejected = Counter()
-        self.diagnostics = NodeDiagnostics(self, self._status)
-        msgs.subscribe(self, Clock, "/clock", self._on_clock, LOOP_QOS, self.rejected)
-
-    def _status(self):
-        if self.rejected:
-            return WARN, f"publishing Fd, Ḟd, F̈d; {sum(self.rejected.values())} /clock message(s) rejected", dict(self.rejected)
-        return OK, "publishing Fd, Ḟd, F̈d", {}
+        rejected = Counter()
+        self.diagnostics = NodeDiagnostics(self, lambda: (OK, "publishing Fd, Ḟd, F̈d", {}), rejected=rejected)
+        msgs.subscribe(self, Clock, "/clock", self._on_clock, LOOP_QOS, rejected)
 
     def _on_clock(self, msg: Clock):
         if self.params.version != self._version:  # live change of Fd, from this period on

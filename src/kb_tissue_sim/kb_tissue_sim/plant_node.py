@@ -70,7 +70,7 @@ class D2M2PlantNode(Node):
         else:
             self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, self.period_ns)
             offer = self.inbox.offer
-        self.diagnostics = NodeDiagnostics(self, self._status, self.period_ns, self.inbox)
+        self.diagnostics = NodeDiagnostics(self, self._status, self.period_ns, self.inbox.rejected)
         for name, topic in INPUTS.items():
             msgs.subscribe(self, WrenchStamped, topic, lambda m, n=name: offer(n, m), LOOP_QOS, self.inbox.rejected)
         self._gate = self.create_timer(0.01, self._try_start)

@@ -42,7 +42,7 @@ class TissueSimNode(Node):
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self._last_valid = {}
-        self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox)
+        self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox.rejected)
         for name, msg_class, topic in (("pose", PoseStamped, "/d2m2/ee_pose"), ("twist", TwistStamped, "/d2m2/ee_twist")):
             msgs.subscribe(self, msg_class, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS,
                            self.inbox.rejected)
