@@ -1,4 +1,4 @@
-"""kb_run: start the suite's nodes as processes, record the run into a bag, stop cleanly.
+"""kb_run: run the suite's nodes (processes, or composed here), record the run into a bag, stop cleanly.
 
     kb_run [--scenario paper] [--controller fixed|adaptive] [--duration S] [--rate HZ]
            [--seed N] [--bag PATH] [--overwrite] [--realtime] [--engine nodes|composed|inprocess]
@@ -59,8 +59,8 @@ def parse_args(argv):
     p.add_argument("--overwrite", action="store_true", help="replace the bag directory if it exists")
     p.add_argument("--engine", choices=("nodes", "composed", "inprocess"), default="nodes",
                    help="nodes: every node its own process over DDS (default); composed: the same nodes in "
-                        "one process (kb_composed), one wait set; inprocess: the same core modules in this "
-                        "process, no transport, the same topics in the bag")
+                        "this process, spun with the recorder in one wait set; inprocess: the same core modules "
+                        "in this process, no transport, the same topics in the bag")
     p.add_argument("--realtime", action="store_true",
                    help="pace the plant by the wall clock instead of lock-step; reports late commands")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -107,7 +107,8 @@ def node_argv(name: str, plan: Plan, overrides: Path) -> list[str]:
 
 
 class Run:
-    """One run: processes, the recorder in this process, the watch loop, the clean stop."""
+    """One run: the nodes (processes, or composed here), the recorder in this process, the watch loop,
+    the clean stop."""
 
     def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False, composed: bool = False):
         self.plan, self.bag, self.env, self.quiet, self.timing = plan, bag, env, quiet, timing
@@ -128,16 +129,16 @@ class Run:
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
         overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
-        # composed nodes: their parameter files; their log lines go to their file in BAG/logs, not the console
-        argv = node_argv("kb_run", self.plan, overrides) + ["--disable-stdout-logs"]
+        args = None
+        if self.composed:  # the nodes' parameter files; their log lines to their file in BAG/logs, not the console
+            args = node_argv("kb_run", self.plan, overrides) + ["--disable-stdout-logs"]
+            os.environ["ROS_LOG_DIR"] = str(self.logs)
         for node in () if self.composed else NODES:
             proc = NodeProcess(node.name, node_argv(node.executable, self.plan, overrides),
                                self.logs / f"{node.name}.log", self.env)
             self.procs.append(proc)
             self._say(f"started {node.name} (pid {proc.pid})")
-        if self.composed:  # the nodes' log files beside the bag, as the processes' logs are
-            os.environ["ROS_LOG_DIR"] = str(self.logs)
-        rclpy.init(args=argv if self.composed else None, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         self.helper = rclpy.create_node("kb_run")
         if self.composed:
             self._spun.extend(composed.node_class(n.node_class)() for n in NODES)
