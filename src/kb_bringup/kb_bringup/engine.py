@@ -96,17 +96,10 @@ class BagWriter:
     """on_step for `run`: writes each period's messages as the nodes publish them, same topics."""
 
     def __init__(self, path: str, values: dict, custom_data: dict):
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
-
+        from kb_bringup.recorder import open_bag
         from kb_bringup.suite import loop_topics
         self.frame = values["d2m2_plant"]["frame_id"]
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
-        for key, value in custom_data.items():
-            self.writer.set_custom_data(key, value)
-        typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.conns = {t: self.writer.add_connection(t, msgtype, typestore=typestore) for t, msgtype in loop_topics()}
+        self.writer, self.conns = open_bag(path, loop_topics(), custom_data)
 
     def __call__(self, ns: int, result):
         for topic, data in self.messages(ns, result):

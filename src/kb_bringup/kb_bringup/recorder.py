@@ -28,6 +28,16 @@ STAMPED = {"std_msgs/msg/Float64MultiArray": False, "rcl_interfaces/msg/Paramete
 _STAMP = struct.Struct("<iI")
 
 
+def open_bag(path: str, topics, custom_data: dict):
+    """A rosbag2 (MCAP) writer at path with custom_data, and its connection per (topic, msgtype)."""
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    for key, value in custom_data.items():
+        writer.set_custom_data(key, value)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    return writer, {topic: writer.add_connection(topic, msgtype, typestore=typestore) for topic, msgtype in topics}
+
+
 def message_class(msgtype: str):
     package, _, name = msgtype.split("/")
     return getattr(import_module(f"{package}.msg"), name)
@@ -42,11 +52,7 @@ class Recorder(Node):
         super().__init__("kb_recorder")
         self.arrivals = {} if timing else None  # topic -> [(stamp ns, wall ns at reception)] (kb_bench)
         self._lock = threading.Lock()
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
-        for key, value in custom_data.items():
-            self.writer.set_custom_data(key, value)
-        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer, conns = open_bag(path, topics, custom_data)
         self.counts = {}
         self.last_ns = {}
         self.periods, self.period_ns = periods, period_ns
@@ -54,7 +60,7 @@ class Recorder(Node):
         self.covered = {}
         self.latest_ns = 0
         for topic, msgtype in topics:
-            conn = self.writer.add_connection(topic, msgtype, typestore=typestore)
+            conn = conns[topic]
             stamped = STAMPED.get(msgtype, True)
             self.counts[topic] = 0
             if stamped:
