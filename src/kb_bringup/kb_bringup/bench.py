@@ -240,7 +240,8 @@ def machine() -> str:
 
 def _cpu_table(pipes) -> list:
     cpu = {name: [p["cpu_us"].get(name, np.nan) for p in pipes] for name in pipes[0]["cpu_us"]}
-    return ["| process | CPU per period (µs) |", "|---|---|", *[f"| {name} | {spread(v)} |" for name, v in sorted(cpu.items())],
+    rows = [f"| {name} | {spread(v)} |" for name, v in sorted(cpu.items())]
+    return ["| process | CPU per period (µs) |", "|---|---|", *rows,
             "", f"Sum over the processes: {spread([sum(p['cpu_us'].values()) for p in pipes])} µs of CPU per "
             "1000 µs period, on 2 cores.", ""]
 

@@ -12,7 +12,7 @@ class NodeInfo:
     name: str
     package: str
     executable: str
-    node_class: str  # "module:Class", for a composed process (kb_composed)
+    node_class: str  # "module:Class", for composed nodes (kb_run --engine composed, kb_composed)
     specs: tuple
     check: object  # cross-parameter check, or None
     topics: tuple  # (topic, rosbags msgtype) it publishes each period, in loop order
@@ -23,16 +23,19 @@ W, P, T, A, J = ("geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/PoseStamp
 CONTROLLER = "adaptive_force_controller"
 
 NODES = (
-    NodeInfo("d2m2_plant", "kb_tissue_sim", "d2m2_plant", "kb_tissue_sim.plant_node:D2M2PlantNode", world.PLANT_PARAMS, None, (
+    NodeInfo("d2m2_plant", "kb_tissue_sim", "d2m2_plant", "kb_tissue_sim.plant_node:D2M2PlantNode",
+             world.PLANT_PARAMS, None, (
         ("/clock", "rosgraph_msgs/msg/Clock"), ("/d2m2/ee_pose", P), ("/d2m2/ee_twist", T),
         ("/d2m2/joint_states", J))),
-    NodeInfo("tissue_sim", "kb_tissue_sim", "tissue_sim", "kb_tissue_sim.tissue_node:TissueSimNode", world.TISSUE_PARAMS, world.check_tissue, (
+    NodeInfo("tissue_sim", "kb_tissue_sim", "tissue_sim", "kb_tissue_sim.tissue_node:TissueSimNode",
+             world.TISSUE_PARAMS, world.check_tissue, (
         ("/tissue/pose", P), ("/tissue/twist", T), ("/tissue/accel", A), ("/tissue/contact_wrench", W),
         ("/force_sensor/wrench_raw", W))),
-    NodeInfo("force_filter", "kb_force_control", "force_filter", "kb_force_control.filter_node:ForceFilterNode", control.FILTER_PARAMS, None, (
+    NodeInfo("force_filter", "kb_force_control", "force_filter", "kb_force_control.filter_node:ForceFilterNode",
+             control.FILTER_PARAMS, None, (
         ("/force_sensor/wrench_filtered", W), ("/force_sensor/wrench_rate", W))),
-    NodeInfo("force_reference", "kb_force_control", "force_reference", "kb_force_control.reference_node:ForceReferenceNode", control.REFERENCE_PARAMS,
-             control.check_reference, (
+    NodeInfo("force_reference", "kb_force_control", "force_reference",
+             "kb_force_control.reference_node:ForceReferenceNode", control.REFERENCE_PARAMS, control.check_reference, (
                  ("/force_reference", W), ("/force_reference/rate", W), ("/force_reference/accel", W))),
     NodeInfo(CONTROLLER, "kb_force_control", CONTROLLER,
              "kb_force_control.controller_node:AdaptiveForceControllerNode", control.CONTROLLER_PARAMS,
