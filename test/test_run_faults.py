@@ -24,6 +24,15 @@ def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
     assert "started" not in result.stdout and not (tmp_path / "b").exists()
 
 
+@pytest.mark.parametrize("engine", ["nodes", "inprocess"])
+def test_a_bag_path_that_cannot_be_made_is_refused(procs, tmp_path, engine):
+    (tmp_path / "a_file").write_text("not a directory")
+    result = procs.run("kb_run", "--engine", engine, "--duration", "0.1", "--bag", tmp_path / "a_file" / "bag")
+    assert result.returncode == 2, result.stderr
+    assert f"cannot make the bag's directory {tmp_path / 'a_file'}: File exists" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
 @pytest.mark.parametrize("args, message", [
     (("--rate", "3000"), "control_rate=3000.0 Hz gives a period of 333333.333 ns"),
     (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0]"),
@@ -89,6 +98,34 @@ def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, 
     topics = read_topics(bag, {"/clock", "/d2m2/wrench_command"})
     clock, commands = len(topics["/clock"]), len(topics["/d2m2/wrench_command"])
     assert clock > 10 and clock - 1 <= commands <= clock  # complete up to the fault
+
+
+def bag_writer_pid(parent: int) -> int:
+    """The PID of the bag writer process kb_run (pid parent) started."""
+    for entry in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{entry}/stat") as stat:
+                ppid = int(stat.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{entry}/cmdline", "rb") as cmdline:
+                if ppid == parent and b"kb_bringup.bag_process" in cmdline.read():
+                    return int(entry)
+        except (OSError, ValueError):  # not a process, or one that has just ended
+            continue
+    raise AssertionError(f"kb_run (pid {parent}) has no bag writer process")
+
+
+def test_a_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_path):
+    proc = procs.node("kb_run", "--duration", "60", "--bag", tmp_path / "bag")
+    pids = started_pids(proc)
+    wait_running(proc)
+    os.kill(bag_writer_pid(proc.pid), signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    assert "node kb_recorder failed: the bag writer process died (exit code -9); the bag is incomplete" in err
+    assert "Traceback" not in err
+    for pid in pids.values():  # every node ended
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
 
 
 def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path):

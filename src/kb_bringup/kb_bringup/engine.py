@@ -93,17 +93,18 @@ def run(values: dict, duration: float, on_step=None) -> Trace:
 
 
 class BagWriter:
-    """on_step for `run`: writes each period's messages as the nodes publish them, same topics."""
+    """on_step for `run`: each period's messages as the nodes publish them, same topics, written
+    by a child process (BagProcess) while the loop runs on; BagError if the bag cannot be written."""
 
     def __init__(self, path: str, values: dict, custom_data: dict):
-        from kb_bringup.recorder import open_bag
+        from kb_bringup.bag_process import BagProcess
         from kb_bringup.suite import loop_topics
         self.frame = values["d2m2_plant"]["frame_id"]
-        self.writer, self.conns = open_bag(path, loop_topics(), custom_data)
+        self.bag = BagProcess(path, loop_topics(), custom_data)
 
     def __call__(self, ns: int, result):
         for topic, data in self.messages(ns, result):
-            self.writer.write(self.conns[topic], ns, data)
+            self.bag.write(topic, ns, data)
 
     def messages(self, ns: int, result):
         """(topic, serialized message) of one period, made by the same encoders as the nodes'."""
@@ -131,4 +132,4 @@ class BagWriter:
         yield "/adaptive_force_controller/parameter_estimates", msgs.float64_array(cmd.theta_hat)
 
     def close(self):
-        self.writer.close()
+        self.bag.close()

@@ -1,6 +1,8 @@
 """kb_recorder: records the suite's topics into a rosbag2 bag (MCAP) with rosbags.
 
-Serialized messages are taken raw (no deserialization) and written as they come. Each message's
+Serialized messages are taken raw (no deserialization) and handed, a batch at a time, to a child
+process that writes the bag (BagProcess: the writer's cost is off the loop's core, and the bag is
+closed with what it was handed even if this process is killed). Each message's
 log time is its sim-time header stamp (read from the CDR bytes); a message without a stamp gets
 the latest stamp seen. The bag's custom_data holds the parameters of every node and the run's
 options, so that a bag is complete on its own.
@@ -15,9 +17,8 @@ from importlib import import_module
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
+from kb_bringup.bag_process import BagProcess
 from kb_common.qos import LOOP_QOS
 
 # as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
@@ -26,16 +27,6 @@ QOS = {"/parameter_events": qos_profile_parameter_events, "/diagnostics": QoSPro
 # from the node's wall clock (ParameterEvent): those get the latest sim stamp seen.
 STAMPED = {"std_msgs/msg/Float64MultiArray": False, "rcl_interfaces/msg/ParameterEvent": False}
 _STAMP = struct.Struct("<iI")
-
-
-def open_bag(path: str, topics, custom_data: dict):
-    """A rosbag2 (MCAP) writer at path with custom_data, and its connection per (topic, msgtype)."""
-    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
-    for key, value in custom_data.items():
-        writer.set_custom_data(key, value)
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    return writer, {topic: writer.add_connection(topic, msgtype, typestore=typestore) for topic, msgtype in topics}
 
 
 def message_class(msgtype: str):
@@ -52,7 +43,7 @@ class Recorder(Node):
         super().__init__("kb_recorder")
         self.arrivals = {} if timing else None  # topic -> [(stamp ns, wall ns at reception)] (kb_bench)
         self._lock = threading.Lock()
-        self.writer, conns = open_bag(path, topics, custom_data)
+        self.bag = BagProcess(path, topics, custom_data)
         self.counts = {}
         self.last_ns = {}
         self.periods, self.period_ns = periods, period_ns
@@ -60,14 +51,13 @@ class Recorder(Node):
         self.covered = {}
         self.latest_ns = 0
         for topic, msgtype in topics:
-            conn = conns[topic]
             stamped = STAMPED.get(msgtype, True)
             self.counts[topic] = 0
             if stamped:
                 self._seen[topic] = bytearray(periods)
                 self.covered[topic] = 0
             self.create_subscription(message_class(msgtype), topic,
-                                     lambda data, c=conn, s=stamped: self._write(c, s, data), QOS.get(topic, LOOP_QOS),
+                                     lambda data, t=topic, s=stamped: self._write(t, s, data), QOS.get(topic, LOOP_QOS),
                                      raw=True)
         self.closed = False
         self._watchers = {}
@@ -76,8 +66,8 @@ class Recorder(Node):
         """Also deliver topic's messages, deserialized, to callback (in the spin thread)."""
         self._watchers[topic] = (message_class(msgtype), callback)
 
-    def _write(self, conn, stamped: bool, data: bytes):
-        watcher = self._watchers.get(conn.topic)
+    def _write(self, topic: str, stamped: bool, data: bytes):
+        watcher = self._watchers.get(topic)
         if watcher is not None:
             watcher[1](deserialize_message(data, watcher[0]))
         if stamped and len(data) < 4 + _STAMP.size:  # too short for a stamp (malformed): kept, as headerless
@@ -87,16 +77,16 @@ class Recorder(Node):
             ns = sec * 1_000_000_000 + nanosec
             self.latest_ns = max(self.latest_ns, ns)
             if self.arrivals is not None:
-                self.arrivals.setdefault(conn.topic, []).append((ns, time.monotonic_ns()))
+                self.arrivals.setdefault(topic, []).append((ns, time.monotonic_ns()))
         else:
             ns = self.latest_ns
         with self._lock:
             if self.closed:
                 return
-            self.writer.write(conn, ns, data)
-            self.counts[conn.topic] += 1
-            self.last_ns[conn.topic] = ns
-            self._cover(conn.topic, ns, stamped)
+            self.bag.write(topic, ns, data)
+            self.counts[topic] += 1
+            self.last_ns[topic] = ns
+            self._cover(topic, ns, stamped)
 
     def _cover(self, topic: str, ns: int, stamped: bool):
         index, rest = divmod(ns, self.period_ns)
@@ -106,8 +96,9 @@ class Recorder(Node):
             self.covered[topic] += 1
 
     def close(self):
-        """Close the bag (idempotent): metadata.yaml is written, the bag is readable."""
+        """Close the bag (idempotent): metadata.yaml is written, the bag is readable. BagError if
+        the bag writer failed."""
         with self._lock:
             if not self.closed:
                 self.closed = True
-                self.writer.close()
+                self.bag.close()

@@ -30,6 +30,7 @@ from kb_common.qos import LOOP_DEPTH
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns
 from kb_bringup import composed, engine
+from kb_bringup.bag_process import BagError
 from kb_bringup.lifecycle_client import LifecycleClient
 from kb_bringup.param_client import ParamClient, ParamError
 from kb_bringup.processes import NodeProcess, executable
@@ -86,7 +87,10 @@ def bag_path(args, plan: Plan) -> Path:
         if not args.overwrite:
             raise ConfigError(f"bag {path} exists (use --overwrite or another --bag)")
         shutil.rmtree(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:  # e.g. a file where the bag's parent directory should be
+        raise ConfigError(f"cannot make the bag's directory {path.parent}: {err.strerror}") from None
     return path
 
 
@@ -116,6 +120,7 @@ class Run:
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
         self.recorder = None
+        self.bag_error = ""  # why the bag could not be completed (BagProcess), if it could not
         self.stop_signal = None
         self._spin_thread = None
         self._spun = []  # the nodes of this process's spin thread: the recorder (and, composed, the suite's)
@@ -299,7 +304,10 @@ class Run:
         if self._spin_thread is not None:
             self._spin_thread.join(timeout=5.0)
         if self.recorder is not None:
-            self.recorder.close()
+            try:
+                self.recorder.close()
+            except BagError as err:
+                self.bag_error = str(err)
             shutil.move(str(self.logs), str(self.bag / "logs"))
         if rclpy.ok():
             rclpy.shutdown()
@@ -347,10 +355,22 @@ def execute(run: Run) -> int:
         run.stop()
         for s, handler in previous.items():
             signal.signal(s, handler)
+    if run.bag_error:
+        print(f"kb_run: error: {run.bag_error}", file=sys.stderr, flush=True)
+        code = code or 1
     if run.stop_signal is not None:
         code = 128 + run.stop_signal
         print(f"kb_run: stopped by signal {run.stop_signal}; bag {run.bag} closed", file=sys.stderr)
     return code
+
+
+def _run_inprocess(plan: Plan, bag: Path, custom_data: dict) -> engine.Trace:
+    writer = engine.BagWriter(str(bag), plan.values, custom_data)
+    try:
+        trace = engine.run(plan.values, plan.duration, on_step=writer)
+    finally:
+        writer.close()  # what was handed over is in the bag, whatever ended the run
+    return trace
 
 
 def execute_inprocess(plan: Plan, bag: Path) -> int:
@@ -360,12 +380,12 @@ def execute_inprocess(plan: Plan, bag: Path) -> int:
         return 2
     run_info = {"scenario": str(plan.scenario), "controller": plan.controller, "duration": plan.duration,
                 "rate": plan.rate, "seed": plan.values["tissue_sim"]["seed"], "engine": "inprocess"}
-    writer = engine.BagWriter(str(bag), plan.values, {
-        "kb.parameters": yaml.safe_dump(plan.values, sort_keys=True), "kb.run": yaml.safe_dump(run_info)})
     try:
-        trace = engine.run(plan.values, plan.duration, on_step=writer)
-    finally:
-        writer.close()
+        trace = _run_inprocess(plan, bag, {"kb.parameters": yaml.safe_dump(plan.values, sort_keys=True),
+                                           "kb.run": yaml.safe_dump(run_info)})
+    except BagError as err:
+        print(f"kb_run: error: {err}", file=sys.stderr)
+        return 1
     if trace.fault:
         print(f"kb_run: error: {trace.fault}", file=sys.stderr)
         return 1

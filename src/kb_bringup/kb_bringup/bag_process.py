@@ -1,0 +1,148 @@
+"""A rosbag2 (MCAP) bag written with rosbags by a child process, so that the writer's own cost
+(about 2.5 µs a message, 17 messages a period: docs/BENCHMARKS.md) runs on another core.
+
+BagProcess(path, topics, custom_data) opens the bag in the child and raises BagError at once if it
+cannot (e.g. the path exists); write(topic, ns, data) queues a serialized message, handed to the
+child a batch at a time; close() hands over the rest and returns once the child has closed the
+bag. If the child fails or dies, the next write or close raises BagError with its reason. The
+child ignores Ctrl-C (the parent decides when the bag ends), and closes the bag with everything
+it was handed if the parent dies.
+"""
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+BATCH = 4096  # messages per hand-over to the child
+START_TIMEOUT = 60.0  # s for the child to start and open the bag
+
+
+class BagError(RuntimeError):
+    """The bag could not be opened or written; the message says why."""
+
+
+def open_bag(path: str, topics, custom_data: dict):
+    """A rosbag2 (MCAP) writer at path with custom_data, and its connection per (topic, msgtype)."""
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    for key, value in custom_data.items():
+        writer.set_custom_data(key, value)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    return writer, {topic: writer.add_connection(topic, msgtype, typestore=typestore) for topic, msgtype in topics}
+
+
+def _serve(conn):
+    """The child: open the bag, write every batch received, close the bag at the end (None) or
+    when the parent is gone (EOF)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    path, topics, custom_data = conn.recv()
+    try:
+        writer, conns = open_bag(path, topics, custom_data)
+    except Exception as err:  # noqa: BLE001 (reported to the parent, which raises it)
+        conn.send(f"cannot open the bag {path}: {err}")
+        return
+    conn.send(None)
+    error = None
+    try:
+        while (batch := conn.recv()) is not None:
+            for topic, ns, data in batch:
+                writer.write(conns[topic], ns, data)
+    except EOFError:
+        pass  # the parent died: keep what it handed over
+    except Exception as err:  # noqa: BLE001
+        error = f"writing the bag {path} failed: {err}"
+    finally:
+        writer.close()
+    try:
+        conn.send(error)
+    except OSError:
+        pass
+
+
+class BagProcess:
+    """write(topic, ns, data) / close() on a bag that a child process writes."""
+
+    def __init__(self, path: str, topics, custom_data: dict):
+        # a new interpreter, not a fork (the parent may run DDS threads) nor multiprocessing's
+        # spawn (which re-imports the parent's __main__)
+        ours, theirs = socket.socketpair()
+        self._proc = subprocess.Popen([sys.executable, "-m", "kb_bringup.bag_process", str(theirs.fileno())],
+                                      pass_fds=(theirs.fileno(),))
+        theirs.close()
+        self._conn = Connection(ours.detach())
+        self._conn.send((str(path), list(topics), custom_data))
+        self._batch = []
+        self._closed = False
+        if not self._conn.poll(START_TIMEOUT):
+            self._proc.kill()
+            self._end()
+            raise BagError(f"the bag writer process did not start within {START_TIMEOUT:g} s")
+        reason = self._receive()
+        if reason is not None:
+            self._end()
+            raise BagError(reason)
+
+    @property
+    def pid(self) -> int:
+        """The writer process's PID."""
+        return self._proc.pid
+
+    def write(self, topic: str, ns: int, data: bytes):
+        self._batch.append((topic, ns, data))
+        if len(self._batch) >= BATCH:
+            self.flush()
+
+    def flush(self):
+        """Hand the queued messages to the child now."""
+        if self._batch:
+            self._send(self._batch)
+            self._batch = []
+
+    def close(self):
+        """Hand over the rest and wait until the bag is closed; BagError if the child failed."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.flush()
+            self._send(None)
+            reason = self._receive()
+        finally:
+            self._end()
+        if reason is not None:
+            raise BagError(reason)
+
+    def _send(self, item):
+        try:
+            self._conn.send(item)
+        except OSError:  # the child has gone: say why
+            self._closed = True
+            reason = self._receive() or "the bag writer process ended early; the bag is incomplete"
+            self._end()
+            raise BagError(reason) from None
+
+    def _receive(self):
+        try:
+            return self._conn.recv()
+        except (EOFError, OSError):
+            return f"the bag writer process died (exit code {self._end()}); the bag is incomplete"
+
+    def _end(self) -> int | None:
+        """Wait for the child to exit (it does once the bag is closed); its exit code."""
+        try:
+            code = self._proc.wait(START_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            code = self._proc.wait()
+        self._conn.close()
+        return code
+
+
+if __name__ == "__main__":
+    _serve(Connection(int(sys.argv[1])))
