@@ -42,10 +42,6 @@ BAGS_DIR = CONFIG_DIR.parent / "bags"
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
 EXIT_SAFE_STOP = 3
 REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done
-# The recorder alone (nodes in their own processes) pauses this long between takes: it then takes
-# many messages per wake-up instead of waking for each, and leaves the CPU to the loop; a few
-# periods behind at most, far from the LOOP_DEPTH messages per topic it may fall behind.
-RECORDER_PAUSE_S = 0.003
 
 
 class RunFailed(Exception):
@@ -175,7 +171,7 @@ class Run:
     def _start_spin(self):
         def spin():
             try:
-                lean.spin(self._spun, self._stop_spin.is_set, 0.0 if self.composed else RECORDER_PAUSE_S)
+                lean.spin(self._spun, self._stop_spin.is_set)
             except Exception as err:  # noqa: BLE001 - a node's callback raised: the run ends naming it
                 self._spin_error = err
         self._spin_thread = threading.Thread(target=spin, daemon=True)

@@ -114,15 +114,14 @@ def _poll(entities) -> bool:
     return any([_run(node, _drain, sub, h) for node, sub, h in entities.subs])
 
 
-def spin(nodes, until=lambda: False, pause_s: float = 0.0):
+def spin(nodes, until=lambda: False):
     """Spin one node, or a list of nodes in one wait set, until their context shuts down
     (Ctrl-C, SIGTERM, rclpy.shutdown) or until(). Nodes appended to the list join the wait set.
 
     After each wait the loop keeps taking from every subscription without waiting, for at most
     POLL_S, while messages keep coming (in a composed process a callback's output is ready for
     the next node at once): a wait costs more than a take. Timers and services are served at the
-    next wait. pause_s > 0 sleeps that long after each round, for a node off the critical path
-    (the recorder) that may take its messages late but should not wake for each one."""
+    next wait."""
     nodes = nodes if isinstance(nodes, list) else [nodes]  # a list may grow while spinning (kb_run)
     entities = _Entities(nodes)
     while nodes[0].context.ok() and not until():
@@ -133,5 +132,3 @@ def spin(nodes, until=lambda: False, pause_s: float = 0.0):
         deadline = time.monotonic() + POLL_S
         while time.monotonic() < deadline and _poll(entities):
             pass
-        if pause_s:
-            time.sleep(pause_s)
