@@ -11,11 +11,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from d2m2_description.model import JOINT_NAMES
+from kb_bringup.bag_process import BagProcess
+from kb_bringup.suite import loop_topics
+from kb_common import msgs
 from kb_common.stamps import period_ns, seconds
 from kb_force_control import config as control
 from kb_force_control.cartesian import Measurement
 from kb_force_control.kalman import SensorFault
 from kb_tissue_sim import config as world
+from kb_tissue_sim.plant import tool_quaternion_xyzw
 
 TRACE_FIELDS = ("t", "f_e", "f_d", "f_raw", "u", "theta_hat", "tool_p", "tissue_p")
 
@@ -97,8 +102,6 @@ class BagWriter:
     by a child process (BagProcess) while the loop runs on; BagError if the bag cannot be written."""
 
     def __init__(self, path: str, values: dict, custom_data: dict):
-        from kb_bringup.bag_process import BagProcess
-        from kb_bringup.suite import loop_topics
         self.frame = values["d2m2_plant"]["frame_id"]
         self.bag = BagProcess(path, loop_topics(), custom_data)
 
@@ -108,9 +111,6 @@ class BagWriter:
 
     def messages(self, ns: int, result):
         """(topic, serialized message) of one period, made by the same encoders as the nodes'."""
-        from d2m2_description.model import JOINT_NAMES
-        from kb_common import msgs
-        from kb_tissue_sim.plant import tool_quaternion_xyzw
         (tool, state), contact, (f_hat, f_hat_dot), reference, cmd = result
         f, c = self.frame, contact
         yield "/clock", msgs.clock(ns)
