@@ -49,3 +49,25 @@ def test_retune_keeps_the_state():
 def test_bad_settings_are_refused(args):
     with pytest.raises(ValueError):
         ForceFilter(*args)
+
+
+def test_the_steady_state_filter_gives_the_full_filters_estimates_bit_for_bit():
+    """Once K and P stop changing it uses filterpy's steady-state predict/update; a coasted period
+    and a retune go back to the full filter. A plain filterpy filter, always full, must agree exactly.
+    (The paper's settings converge bit for bit; some, e.g. measurement_std 0.0058, keep flipping a
+    last bit of P and stay on the full filter.)"""
+    std = 0.01 / np.sqrt(3)  # the paper's: uniform noise of ±0.01 N
+    f = ForceFilter(DT, jerk_density=1e8, measurement_std=std)
+    full = ForceFilter(DT, jerk_density=1e8, measurement_std=std)
+    full._correct = lambda z: (full.kf.predict(), full.kf.update(z))  # never steady
+    rng = np.random.default_rng(3)
+    steady = []
+    for i in range(3000):
+        z = None if i in (1500, 1501) else 2.0 + np.sin(i * DT) + rng.uniform(-0.01, 0.01, 3)
+        if i == 2200:
+            f.retune(5e7, 0.004)
+            full.retune(5e7, 0.004)
+        a, b = f.update(z), full.update(z)
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), i
+        steady.append(f.steady)
+    assert steady[1499] and not steady[1502] and steady[2199] and not steady[2200] and steady[-1]

@@ -3,6 +3,11 @@
 Constant-acceleration model per force axis: state [F, Ḟ, F̈], driven by continuous white jerk of
 spectral density q (N²/s⁵; a rate-independent tuning), measurement z = F + v with var(v) = r.
 The three axes are independent blocks of one filter (state of 9), one predict/update per period.
+The model is time-invariant, so the gain K and covariance P converge; once an update leaves both
+bit for bit unchanged (the paper's settings: after about 100 periods), the filter goes on with
+filterpy's steady-state predict/update (the same state arithmetic without the P and K work, so
+the same estimates to the last bit) until a coasted period or a retune moves P again. Settings
+whose P keeps flipping a last bit stay on the full filter.
 """
 from __future__ import annotations
 
@@ -37,6 +42,7 @@ class ForceFilter:
         kf.F = np.kron(np.eye(AXES), block)
         kf.H = np.kron(np.eye(AXES), np.array([[1.0, 0.0, 0.0]]))
         self.kf = kf
+        self.steady = False  # K and P have converged: steady-state predict/update
         self.retune(jerk_density, measurement_std)
         kf.P = np.kron(np.eye(AXES), np.diag([measurement_std**2, 1.0, 100.0]))
 
@@ -46,6 +52,7 @@ class ForceFilter:
         q = Q_continuous_white_noise(dim=ORDER, dt=self.period, spectral_density=jerk_density)
         self.kf.Q = np.kron(np.eye(AXES), q)
         self.kf.R = np.eye(AXES) * measurement_std**2
+        self.steady = False
 
     def update(self, z: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Predict to this sample and correct with the measured force z (N, 3 axes); z None (a
@@ -56,9 +63,22 @@ class ForceFilter:
             if self.coasting > self.max_coast:
                 raise SensorFault(f"no valid force reading for {self.coasting} periods in a row; the filter "
                                   "stops rather than extrapolate")
-        self.kf.predict()
-        if z is not None:
+            self.steady = False  # P grows while coasting
+            self.kf.predict()
+        else:
             self.coasting = 0
-            self.kf.update(np.asarray(z, float))
+            self._correct(np.asarray(z, float))
         x = self.kf.x.reshape(AXES, ORDER)
         return x[:, 0].copy(), x[:, 1].copy()
+
+    def _correct(self, z: np.ndarray):
+        """Predict and update with z: filterpy's full filter until K and P stop changing."""
+        kf = self.kf
+        if self.steady:
+            kf.predict_steadystate()
+            kf.update_steadystate(z)
+            return
+        K, P = kf.K.copy(), kf.P.copy()
+        kf.predict()
+        kf.update(z)
+        self.steady = np.array_equal(K, kf.K) and np.array_equal(P, kf.P)
