@@ -52,14 +52,16 @@ def test_a_writer_process_that_dies_is_a_clear_error(tmp_path):
 
 
 PARENT = textwrap.dedent("""
-    import os, signal, sys
+    import os, signal, sys, time
     sys.path.insert(0, {test_dir!r})
     from test_bag_process import TOPICS, messages
-    from kb_bringup.bag_process import BagProcess
-    bag = BagProcess({path!r}, TOPICS, {{}})
-    for message in messages(100):
+    from kb_bringup import bag_process
+    bag = bag_process.BagProcess({path!r}, TOPICS, {{}})
+    written = list(messages(50))
+    for message in written[:-1]:
         bag.write(*message)
-    bag.flush()
+    {handover}
+    bag.write(*written[-1])
     print(bag.pid, flush=True)
     os.kill(os.getpid(), signal.SIGKILL)
 """)
@@ -73,11 +75,15 @@ def ended(pid: int) -> bool:
         return True
 
 
-def test_the_bag_is_closed_with_what_was_handed_over_when_its_parent_is_killed(tmp_path):
-    script = PARENT.format(test_dir=os.path.dirname(__file__), path=str(tmp_path / "bag"))
+@pytest.mark.parametrize("handover, kept", [
+    ("bag.flush()", 99),  # flushed: the last message is still held by the parent when it dies
+    ("time.sleep(2 * bag_process.FLUSH_S)", 100),  # the last write comes after FLUSH_S: all are handed over
+])
+def test_the_bag_is_closed_with_what_was_handed_over_when_its_parent_is_killed(tmp_path, handover, kept):
+    script = PARENT.format(test_dir=os.path.dirname(__file__), path=str(tmp_path / "bag"), handover=handover)
     parent = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert parent.returncode == -signal.SIGKILL, parent.stderr
     writer_pid = int(parent.stdout.split()[0])
     wait_for(lambda: ended(writer_pid), 30.0, "the writer process to end")
     assert (tmp_path / "bag" / "metadata.yaml").exists()
-    assert len(read_raw(tmp_path / "bag", "/test/wrench")) == 100
+    assert sum(len(read_raw(tmp_path / "bag", topic)) for topic, _ in TOPICS) == kept

@@ -3,7 +3,7 @@
 
 BagProcess(path, topics, custom_data) opens the bag in the child and raises BagError at once if it
 cannot (e.g. the path exists); write(topic, ns, data) queues a serialized message, handed to the
-child a batch at a time; close() hands over the rest and returns once the child has closed the
+child a batch at a time (BATCH messages, or what came within FLUSH_S); close() hands over the rest and returns once the child has closed the
 bag. If the child fails or dies, the next write or close raises BagError with its reason. The
 child ignores Ctrl-C (the parent decides when the bag ends), and closes the bag with everything
 it was handed if the parent dies.
@@ -14,12 +14,14 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from multiprocessing.connection import Connection
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 BATCH = 4096  # messages per hand-over to the child
+FLUSH_S = 0.1  # s wall: at most this much is held here, lost if this process is killed
 START_TIMEOUT = 60.0  # s for the child to start and open the bag
 
 
@@ -78,6 +80,7 @@ class BagProcess:
         self._conn = Connection(ours.detach())
         self._conn.send((str(path), list(topics), custom_data))
         self._batch = []
+        self._flush_at = time.monotonic() + FLUSH_S
         self._closed = False
         if not self._conn.poll(START_TIMEOUT):
             self._proc.kill()
@@ -95,11 +98,12 @@ class BagProcess:
 
     def write(self, topic: str, ns: int, data: bytes):
         self._batch.append((topic, ns, data))
-        if len(self._batch) >= BATCH:
+        if len(self._batch) >= BATCH or time.monotonic() > self._flush_at:
             self.flush()
 
     def flush(self):
         """Hand the queued messages to the child now."""
+        self._flush_at = time.monotonic() + FLUSH_S
         if self._batch:
             self._send(self._batch)
             self._batch = []
