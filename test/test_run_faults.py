@@ -2,6 +2,7 @@
 import os
 import re
 import signal
+import threading
 import time
 
 import numpy as np
@@ -235,3 +236,35 @@ def test_a_composed_real_time_loop_that_cannot_keep_pace_reports_late_periods(pr
     match = re.search(LATE.format(2000), result.stdout)
     assert match, result.stdout
     assert int(match.group(1)) > 0 and float(match.group(2)) > 0.0001
+
+
+class ReceivedSoFar:
+    """What Run reads of its recorder at a stop: each topic's last stamp (a recorder's own fields)."""
+
+    def __init__(self, last_ns: dict):
+        self.last_ns = dict(last_ns)
+        self.covered = dict.fromkeys(last_ns, 0)
+
+
+@pytest.mark.parametrize("arrives", [True, False])
+def test_at_a_stop_the_runner_waits_for_a_topic_the_recorder_received_late(tmp_path, capsys, monkeypatch,
+                                                                            arrives):
+    from kb_bringup import run
+    from kb_bringup.scenario import make_plan
+    from kb_bringup.suite import loop_topics
+    monkeypatch.setattr(run, "CATCH_UP_S", 10.0 if arrives else 0.5)
+    r = run.Run(make_plan("paper", "adaptive", duration=1.0), tmp_path / "bag", {}, quiet=False)
+    topics = [t for t, _ in loop_topics() if t != "/adaptive_force_controller/parameter_estimates"]
+    r.recorder = ReceivedSoFar({t: 500_000_000 for t in topics})
+    r.recorder.last_ns["/tissue/pose"] = 128_000_000  # reliable DDS repairing a gap
+    if arrives:
+        threading.Timer(0.3, lambda: r.recorder.last_ns.update({"/tissue/pose": 500_000_000})).start()
+    t0 = time.monotonic()
+    r._catch_up()
+    waited = time.monotonic() - t0
+    out = capsys.readouterr().out
+    if arrives:  # waited for it, not for the whole CATCH_UP_S
+        assert 0.3 <= waited < 10.0 and r.lagging() == [] and "ends early" not in out
+    else:
+        assert waited >= 0.5 and r.lagging() == ["/tissue/pose"]
+        assert "warning: the bag ends early on /tissue/pose (t = 0.128 s)" in out

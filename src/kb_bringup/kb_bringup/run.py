@@ -42,6 +42,7 @@ BAGS_DIR = CONFIG_DIR.parent / "bags"
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
 EXIT_SAFE_STOP = 3
 REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done
+CATCH_UP_S = 5.0  # s wall the recorder may take at a stop to receive what was published (Run._catch_up)
 
 
 class RunFailed(Exception):
@@ -298,6 +299,8 @@ class Run:
 
     def stop(self):
         """End every node by PID, close the bag; safe to call more than once."""
+        if self.recorder is not None and not self.plan.realtime and self.procs:
+            self._catch_up()
         for proc in self.procs:
             proc.stop()
         self._stop_spin.set()
@@ -311,6 +314,28 @@ class Run:
             shutil.move(str(self.logs), str(self.bag / "logs"))
         if rclpy.ok():
             rclpy.shutdown()
+
+    def lagging(self) -> list:
+        """Stamped loop topics the recorder holds to an older period than the newest (by more than
+        the one period in progress)."""
+        last, step = self.recorder.last_ns, period_ns(self.plan.rate)
+        stamped = [t for t, _ in loop_topics() if t in self.recorder.covered]
+        newest = max((last.get(t, -1) for t in stamped), default=-1)
+        return [t for t in stamped if last.get(t, -1) < newest - step]
+
+    def _catch_up(self):
+        """Before the nodes stop (a signal, a failure): let the recorder receive what they have
+        published. Reliable DDS on a starved machine delivers a topic seconds late after a gap
+        (found in CI: a topic hundreds of periods short of the rest), and ending its publisher
+        first would lose it. A topic still short after CATCH_UP_S is named."""
+        deadline = time.monotonic() + CATCH_UP_S
+        while self.lagging() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        short = self.lagging()
+        if short:
+            ends = ", ".join(f"{t} (t = {self.recorder.last_ns.get(t, -1) / NS:.3f} s)" for t in short)
+            self._say(f"warning: the bag ends early on {ends}: the recorder had not received their last "
+                      f"periods within {CATCH_UP_S:g} s")
 
     def verify(self):
         """Lock-step check: every period on every loop topic; extra messages (another publisher
