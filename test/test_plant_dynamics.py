@@ -113,3 +113,20 @@ def test_one_rk4_step_per_period_gives_the_contact_force_of_ten():
     assert make_plan("paper", "adaptive").values["d2m2_plant"]["substeps"] == 1  # the scenario's default
     assert np.max(np.abs(forces[10])) > 0.5  # in contact, pressing
     assert np.max(np.abs(forces[1] - forces[10])) < 1e-9
+
+
+def test_the_plant_gives_at_most_each_joints_effort_limit():
+    from kb_tissue_sim.plant import Plant
+    clipped, limited = Plant(dm.WORKING_TIP, 1e-3, 1), Plant(dm.WORKING_TIP, 1e-3, 1)
+    huge = np.array([0.0, 0.0, -1e6, 0.0, 0.0, 0.0])  # N: far beyond what the motors give
+    tau = np.clip(dm.joint_torque(clipped.tool.J, huge), -MODEL.effortLimit, MODEL.effortLimit)
+    clipped.advance(huge, ZERO3)
+    expected = step(MODEL, DATA, limited.state, tau, ZERO3, 1e-3, 1)  # the limits applied by hand
+    np.testing.assert_array_equal(clipped.state.q, expected.q)
+    np.testing.assert_array_equal(clipped.state.v, expected.v)
+    assert clipped.saturated == 1
+    nominal = np.linalg.pinv(clipped.tool.J.T) @ (0.5 * MODEL.effortLimit)  # within every limit
+    before = step(MODEL, DATA, clipped.state, dm.joint_torque(clipped.tool.J, nominal), ZERO3, 1e-3, 1)
+    clipped.advance(nominal, ZERO3)
+    np.testing.assert_array_equal(clipped.state.q, before.q)
+    assert clipped.saturated == 1

@@ -13,7 +13,9 @@ class Plant:
 
     The command wrench Fa (force and torque at the tool tip, world axes) becomes motor torques
     τ = Jᵀ(q)·Fa at the start of the period and is held (zero-order hold, as a torque-controlled
-    robot does); the contact force is held too. `substeps` RK4 steps per period.
+    robot does); the contact force is held too. `substeps` RK4 steps per period. Like a motor
+    amplifier, the plant gives at most each joint's effort limit (the URDF's): a torque beyond
+    it is clipped, and `saturated` counts the periods that were.
     """
 
     def __init__(self, initial_tip_position, period: float, substeps: int, model=None):
@@ -24,10 +26,15 @@ class Plant:
         q0 = working_pose(self.model, self.data, np.asarray(initial_tip_position, float))
         self.state = PlantState(q=q0, v=np.zeros(self.model.nv))
         self.tool = tool_kinematics(self.model, self.data, self.state.q, self.state.v)
+        self.saturated = 0  # periods with a torque clipped at its effort limit
 
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
         """One control period with command wrench (6,) and the tissue's force on the tool (3,)."""
         tau = joint_torque(self.tool.J, wrench)
+        limit = self.model.effortLimit
+        if np.any(np.abs(tau) > limit):
+            self.saturated += 1
+            tau = np.clip(tau, -limit, limit)
         self.state = step(self.model, self.data, self.state, tau, f_contact, self.period, self.substeps)
         self.tool = tool_kinematics(self.model, self.data, self.state.q, self.state.v)
 

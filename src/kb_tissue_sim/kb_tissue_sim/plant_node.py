@@ -88,7 +88,7 @@ class D2M2PlantNode(Node):
 
     def _status(self):
         state = "run complete" if self.done else ("stepping" if self._started_wall else "waiting for nodes")
-        extra = {"inputs held": self.held, "late periods": self.late,
+        extra = {"inputs held": self.held, "late periods": self.late, "torque-saturated periods": self.plant.saturated,
                  "worst lateness (s)": f"{seconds(self.worst_late_ns):.6f}"}
         if self.held:
             return WARN, f"{state}; held the last valid input {self.held} time(s)", extra
