@@ -12,6 +12,8 @@ two processes). No test asserts any of these numbers.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import platform
 import subprocess
@@ -100,11 +102,14 @@ def pipeline_once(duration: float, composed: bool) -> dict:
         sampler = CpuSampler(r)
         sampler.start()
         t0 = time.monotonic()
-        code = run.execute(r)
+        errors = io.StringIO()
+        with contextlib.redirect_stderr(errors):
+            code = run.execute(r)
         wall = time.monotonic() - t0
         sampler.done.set()
-    if code != 0:
-        raise SystemExit(f"kb_bench: the pipeline run failed (status {code})")
+    if code != 0:  # reported, not hidden: the run is left out of the medians and named in the report
+        print(errors.getvalue(), end="", file=sys.stderr)
+        return {"failed": f"exit status {code}: {errors.getvalue().strip()}"}
     clock = sorted(r.recorder.arrivals["/clock"])
     loop_wall = (clock[-1][1] - clock[0][1]) / 1e9
     periods = len(clock)
@@ -253,7 +258,7 @@ def _hop_table(pipes) -> list:
     return ["| hop (and the downstream node's work) | p50 / p99 (µs) |", "|---|---|", *rows, ""]
 
 
-def report(args, runs, engines, pings, substep_dfe: float) -> str:
+def report(args, runs, failed, engines, pings, substep_dfe: float) -> str:
     stages = {label: np.concatenate([e["stages_us"][label] for e in engines]) for label, *_ in STAGES}
     compute = stages[STAGES[3][0]]
     floor = np.concatenate(pings)
@@ -277,6 +282,8 @@ def report(args, runs, engines, pings, substep_dfe: float) -> str:
     lines += [
         f"| in-process engine, no bag (`engine.run`) | {spread([e['rtf'] for e in engines])} |",
         f"| in-process engine writing the bag (`kb_run --engine inprocess`) | {spread([e['rtf_bag'] for e in engines])} |",
+        "", *[f"{len(failed[mode])} of the {args.repeats} `--engine {mode}` runs failed and are left out: "
+              + "; ".join(failed[mode]) for mode, _ in MODES if failed[mode]],
         "", "## Where the time goes", "",
         "CPU time per period of each process, µs (user + system, from /proc, over the loop; median (min, max)), "
         "and the latency of each hop of the loop as the recorder receives the topics (all runs pooled).", ""]
@@ -320,13 +327,19 @@ def main(argv=None) -> int:
     if args.echo:
         echo_main()
         return 0
-    runs = {mode: [pipeline_once(args.duration, mode == "composed") for _ in range(args.repeats)] for mode, _ in MODES}
+    runs, failed = {}, {}
+    for mode, _ in MODES:
+        results = [pipeline_once(args.duration, mode == "composed") for _ in range(args.repeats)]
+        runs[mode] = [r for r in results if "failed" not in r]
+        failed[mode] = [r["failed"] for r in results if "failed" in r]
+        if not runs[mode]:
+            raise SystemExit(f"kb_bench: every {mode} run failed: {failed[mode]}")
     engines = [engine_once(args.duration) for _ in range(args.repeats)]
     pings = []
     for _ in range(args.repeats):
         own_domain()
         pings.append(ping_pong())
-    text = report(args, runs, engines, pings, substep_error(args.duration))
+    text = report(args, runs, failed, engines, pings, substep_error(args.duration))
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0
