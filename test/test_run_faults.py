@@ -101,8 +101,8 @@ def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, 
     assert clock > 10 and clock - 1 <= commands <= clock  # complete up to the fault
 
 
-def bag_writer_pid(parent: int) -> int:
-    """The PID of the bag writer process kb_run (pid parent) started."""
+def bag_writer_pid(parent: int) -> int | None:
+    """The PID of the bag writer process kb_run (pid parent) started, None before it has."""
     for entry in os.listdir("/proc"):
         try:
             with open(f"/proc/{entry}/stat") as stat:
@@ -112,21 +112,17 @@ def bag_writer_pid(parent: int) -> int:
                     return int(entry)
         except (OSError, ValueError):  # not a process, or one that has just ended
             continue
-    raise AssertionError(f"kb_run (pid {parent}) has no bag writer process")
+    return None
 
 
-def test_a_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_path):
-    proc = procs.node("kb_run", "--duration", "60", "--bag", tmp_path / "bag")
-    pids = started_pids(proc)
-    wait_running(proc)
-    os.kill(bag_writer_pid(proc.pid), signal.SIGKILL)
-    out, err = proc.communicate(timeout=60)
+def test_an_inprocess_runs_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_path):
+    proc = procs.node("kb_run", "--engine", "inprocess", "--duration", "45", "--bag", tmp_path / "bag")
+    writer = wait_for(lambda: bag_writer_pid(proc.pid), 60.0, "the bag writer process")
+    os.kill(writer, signal.SIGKILL)
+    out, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err
-    assert "node kb_recorder failed: the bag writer process died (exit code -9); the bag is incomplete" in err
+    assert "kb_run: error: the bag writer process died (exit code -9); the bag is incomplete" in err
     assert "Traceback" not in err
-    for pid in pids.values():  # every node ended
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
 
 
 def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path):

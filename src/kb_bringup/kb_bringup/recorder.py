@@ -1,8 +1,8 @@
 """kb_recorder: records the suite's topics into a rosbag2 bag (MCAP) with rosbags.
 
-Serialized messages are taken raw (no deserialization) and handed, a batch at a time, to a child
-process that writes the bag (BagProcess: the writer's cost is off the loop's core, and the bag is
-closed with what it was handed even if this process is killed). Each message's
+Serialized messages are taken raw (no deserialization) and written as they come (in this
+thread: a child process writing the bag, as the in-process engine has, made the recorder wait
+for it on a busy machine and fall behind the loop). Each message's
 log time is its sim-time header stamp (read from the CDR bytes); a message without a stamp gets
 the latest stamp seen. The bag's custom_data holds the parameters of every node and the run's
 options, so that a bag is complete on its own.
@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
 
-from kb_bringup.bag_process import BagProcess
+from kb_bringup.bag_process import open_bag
 from kb_common.qos import LOOP_QOS
 
 # as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
@@ -43,7 +43,7 @@ class Recorder(Node):
         super().__init__("kb_recorder")
         self.arrivals = {} if timing else None  # topic -> [(stamp ns, wall ns at reception)] (kb_bench)
         self._lock = threading.Lock()
-        self.bag = BagProcess(path, topics, custom_data)
+        self.writer, self._conns = open_bag(path, topics, custom_data)
         self.counts = {}
         self.last_ns = {}
         self.periods, self.period_ns = periods, period_ns
@@ -83,7 +83,7 @@ class Recorder(Node):
         with self._lock:
             if self.closed:
                 return
-            self.bag.write(topic, ns, data)
+            self.writer.write(self._conns[topic], ns, data)
             self.counts[topic] += 1
             self.last_ns[topic] = ns
             self._cover(topic, ns, stamped)
@@ -96,9 +96,8 @@ class Recorder(Node):
             self.covered[topic] += 1
 
     def close(self):
-        """Close the bag (idempotent): metadata.yaml is written, the bag is readable. BagError if
-        the bag writer failed."""
+        """Close the bag (idempotent): metadata.yaml is written, the bag is readable."""
         with self._lock:
             if not self.closed:
                 self.closed = True
-                self.bag.close()
+                self.writer.close()

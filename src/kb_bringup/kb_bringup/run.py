@@ -121,7 +121,6 @@ class Run:
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
         self.recorder = None
-        self.bag_error = ""  # why the bag could not be completed (BagProcess), if it could not
         self.stop_signal = None
         self._spin_thread = None
         self._spun = []  # the nodes of this process's spin thread: the recorder (and, composed, the suite's)
@@ -273,8 +272,8 @@ class Run:
 
     def lost(self) -> dict:
         """Messages the recorder lost, by topic: periods missing below a stamped topic's newest one,
-        or (a headerless topic) fewer than the same node's stamped topic. It loses them only when
-        it falls more than LOOP_DEPTH messages behind the loop (an overloaded machine)."""
+        or (a headerless topic) fewer than the same node's stamped topic: DDS dropped them (a reader
+        more than LOOP_DEPTH messages behind) or had not delivered them yet (an overloaded machine)."""
         r, step, lost = self.recorder, period_ns(self.plan.rate), {}
         for topic, _ in loop_topics():
             if topic in r.covered:
@@ -289,8 +288,10 @@ class Run:
     def _diagnose_stall(self) -> str:
         lost = self.lost()
         if lost:
-            return (f"the recorder lost {', '.join(f'{n} message(s) of {t}' for t, n in lost.items())}: it fell "
-                    f"more than {LOOP_DEPTH} messages behind the loop (an overloaded machine?); the bag is incomplete")
+            return (f"the recorder lost {', '.join(f'{n} message(s) of {t}' for t, n in lost.items())}, and the "
+                    "loop stalled: DDS did not deliver them (it drops what a reader falls more than "
+                    f"{LOOP_DEPTH} messages behind on, and delivers late on an overloaded machine); the bag is "
+                    "incomplete")
         last = self.recorder.last_ns
         behind = [t for t, _ in loop_topics() if last.get(t, -1) < max(last.values(), default=0)]
         first = behind[0] if behind else "/d2m2/wrench_command"
@@ -307,10 +308,7 @@ class Run:
         if self._spin_thread is not None:
             self._spin_thread.join(timeout=5.0)
         if self.recorder is not None:
-            try:
-                self.recorder.close()
-            except BagError as err:
-                self.bag_error = str(err)
+            self.recorder.close()
             shutil.move(str(self.logs), str(self.bag / "logs"))
         if rclpy.ok():
             rclpy.shutdown()
@@ -380,9 +378,6 @@ def execute(run: Run) -> int:
         run.stop()
         for s, handler in previous.items():
             signal.signal(s, handler)
-    if run.bag_error:
-        print(f"kb_run: error: {run.bag_error}", file=sys.stderr, flush=True)
-        code = code or 1
     if run.stop_signal is not None:
         code = 128 + run.stop_signal
         print(f"kb_run: stopped by signal {run.stop_signal}; bag {run.bag} closed", file=sys.stderr)
