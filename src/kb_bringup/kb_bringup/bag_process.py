@@ -1,5 +1,5 @@
 """A rosbag2 (MCAP) bag written with rosbags by a child process, so that the writer's own cost
-(about 2.5 µs a message, 17 messages a period: docs/BENCHMARKS.md) runs on another core.
+(a Python call for each of the 17 messages of a period) runs on another core.
 
 BagProcess(path, topics, custom_data) opens the bag in the child and raises BagError at once if it
 cannot (e.g. the path exists); write(topic, ns, data) queues a serialized message, handed to the

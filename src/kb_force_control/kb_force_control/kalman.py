@@ -4,7 +4,7 @@ Constant-acceleration model per force axis: state [F, Ḟ, F̈], driven by conti
 spectral density q (N²/s⁵; a rate-independent tuning), measurement z = F + v with var(v) = r.
 The three axes are independent blocks of one filter (state of 9), one predict/update per period.
 The model is time-invariant, so the gain K and covariance P converge; once an update leaves both
-bit for bit unchanged (the paper's settings: after about 100 periods), the filter goes on with
+bit for bit unchanged (with the paper's settings, early in a run), the filter goes on with
 filterpy's steady-state predict/update (the same state arithmetic without the P and K work, so
 the same estimates to the last bit) until a coasted period or a retune moves P again. Settings
 whose P keeps flipping a last bit stay on the full filter.
