@@ -132,6 +132,14 @@ def test_operational_space_mass_on_sub_task():
     assert np.all(np.linalg.eigvalsh(Mx) > 0.0)
 
 
+def test_operational_space_refuses_a_singular_task_jacobian():
+    M, h, J, Jd = _task(Q_GENERIC, V_GENERIC)
+    J = J.copy()
+    J[4] = J[3]  # two task rows the same: J M⁻¹ Jᵀ is singular
+    with pytest.raises(np.linalg.LinAlgError, match="task Jacobian is singular"):
+        dm.operational_space(M, h, J, Jd)
+
+
 def test_joint_torque_is_virtual_work_dual():
     J = _tip(Q_GENERIC).J
     wrench = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])

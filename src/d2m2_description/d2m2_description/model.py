@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
 URDF_PATH = str(files("d2m2_description").joinpath("urdf", "d2m2.urdf"))
 TOOL_FRAME = "tool_tip"
@@ -75,8 +76,8 @@ def dynamics_terms(model, data, q, v):
 
 def tool_kinematics(model, data, q, v):
     fid = tool_frame_id(model)
-    pin.computeJointJacobians(model, data, q)
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    pin.computeJointJacobians(model, data)  # from the placements just computed
     pose = pin.updateFramePlacement(model, data, fid)
     twist = pin.getFrameVelocity(model, data, fid, _LWA)
     drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA)  # J̇q̇ at q̈ = 0
@@ -95,12 +96,23 @@ def operational_space(M, h, J, Jdot_qdot):
 
     J (m x n, full row rank) and Jdot_qdot (m,) are the task rows. Commanding
     F = Fe + Mx·u + bias, tau = Jᵀ F gives task acceleration ẍ = u (eq. 4-5).
+    Both inverses are Cholesky solves (LAPACK dposv: M and J M⁻¹ Jᵀ are symmetric positive
+    definite), a quarter of numpy.linalg's per-call cost at this size; LinAlgError at a
+    singular task Jacobian.
     """
-    Minv_JT = np.linalg.solve(M, J.T)
-    Mx = np.linalg.inv(J @ Minv_JT)
+    Minv_JT = _spd_solve(M, J.T, "the joint-space inertia M")
+    Mx = _spd_solve(J @ Minv_JT, np.eye(J.shape[0]), "J M⁻¹ Jᵀ (the task Jacobian is singular)")
     Mx = 0.5 * (Mx + Mx.T)
     bias = Mx @ (Minv_JT.T @ h - Jdot_qdot)
     return Mx, bias
+
+
+def _spd_solve(A, B, what: str):
+    """A⁻¹B for symmetric positive definite A."""
+    _, x, info = dposv(A, B)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"{what} is not positive definite (LAPACK dposv info {info})")
+    return x
 
 
 def joint_torque(J, wrench6):

@@ -60,7 +60,7 @@ class Loop:
         t = seconds(ns)
         plant = self.plant
         contact = self.tissue.update(t, plant.tool.p, plant.tool.v_lin)
-        measured = contact.measured if np.all(np.isfinite(contact.measured)) else None  # as force_filter's inbox
+        measured = contact.measured if np.isfinite(contact.measured).all() else None  # as force_filter's inbox
         f_hat, f_hat_dot = self.filter.update(measured)
         reference = self.reference.sample(t)
         m = Measurement(plant.state.q, plant.state.v, contact.tissue.position, contact.tissue.velocity,

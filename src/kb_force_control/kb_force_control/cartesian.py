@@ -54,13 +54,14 @@ class CartesianController:
         self.law = law
         self.tracking = tracking
         self.safety = safety
+        self._rows = np.array(TASK_ROWS)
 
     def update(self, t: float, m: Measurement, period: float) -> Command:
         M, h = dynamics_terms(self.model, self.data, m.q, m.v)
         tool = tool_kinematics(self.model, self.data, m.q, m.v)
         self.safety.check_force(t, m.force[2])
         command = self._command(M, h, tool, m, period)
-        if not np.all(np.isfinite(command.wrench)):  # never send it: stop safely instead
+        if not np.isfinite(command.wrench).all():  # never send it: stop safely instead
             self.safety.trigger(t, "the force law gave a non-finite command")
             command = self._command(M, h, tool, m, period)
         return command
@@ -77,7 +78,7 @@ class CartesianController:
                 x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2]), period)
             u_task = self._task_acceleration(tool, m, force.u)
         u_task = self.safety.saturate_acceleration(u_task)
-        rows = list(TASK_ROWS)
+        rows = self._rows
         Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
         # Cancel the measured contact force (eq. 4) while tracking, where it is below force_limit; in
         # the safe stop the tissue's push is left to help the retract (a glitch of the sensor must

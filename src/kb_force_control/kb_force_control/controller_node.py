@@ -164,7 +164,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
 
     def _command(self, ns: int, m: dict):
         cmd = self.controller.update(seconds(ns), measurement(m), self.period)
-        if not np.all(np.isfinite(cmd.wrench)):  # even the safe stop failed: send nothing, end the node
+        if not np.isfinite(cmd.wrench).all():  # even the safe stop failed: send nothing, end the node
             raise RuntimeFailure(f"no finite command at t = {seconds(ns):.3f} s, not even the safe stop's; "
                                  "nothing was sent")
         safety = self.controller.safety

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -18,10 +19,15 @@ class ForceReference:
         if not len(self.amplitudes) == len(self.frequencies) == len(self.phases):
             raise ValueError("reference amplitudes, frequencies and phases must have the same length")
 
+    @cached_property
+    def _terms(self):
+        """Amplitudes, frequencies and phases as arrays, and the amplitudes of Ḟd and F̈d."""
+        a, w = np.array(self.amplitudes, float), np.array(self.frequencies, float)
+        return a, w, np.array(self.phases, float), a * w, -(a * w * w)
+
     def sample(self, t: float) -> tuple[float, float, float]:
         """(Fd, Ḟd, F̈d) at time t."""
-        a = np.asarray(self.amplitudes, float)
-        w = np.asarray(self.frequencies, float)
-        arg = w * t + np.asarray(self.phases, float)
-        s, c = np.sin(arg), np.cos(arg)
-        return (float(self.offset + a @ s), float((a * w) @ c), float(-(a * w * w) @ s))
+        a, w, phase, a_dot, a_ddot = self._terms
+        arg = w * t + phase
+        s = np.sin(arg)
+        return (float(self.offset + a @ s), float(a_dot @ np.cos(arg)), float(a_ddot @ s))

@@ -81,16 +81,17 @@ class SafetySupervisor:
         return u
 
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:
-        return np.clip(u, -self.limits.u_limit, self.limits.u_limit)
+        limit = self.limits.u_limit
+        return np.minimum(np.maximum(u, -limit), limit)  # np.clip, at a third of its cost
 
     def translation_scale(self, Mx: np.ndarray, bias: np.ndarray, u: np.ndarray, f_measured: np.ndarray) -> float:
         """The largest λ in [0, 1] such that the actuated force of Mx·[λ·u_xyz, u_axis] + bias − f
         stays within wrench_limit (0 if even the gravity and contact terms exceed it)."""
-        u_axis = np.concatenate((np.zeros(3), u[3:]))
-        a = (Mx @ u_axis + bias)[:3] - f_measured  # the force without translational acceleration
+        a = Mx[:3, 3:] @ u[3:] + bias[:3] - f_measured  # the force without translational acceleration
         b = Mx[:3, :3] @ u[:3]
         limit = self.limits.wrench_limit
-        if np.linalg.norm(a + b) <= limit:
+        full = a + b
+        if full @ full <= limit * limit:
             return 1.0
         # |a + λ b|² = limit²: b·b λ² + 2 a·b λ + a·a − limit² = 0, largest root, clipped to [0, 1]
         bb, ab, aa = b @ b, a @ b, a @ a - limit * limit

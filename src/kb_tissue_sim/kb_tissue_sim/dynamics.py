@@ -23,9 +23,9 @@ class PlantState:
     v: np.ndarray  # joint velocities [rad/s]
 
 
-def _qddot(model, data, fid, q, v, tau_cmd, f_contact):
+def _qddot(model, data, fid, q, v, tau_cmd, f_contact, damping):
     J_lin = pin.computeFrameJacobian(model, data, q, fid, _LWA)[:3]
-    tau = tau_cmd + J_lin.T @ f_contact - model.damping * v
+    tau = tau_cmd + J_lin.T @ f_contact - damping * v
     return pin.aba(model, data, q, v, tau).copy()
 
 
@@ -36,14 +36,15 @@ def step(model, data, state, tau_cmd, f_contact_world, dt, substeps=1):
     f = np.asarray(f_contact_world, dtype=float)
     h = dt / substeps
     q, v = state.q.copy(), state.v.copy()
+    args = (tau, f, model.damping)
     for _ in range(substeps):
-        a1 = _qddot(model, data, fid, q, v, tau, f)
+        a1 = _qddot(model, data, fid, q, v, *args)
         v2 = v + 0.5 * h * a1
-        a2 = _qddot(model, data, fid, q + 0.5 * h * v, v2, tau, f)
+        a2 = _qddot(model, data, fid, q + 0.5 * h * v, v2, *args)
         v3 = v + 0.5 * h * a2
-        a3 = _qddot(model, data, fid, q + 0.5 * h * v2, v3, tau, f)
+        a3 = _qddot(model, data, fid, q + 0.5 * h * v2, v3, *args)
         v4 = v + h * a3
-        a4 = _qddot(model, data, fid, q + h * v3, v4, tau, f)
+        a4 = _qddot(model, data, fid, q + h * v3, v4, *args)
         q += (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
         v += (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     return PlantState(q=q, v=v)

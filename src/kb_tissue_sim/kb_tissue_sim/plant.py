@@ -32,7 +32,7 @@ class Plant:
         """One control period with command wrench (6,) and the tissue's force on the tool (3,)."""
         tau = joint_torque(self.tool.J, wrench)
         limit = self.model.effortLimit
-        if np.any(np.abs(tau) > limit):
+        if (np.abs(tau) > limit).any():
             self.saturated += 1
             tau = np.clip(tau, -limit, limit)
         self.state = step(self.model, self.data, self.state, tau, f_contact, self.period, self.substeps)
