@@ -115,14 +115,16 @@ def bag_writer_pid(parent: int) -> int | None:
     return None
 
 
-def test_an_inprocess_runs_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_path):
-    proc = procs.node("kb_run", "--engine", "inprocess", "--duration", "45", "--bag", tmp_path / "bag")
+@pytest.mark.parametrize("engine", ["inprocess", "composed"])
+def test_a_runs_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_path, engine):
+    proc = procs.node("kb_run", "--engine", engine, "--duration", "45", "--bag", tmp_path / "bag")
     writer = wait_for(lambda: bag_writer_pid(proc.pid), 60.0, "the bag writer process")
     os.kill(writer, signal.SIGKILL)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err
     assert "kb_run: error: the bag writer process died (exit code -9); the bag is incomplete" in err
     assert "Traceback" not in err
+    assert "real-time factor" not in out  # of a run that did not finish: meaningless
 
 
 def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path):

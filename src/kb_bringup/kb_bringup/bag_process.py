@@ -39,6 +39,20 @@ def open_bag(path: str, topics, custom_data: dict):
     return writer, {topic: writer.add_connection(topic, msgtype, typestore=typestore) for topic, msgtype in topics}
 
 
+class InlineBag:
+    """write(topic, ns, data) / close() on a bag written in the caller's thread (BagProcess's
+    interface)."""
+
+    def __init__(self, path: str, topics, custom_data: dict):
+        self._writer, self._conns = open_bag(path, topics, custom_data)
+
+    def write(self, topic: str, ns: int, data: bytes):
+        self._writer.write(self._conns[topic], ns, data)
+
+    def close(self):
+        self._writer.close()
+
+
 def _serve(conn):
     """The child: open the bag, write every batch received, close the bag at the end (None) or
     when the parent is gone (EOF)."""

@@ -1,8 +1,11 @@
 """kb_recorder: records the suite's topics into a rosbag2 bag (MCAP) with rosbags.
 
-Serialized messages are taken raw (no deserialization) and written as they come (in this
-thread: a child process writing the bag, as the in-process engine has, made the recorder wait
-for it on a busy machine and fall behind the loop). Each message's
+Serialized messages are taken raw (no deserialization) and written as they come: in this thread,
+or, with writer_process=True, handed to a child process that writes the bag (BagProcess). The
+child suits a recorder spun in one thread with the nodes it records (kb_run --engine composed):
+the loop waits for it and nothing is published meanwhile. A recorder in a process of its own
+must not wait for it: on a busy machine it fell behind separate node processes by more than
+their history and lost messages. Each message's
 log time is its sim-time header stamp (read from the CDR bytes); a message without a stamp gets
 the latest stamp seen. The bag's custom_data holds the parameters of every node and the run's
 options, so that a bag is complete on its own.
@@ -18,7 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
 
-from kb_bringup.bag_process import open_bag
+from kb_bringup.bag_process import BagProcess, InlineBag
 from kb_common.qos import LOOP_QOS
 
 # as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
@@ -39,11 +42,11 @@ class Recorder(Node):
     `period_ns` each stamped topic covers (so that a run can check lock-step: no gap)."""
 
     def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1,
-                 timing: bool = False):
+                 timing: bool = False, writer_process: bool = False):
         super().__init__("kb_recorder")
         self.arrivals = {} if timing else None  # topic -> [(stamp ns, wall ns at reception)] (kb_bench)
         self._lock = threading.Lock()
-        self.writer, self._conns = open_bag(path, topics, custom_data)
+        self.bag = (BagProcess if writer_process else InlineBag)(path, topics, custom_data)
         self.counts = {}
         self.last_ns = {}
         self.periods, self.period_ns = periods, period_ns
@@ -83,7 +86,7 @@ class Recorder(Node):
         with self._lock:
             if self.closed:
                 return
-            self.writer.write(self._conns[topic], ns, data)
+            self.bag.write(topic, ns, data)
             self.counts[topic] += 1
             self.last_ns[topic] = ns
             self._cover(topic, ns, stamped)
@@ -96,8 +99,9 @@ class Recorder(Node):
             self.covered[topic] += 1
 
     def close(self):
-        """Close the bag (idempotent): metadata.yaml is written, the bag is readable."""
+        """Close the bag (idempotent): metadata.yaml is written, the bag is readable. BagError if
+        the writer process failed."""
         with self._lock:
             if not self.closed:
                 self.closed = True
-                self.writer.close()
+                self.bag.close()

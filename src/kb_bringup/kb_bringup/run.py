@@ -121,6 +121,7 @@ class Run:
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
         self.recorder = None
+        self.bag_error = None  # why the bag writer process failed (composed), found at the stop
         self.stop_signal = None
         self._spin_thread = None
         self._spun = []  # the nodes of this process's spin thread: the recorder (and, composed, the suite's)
@@ -160,7 +161,7 @@ class Run:
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
             "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)},
-            self.expected, period_ns(self.plan.rate), self.timing)
+            self.expected, period_ns(self.plan.rate), self.timing, writer_process=self.composed)
         self.safe_stop = None
         self.plant_status = {}
         self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
@@ -308,7 +309,10 @@ class Run:
         if self._spin_thread is not None:
             self._spin_thread.join(timeout=5.0)
         if self.recorder is not None:
-            self.recorder.close()
+            try:
+                self.recorder.close()
+            except BagError as err:  # composed: the writer process failed; what it wrote is closed
+                self.bag_error = str(err)
             shutil.move(str(self.logs), str(self.bag / "logs"))
         if rclpy.ok():
             rclpy.shutdown()
@@ -368,7 +372,7 @@ def execute(run: Run) -> int:
             if run.safe_stop is not None:
                 print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}", file=sys.stderr)
                 code = EXIT_SAFE_STOP
-    except RunFailed as err:
+    except (RunFailed, BagError) as err:  # BagError: the composed recorder's writer could not start
         print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
         code = 1
     except (ConfigError, FileNotFoundError) as err:  # ConfigError: a composed node refused its parameters
@@ -378,6 +382,9 @@ def execute(run: Run) -> int:
         run.stop()
         for s, handler in previous.items():
             signal.signal(s, handler)
+    if run.bag_error is not None:
+        print(f"kb_run: error: {run.bag_error}", file=sys.stderr, flush=True)
+        code = code or 1
     if run.stop_signal is not None:
         code = 128 + run.stop_signal
         print(f"kb_run: stopped by signal {run.stop_signal}; bag {run.bag} closed", file=sys.stderr)
@@ -434,8 +441,8 @@ def main(argv=None) -> int:
     else:
         code = execute(Run(plan, bag, env, args.quiet, composed=args.engine == "composed"))
     wall = time.monotonic() - t0
-    print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall "
-          f"(real-time factor {plan.duration / wall:.2f}); bag: {bag}", flush=True)
+    rtf = f" (real-time factor {plan.duration / wall:.2f})" if code == 0 else ""  # of the whole run only
+    print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall{rtf}; bag: {bag}", flush=True)
     return code
 
 
