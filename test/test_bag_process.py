@@ -5,6 +5,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 from bag_io import custom_data, read_raw
@@ -34,6 +35,27 @@ def test_every_message_is_written_in_order_across_batches(tmp_path):
         expected = [(ns, data) for t, ns, data in messages(n) if t == topic]
         assert read_raw(tmp_path / "bag", topic) == expected
     assert custom_data(tmp_path / "bag") == {"kb.run": {"engine": "test"}}
+
+
+def test_with_expand_the_child_writes_the_messages_of_each_item(tmp_path):
+    from kb_bringup import period_bag
+    from kb_bringup.suite import loop_topics
+    width = sum(n for _, n in period_bag.ROW) + 2 * 5
+    rows = [(i * 1_000_000, np.arange(i, i + width, dtype=float).tobytes()) for i in range(3)]
+    args = ("world", ("j1", "j2", "j3", "j4", "j5"))
+    bag = BagProcess(tmp_path / "bag", loop_topics(), {}, expand="kb_bringup.period_bag:period_messages",
+                     expand_args=args)
+    for row in rows:
+        bag.write(*row)
+    bag.close()
+    for topic, _ in loop_topics():
+        expected = [(ns, data) for row in rows for t, ns, data in period_bag.period_messages(*row, *args) if t == topic]
+        assert len(expected) == 3 and read_raw(tmp_path / "bag", topic) == expected, topic
+
+
+def test_an_expand_function_that_does_not_exist_is_refused_at_once(tmp_path):
+    with pytest.raises(BagError, match="cannot open the bag .*no attribute 'nothing'"):
+        BagProcess(tmp_path / "bag", TOPICS, {}, expand="kb_bringup.period_bag:nothing")
 
 
 def test_a_bag_that_exists_is_refused_at_once(tmp_path):

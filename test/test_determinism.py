@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from bag_io import read_topics
+from bag_io import read_raw, read_topics
 from kb_bringup import engine
+from kb_bringup.suite import loop_topics
 from kb_bringup.scenario import make_plan
 
 DURATION = 0.6
@@ -59,8 +60,7 @@ def test_the_composed_process_gives_the_same_bag_as_the_in_process_engine(procs,
     inprocess = procs.run("kb_run", "--engine", "inprocess", "--duration", DURATION, "--seed", 7,
                           "--bag", tmp_path / "inprocess")
     assert inprocess.returncode == 0, inprocess.stderr
-    a, b = read_topics(tmp_path / "composed"), read_topics(tmp_path / "inprocess")
-    assert set(b) <= set(a)
-    for topic in ("/tissue/contact_wrench", "/d2m2/wrench_command", "/force_sensor/wrench_filtered"):
-        assert len(a[topic]) == len(b[topic]) == round(DURATION * 1000), topic
-        assert np.max(np.abs(forces(tmp_path / "composed", topic) - forces(tmp_path / "inprocess", topic))) <= 1e-6
+    for topic, _ in loop_topics():  # the same messages to the last byte (the engine's writer process encodes them)
+        a, b = read_raw(tmp_path / "composed", topic), read_raw(tmp_path / "inprocess", topic)
+        assert len(a) == len(b) == round(DURATION * 1000), topic
+        assert [data for _, data in a] == [data for _, data in b], topic

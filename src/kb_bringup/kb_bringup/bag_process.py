@@ -4,12 +4,16 @@
 BagProcess(path, topics, custom_data) opens the bag in the child and raises BagError at once if it
 cannot (e.g. the path exists); write(topic, ns, data) queues a serialized message, handed to the
 child a batch at a time (BATCH messages, or what came within FLUSH_S); close() hands over the rest and returns once the child has closed the
-bag. If the child fails or dies, the next write or close raises BagError with its reason. The
+bag. With expand="module:function", write(*item) queues anything picklable instead and the child
+writes the (topic, ns, data) messages that function(*item, *expand_args) yields: the in-process engine hands
+over one row of numbers per period and the child encodes its messages, off the loop's core.
+If the child fails or dies, the next write or close raises BagError with its reason. The
 child ignores Ctrl-C (the parent decides when the bag ends), and closes the bag with everything
 it was handed if the parent dies.
 """
 from __future__ import annotations
 
+import importlib
 import signal
 import socket
 import subprocess
@@ -57,9 +61,11 @@ def _serve(conn):
     """The child: open the bag, write every batch received, close the bag at the end (None) or
     when the parent is gone (EOF)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    path, topics, custom_data = conn.recv()
+    path, topics, custom_data, expand, args = conn.recv()
     try:
         writer, conns = open_bag(path, topics, custom_data)
+        expanded = _function(expand) if expand else None
+        messages = (lambda *item: expanded(*item, *args)) if expanded else lambda *message: (message,)
     except Exception as err:  # noqa: BLE001 (reported to the parent, which raises it)
         conn.send(f"cannot open the bag {path}: {err}")
         return
@@ -67,8 +73,9 @@ def _serve(conn):
     error = None
     try:
         while (batch := conn.recv()) is not None:
-            for topic, ns, data in batch:
-                writer.write(conns[topic], ns, data)
+            for item in batch:
+                for topic, ns, data in messages(*item):
+                    writer.write(conns[topic], ns, data)
     except EOFError:
         pass  # the parent died: keep what it handed over
     except Exception as err:  # noqa: BLE001
@@ -81,10 +88,15 @@ def _serve(conn):
         pass
 
 
+def _function(name: str):
+    module, _, function = name.partition(":")
+    return getattr(importlib.import_module(module), function)
+
+
 class BagProcess:
     """write(topic, ns, data) / close() on a bag that a child process writes."""
 
-    def __init__(self, path: str, topics, custom_data: dict):
+    def __init__(self, path: str, topics, custom_data: dict, expand: str = "", expand_args: tuple = ()):
         # a new interpreter, not a fork (the parent may run DDS threads) nor multiprocessing's
         # spawn (which re-imports the parent's __main__)
         ours, theirs = socket.socketpair()
@@ -92,7 +104,7 @@ class BagProcess:
                                       pass_fds=(theirs.fileno(),))
         theirs.close()
         self._conn = Connection(ours.detach())
-        self._conn.send((str(path), list(topics), custom_data))
+        self._conn.send((str(path), list(topics), custom_data, expand, expand_args))
         self._batch = []
         self._flush_at = time.monotonic() + FLUSH_S
         self._closed = False
@@ -110,8 +122,9 @@ class BagProcess:
         """The writer process's PID."""
         return self._proc.pid
 
-    def write(self, topic: str, ns: int, data: bytes):
-        self._batch.append((topic, ns, data))
+    def write(self, *item):
+        """Queue (topic, ns, data), or with expand, the arguments of one call of it."""
+        self._batch.append(item)
         if len(self._batch) >= BATCH or time.monotonic() > self._flush_at:
             self.flush()
 

@@ -14,7 +14,6 @@ import numpy as np
 from d2m2_description.model import JOINT_NAMES
 from kb_bringup.bag_process import BagProcess
 from kb_bringup.suite import loop_topics
-from kb_common import msgs
 from kb_common.stamps import period_ns, seconds
 from kb_force_control import config as control
 from kb_force_control.cartesian import Measurement
@@ -97,39 +96,26 @@ def run(values: dict, duration: float, on_step=None) -> Trace:
                  safe_stop_reason=safety.reason, fault=fault)
 
 
+def period_row(result) -> np.ndarray:
+    """A step result of Loop as one float64 row, laid out as period_bag.ROW."""
+    (tool, state), c, (f_hat, f_hat_dot), reference, cmd = result
+    return np.concatenate((tool.p, tool_quaternion_xyzw(tool.R), tool.v_lin, tool.omega, c.tissue.position,
+                           c.tissue.velocity, c.tissue.acceleration, c.force, c.measured, f_hat, f_hat_dot,
+                           reference, cmd.wrench, cmd.u_task, cmd.theta_hat, state.q, state.v))
+
+
 class BagWriter:
     """on_step for `run`: each period's messages as the nodes publish them, same topics, written
-    by a child process (BagProcess) while the loop runs on; BagError if the bag cannot be written."""
+    by a child process (BagProcess) while the loop runs on: this process hands over one row of
+    numbers per period and the child encodes the messages; BagError if the bag cannot be written."""
 
     def __init__(self, path: str, values: dict, custom_data: dict):
         self.frame = values["d2m2_plant"]["frame_id"]
-        self.bag = BagProcess(path, loop_topics(), custom_data)
+        self.bag = BagProcess(path, loop_topics(), custom_data, expand="kb_bringup.period_bag:period_messages",
+                              expand_args=(self.frame, JOINT_NAMES))
 
     def __call__(self, ns: int, result):
-        for topic, data in self.messages(ns, result):
-            self.bag.write(topic, ns, data)
-
-    def messages(self, ns: int, result):
-        """(topic, serialized message) of one period, made by the same encoders as the nodes'."""
-        (tool, state), contact, (f_hat, f_hat_dot), reference, cmd = result
-        f, c = self.frame, contact
-        yield "/clock", msgs.clock(ns)
-        yield "/d2m2/joint_states", msgs.joint_state(ns, f, JOINT_NAMES, state.q, state.v)
-        yield "/d2m2/ee_pose", msgs.pose(ns, f, tool.p, tool_quaternion_xyzw(tool.R))
-        yield "/d2m2/ee_twist", msgs.twist(ns, f, tool.v_lin, tool.omega)
-        yield "/tissue/pose", msgs.pose(ns, f, c.tissue.position)
-        yield "/tissue/twist", msgs.twist(ns, f, c.tissue.velocity)
-        yield "/tissue/accel", msgs.accel(ns, f, c.tissue.acceleration)
-        yield "/tissue/contact_wrench", msgs.wrench(ns, f, c.force)
-        yield "/force_sensor/wrench_raw", msgs.wrench(ns, f, c.measured)
-        yield "/force_sensor/wrench_filtered", msgs.wrench(ns, f, f_hat)
-        yield "/force_sensor/wrench_rate", msgs.wrench(ns, f, f_hat_dot)
-        for topic, value in zip(("/force_reference", "/force_reference/rate", "/force_reference/accel"), reference):
-            yield topic, msgs.wrench(ns, f, (0.0, 0.0, value))
-        yield "/d2m2/wrench_command", msgs.wrench(ns, f, cmd.wrench[:3], cmd.wrench[3:])
-        yield "/adaptive_force_controller/control_input", msgs.accel(ns, f, cmd.u_task[:3],
-                                                                      (cmd.u_task[3], cmd.u_task[4], 0.0))
-        yield "/adaptive_force_controller/parameter_estimates", msgs.float64_array(cmd.theta_hat)
+        self.bag.write(ns, period_row(result).tobytes())
 
     def close(self):
         self.bag.close()
