@@ -1,5 +1,7 @@
 """Each node alone, ros2-run style: usable defaults, parameter services, strict parameter files."""
 import signal
+import threading
+import time
 
 import pytest
 import rclpy
@@ -120,3 +122,35 @@ def test_autostart_activates_a_node_started_alone(procs, client):
     proc = procs.node("ros2run", "kb_force_control", "force_filter")
     dump_when_up(client, "force_filter", proc)
     assert LifecycleClient(client.node, client.executor).state("force_filter") == "active"
+
+
+def test_a_query_whose_reply_is_lost_is_asked_again(client):
+    """A node whose first list_parameters request goes unanswered (a request or reply lost while
+    discovery completes): the client asks again within its timeout and gets the answer."""
+    from rcl_interfaces.msg import ListParametersResult
+    from rcl_interfaces.srv import ListParameters
+
+    node = rclpy.create_node("lossy", start_parameter_services=False)
+    srv = node.create_service(ListParameters, "/lossy/list_parameters", lambda request, response: response)
+    taken, stop = [], threading.Event()
+
+    def serve():  # by hand, not spun: the first request is dropped
+        while not stop.is_set():
+            request, header = srv.handle.service_take_request(ListParameters.Request)
+            if header is None:
+                time.sleep(0.01)
+                continue
+            taken.append(request)
+            if len(taken) > 1:
+                srv.send_response(ListParameters.Response(result=ListParametersResult(names=["x"])), header)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        client.timeout = 6.0
+        assert client.list("lossy") == ["x"]
+        assert len(taken) == 2
+    finally:
+        stop.set()
+        thread.join()
+        node.destroy_node()

@@ -37,8 +37,9 @@ def cpu_seconds(pid: int) -> float:
 
 
 class CpuSampler(threading.Thread):
-    """CPU seconds of every node process and of this one (the recorder), at the loop's first
-    period and as late as possible before each process ends."""
+    """CPU seconds of every node process, of this one (the recorder) and of the recorder's bag
+    writer process (composed), at the loop's first period and as late as possible before each
+    process ends."""
 
     def __init__(self, r: run.Run):
         super().__init__(daemon=True)
@@ -50,6 +51,10 @@ class CpuSampler(threading.Thread):
         for proc in self.r.procs:
             if proc.exit_code() is None:
                 values[proc.name] = cpu_seconds(proc.pid)
+        writer = getattr(self.r.recorder.bag, "pid", None)
+        if writer is not None:
+            with contextlib.suppress(OSError):  # it has just ended
+                values["bag writer process (child of kb_run)"] = cpu_seconds(writer)
         return values
 
     def run(self):
@@ -74,7 +79,8 @@ HOPS = (("d2m2_plant -> tissue_sim", "/d2m2/ee_pose", "/tissue/contact_wrench", 
         ("force_filter -> controller", "/force_sensor/wrench_filtered", "/d2m2/wrench_command", 0),
         ("controller -> d2m2_plant", "/d2m2/wrench_command", "/d2m2/ee_pose", 1))
 MODES = (("nodes", "node pipeline, separate processes"),
-         ("composed", "node pipeline, composed (the nodes and the recorder in kb_run's process)"))
+         ("composed", "node pipeline, composed (the nodes and the recorder in kb_run's process, the bag "
+                      "written by its child process)"))
 
 
 def hop_latencies(arrivals: dict, step_ns: int) -> dict:

@@ -1,6 +1,8 @@
 """Client of the standard parameter services (/NODE/list_parameters, get_, set_, describe_)."""
 from __future__ import annotations
 
+import time
+
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
@@ -15,6 +17,12 @@ def node_path(name: str) -> str:
     return "/" + name.strip().lstrip("/")
 
 
+# An idempotent query (list, get, describe) with no answer for this long is asked again, until the
+# timeout: a request or its reply can be lost while discovery between the two is still completing
+# (seen in CI: a node up and serving, one list_parameters never answered in 20 s).
+RETRY_S = 2.0
+
+
 class ParamClient:
     def __init__(self, node, executor, timeout: float = 5.0):
         self.node = node
@@ -22,18 +30,25 @@ class ParamClient:
         self.timeout = timeout
         self._clients = {}
 
-    def _call(self, target: str, srv_type, service: str, request):
+    def _call(self, target: str, srv_type, service: str, request, idempotent: bool = True):
+        """The reply to request; an idempotent one is sent again after RETRY_S without a reply (a
+        set_parameters is sent once)."""
         path = f"{node_path(target)}/{service}"
         client = self._clients.get(path)
         if client is None:
             client = self._clients[path] = self.node.create_client(srv_type, path)
         if not client.wait_for_service(timeout_sec=self.timeout):
             raise ParamError(f"node {node_path(target)} does not answer (no service {path})")
-        future = client.call_async(request)
-        self.executor.spin_until_future_complete(future, timeout_sec=self.timeout)
-        if not future.done():
-            raise ParamError(f"node {node_path(target)} did not answer {service} within {self.timeout} s")
-        return future.result()
+        deadline = time.monotonic() + self.timeout
+        while True:
+            future = client.call_async(request)
+            left = deadline - time.monotonic()
+            self.executor.spin_until_future_complete(future, timeout_sec=min(left, RETRY_S) if idempotent else left)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+            if time.monotonic() >= deadline:
+                raise ParamError(f"node {node_path(target)} did not answer {service} within {self.timeout} s")
 
     def list(self, target: str) -> list[str]:
         return sorted(self._call(target, ListParameters, "list_parameters", ListParameters.Request()).result.names)
@@ -66,7 +81,8 @@ class ParamClient:
                 msg = Parameter(name, value=value).to_parameter_msg()
         except (TypeError, ValueError) as err:
             raise ParamError(f"cannot set {name} to {value!r}: {err}") from None
-        reply = self._call(target, SetParameters, "set_parameters", SetParameters.Request(parameters=[msg]))
+        reply = self._call(target, SetParameters, "set_parameters", SetParameters.Request(parameters=[msg]),
+                           idempotent=False)
         result = reply.results[0]
         if not result.successful:
             raise ParamError(f"{node_path(target)} refused {name}={value!r}: {result.reason}")
