@@ -83,9 +83,14 @@ MODES = (("nodes", "node pipeline, separate processes"),
                       "written by its child process)"))
 
 
+def arrival_pairs(flat) -> list:
+    """The recorder's arrivals of one topic as [(stamp ns, wall ns at reception), ...]."""
+    return list(zip(flat[0::2], flat[1::2]))
+
+
 def hop_latencies(arrivals: dict, step_ns: int) -> dict:
     """µs per period of each hop, from the recorder's (stamp, receipt time) of each topic."""
-    at = {topic: dict(pairs) for topic, pairs in arrivals.items()}
+    at = {topic: dict(arrival_pairs(flat)) for topic, flat in arrivals.items()}
     out = {}
     for name, up, down, later in HOPS:
         pairs = [(t, at[down].get(ns + later * step_ns)) for ns, t in at[up].items()]
@@ -116,7 +121,7 @@ def pipeline_once(duration: float, composed: bool) -> dict:
     if code != 0:  # reported, not hidden: the run is left out of the medians and named in the report
         print(errors.getvalue(), end="", file=sys.stderr)
         return {"failed": f"exit status {code}: {errors.getvalue().strip()}"}
-    clock = sorted(r.recorder.arrivals["/clock"])
+    clock = sorted(arrival_pairs(r.recorder.arrivals["/clock"]))
     loop_wall = (clock[-1][1] - clock[0][1]) / 1e9
     periods = len(clock)
     cpu = {name: (sampler.last[name] - sampler.first[name]) / periods * 1e6 for name in sampler.first}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import struct
 import threading
+from array import array
 import time
 from importlib import import_module
 
@@ -44,7 +45,9 @@ class Recorder(Node):
     def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1,
                  timing: bool = False, writer_process: bool = False):
         super().__init__("kb_recorder")
-        self.arrivals = {} if timing else None  # topic -> [(stamp ns, wall ns at reception)] (kb_bench)
+        # topic -> stamp ns, wall ns at reception, ... in pairs (kb_bench); flat machine ints: nothing
+        # for the garbage collector to scan (a list of tuples slowed a composed loop as it grew)
+        self.arrivals = {} if timing else None
         self._lock = threading.Lock()
         self.bag = (BagProcess if writer_process else InlineBag)(path, topics, custom_data)
         self.counts = {}
@@ -80,7 +83,7 @@ class Recorder(Node):
             ns = sec * 1_000_000_000 + nanosec
             self.latest_ns = max(self.latest_ns, ns)
             if self.arrivals is not None:
-                self.arrivals.setdefault(topic, []).append((ns, time.monotonic_ns()))
+                self.arrivals.setdefault(topic, array("q")).extend((ns, time.monotonic_ns()))
         else:
             ns = self.latest_ns
         with self._lock:
