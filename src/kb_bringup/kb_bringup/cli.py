@@ -46,12 +46,15 @@ def dds_noise_to_stderr():
 def tool_node(prefix: str):
     """(node, executor) in a context of their own, without parameter services or rosout; all
     shut down on the way out (the executor first: its __del__ after the context's shutdown prints
-    a traceback)."""
+    a traceback). Ctrl-C is Python's KeyboardInterrupt alone, as in kb_run: rclpy's own handler
+    would also shut the context down from its signal thread while this thread's cleanup destroys
+    the node (a race; once in CI, kb_topic hz still ran 10 s after SIGINT)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     context = rclpy.Context()
-    rclpy.init(args=[], context=context)
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     try:
         node = rclpy.create_node(f"_{prefix}_{os.getpid()}", context=context, start_parameter_services=False,
