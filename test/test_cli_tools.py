@@ -212,8 +212,10 @@ def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     assert reference.poll() is None
 
 
-def test_ctrl_c_ends_the_topic_tools_quietly(procs, clock):
-    hz = procs.start([BIN / "kb_topic", "hz", "/clock"])
+@pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN], ids=["sigint-default", "sigint-ignored"])
+def test_ctrl_c_ends_the_topic_tools_quietly(procs, clock, inherited):
+    # SIG_IGN: as a background job of a non-interactive shell starts it (CI)
+    hz = procs.start([BIN / "kb_topic", "hz", "/clock"], preexec_fn=lambda: signal.signal(signal.SIGINT, inherited))
     first = wait_for(lambda: hz.stdout.readline(), 20.0, "kb_topic hz to print a rate")
     assert first.startswith("average rate:")
     hz.send_signal(signal.SIGINT)

@@ -132,6 +132,18 @@ def test_composed_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, t
     assert list((bag / "logs").glob("*.log"))  # the composed nodes' log file, beside the bag
 
 
+def test_a_composed_node_that_fails_at_once_leaves_every_published_message_in_the_bag(procs, tmp_path):
+    """The filter fails in the 6th period, before the recorder has taken that period's messages:
+    the recorder takes them after the failure (the publishers are still in the process)."""
+    result, bag = kb_run_scenario(procs, tmp_path, dropout(0.0, 0.1), duration="1.5", extra=("--engine", "composed"))
+    assert result.returncode == 1
+    assert "node force_filter failed: at t = 0.005 s: no valid force reading for 6 periods" in result.stderr
+    topics = read_topics(bag)
+    for topic in ("/clock", "/d2m2/ee_pose", "/tissue/contact_wrench", "/force_sensor/wrench_raw"):
+        assert len(topics[topic]) == 6, topic  # the fault's period too, published before the filter failed
+    assert len(topics["/d2m2/wrench_command"]) == 5  # every command the controller gave
+
+
 @pytest.mark.parametrize("engine, status", [("nodes", 1), ("composed", 2)])  # nodes: the plant process exits 2
 def test_an_unreachable_start_pose_is_refused_naming_the_plant(procs, tmp_path, engine, status):
     edit = [("    initial_tip_position: [0.4, 0.0, 0.15]\n", "    initial_tip_position: [0.9, 0.9, 0.9]\n")]

@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import signal
 import sys
 
 
@@ -46,9 +47,9 @@ def dds_noise_to_stderr():
 def tool_node(prefix: str):
     """(node, executor) in a context of their own, without parameter services or rosout; all
     shut down on the way out (the executor first: its __del__ after the context's shutdown prints
-    a traceback). Ctrl-C is Python's KeyboardInterrupt alone, as in kb_run: rclpy's own handler
-    would also shut the context down from its signal thread while this thread's cleanup destroys
-    the node (a race; once in CI, kb_topic hz still ran 10 s after SIGINT)."""
+    a traceback). Ctrl-C is Python's KeyboardInterrupt alone (run_tool), as in kb_run: rclpy's
+    own handler would also shut the context down from its signal thread while this thread's
+    cleanup destroys the node."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -72,7 +73,10 @@ def tool_node(prefix: str):
 
 def run_tool(prog: str, body) -> int:
     """body() -> exit status, with DDS noise off stdout; Ctrl-C and a closed pipe exit 0, errors
-    print one line (never a traceback) and exit 1."""
+    print one line (never a traceback) and exit 1. Ctrl-C works even when the tool was started
+    with SIGINT ignored (a background job of a non-interactive shell: Python then leaves it
+    ignored, and `kb_topic hz` ran on after SIGINT in CI)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with dds_noise_to_stderr():
             return body()

@@ -44,12 +44,18 @@ class Recorder(Node):
 
     def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1,
                  timing: bool = False, writer_process: bool = False):
-        super().__init__("kb_recorder")
+        # the bag first (a writer process takes a moment to start): the plant starts the loop once
+        # this node appears, and the subscriptions below follow at once
+        self.bag = (BagProcess if writer_process else InlineBag)(path, topics, custom_data)
+        try:
+            super().__init__("kb_recorder")
+        except Exception:
+            self.bag.close()
+            raise
         # topic -> stamp ns, wall ns at reception, ... in pairs (kb_bench); flat machine ints: nothing
         # for the garbage collector to scan (a list of tuples slowed a composed loop as it grew)
         self.arrivals = {} if timing else None
         self._lock = threading.Lock()
-        self.bag = (BagProcess if writer_process else InlineBag)(path, topics, custom_data)
         self.counts = {}
         self.last_ns = {}
         self.periods, self.period_ns = periods, period_ns

@@ -43,6 +43,7 @@ STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
 EXIT_SAFE_STOP = 3
 REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done
 CATCH_UP_S = 5.0  # s wall the recorder may take at a stop to receive what was published (Run._catch_up)
+QUIET_S = 0.2  # s wall without a new message: the composed recorder has taken what was published
 
 
 class RunFailed(Exception):
@@ -178,6 +179,25 @@ class Run:
         self._spin_thread = threading.Thread(target=spin, daemon=True)
         self._spin_thread.start()
 
+    def _drain_recorder(self):
+        """A composed node's callback raised and ended the spin; the nodes, and their publishers'
+        history, are still in this process. The recorder spins alone (in this thread, the spin
+        thread has ended) until each of its subscriptions is matched and QUIET_S passes without a
+        message (CATCH_UP_S at most): the bag then holds what was published up to the fault (in CI
+        a fault 0.3 s in came before the recorder had received anything: an empty bag)."""
+        r, deadline, seen = self.recorder, time.monotonic() + CATCH_UP_S, [-1, time.monotonic()]
+
+        def done() -> bool:
+            now, count = time.monotonic(), sum(r.counts.values())
+            if count != seen[0]:
+                seen[:] = [count, now]
+            matched = all(sub.get_publisher_count() > 0 for sub in r.subscriptions)
+            return now > deadline or (matched and now - seen[1] > QUIET_S)
+        try:
+            lean.spin([r], done)
+        except Exception:  # noqa: BLE001 - the bag is closed with what it holds; the node's error is reported
+            pass
+
     def _on_diagnostics(self, msg):
         for status in msg.status:
             if status.name == "d2m2_plant":
@@ -308,6 +328,9 @@ class Run:
         self._stop_spin.set()
         if self._spin_thread is not None:
             self._spin_thread.join(timeout=5.0)
+        failed_node = self._spin_error is not None and getattr(self._spin_error, "node_name", "") != "kb_recorder"
+        if self.composed and self.recorder is not None and failed_node:
+            self._drain_recorder()
         if self.recorder is not None:
             try:
                 self.recorder.close()
