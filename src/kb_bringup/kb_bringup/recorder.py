@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import struct
 import threading
-from array import array
 import time
+from array import array
 from importlib import import_module
 
 from rclpy.node import Node
@@ -53,7 +53,7 @@ class Recorder(Node):
             self.bag.close()
             raise
         # topic -> stamp ns, wall ns at reception, ... in pairs (kb_bench); flat machine ints: nothing
-        # for the garbage collector to scan (a list of tuples slowed a composed loop as it grew)
+        # for the garbage collector to scan, in the process that runs the loop
         self.arrivals = {} if timing else None
         self._lock = threading.Lock()
         self.counts = {}

@@ -195,8 +195,10 @@ class Run:
             return now > deadline or (matched and now - seen[1] > QUIET_S)
         try:
             lean.spin([r], done)
-        except Exception:  # noqa: BLE001 - the bag is closed with what it holds; the node's error is reported
-            pass
+        except BagError as err:  # the writer process died meanwhile: said at the end, with the node's error
+            self.bag_error = str(err)
+        except Exception as err:  # noqa: BLE001 - the node's error stays the run's; this one is said too
+            print(f"kb_run: warning: the recorder failed while taking the last messages: {err}", file=sys.stderr)
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
@@ -464,7 +466,7 @@ def main(argv=None) -> int:
     else:
         code = execute(Run(plan, bag, env, args.quiet, composed=args.engine == "composed"))
     wall = time.monotonic() - t0
-    rtf = f" (real-time factor {plan.duration / wall:.2f})" if code == 0 else ""  # of the whole run only
+    rtf = f" (real-time factor {plan.duration / wall:.2f})" if code == 0 else ""  # a finished run's only
     print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall{rtf}; bag: {bag}", flush=True)
     return code
 
