@@ -64,8 +64,7 @@ def _serve(conn):
     path, topics, custom_data, expand, args = conn.recv()
     try:
         writer, conns = open_bag(path, topics, custom_data)
-        expanded = _function(expand) if expand else None
-        messages = (lambda *item: expanded(*item, *args)) if expanded else lambda *message: (message,)
+        expanded = _function(expand) if expand else None  # item -> its (topic, ns, data) messages
     except Exception as err:  # noqa: BLE001 (reported to the parent, which raises it)
         conn.send(f"cannot open the bag {path}: {err}")
         return
@@ -74,7 +73,7 @@ def _serve(conn):
     try:
         while (batch := conn.recv()) is not None:
             for item in batch:
-                for topic, ns, data in messages(*item):
+                for topic, ns, data in expanded(*item, *args) if expanded else (item,):
                     writer.write(conns[topic], ns, data)
     except EOFError:
         pass  # the parent died: keep what it handed over
