@@ -16,6 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 U_SPIKE = -12.5
+WALL_CLOCK_NS = 1_797_340_000_000_000_000  # a wall-clock time (2026-12) in ns
 
 PARAMETERS = {
     "tissue_sim": {"alpha": 0.0567, "beta": 30.705, "gamma": 100.65},
@@ -86,8 +87,9 @@ def _param_event(ns: int, node: str, name: str, value: float, new: bool = False)
         byte_array_value=np.array([], dtype=np.uint8),
         bool_array_value=np.array([], dtype=bool), integer_array_value=np.array([], dtype=np.int64),
         double_array_value=np.array([], dtype=np.float64), string_array_value=[]))
+    wall_ns = WALL_CLOCK_NS + ns  # a node's ParameterEvent carries its wall clock (no sim time)
     return T["rcl_interfaces/msg/ParameterEvent"](
-        stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), node=node,
+        stamp=T["builtin_interfaces/msg/Time"](sec=wall_ns // 10**9, nanosec=wall_ns % 10**9), node=node,
         new_parameters=[prm] if new else [], changed_parameters=[] if new else [prm],
         deleted_parameters=[])
 

@@ -288,10 +288,10 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             spec = specs[0]                     # roles sharing a topic share its type
             if spec.msgtype == EVENT_TYPE:
                 msg = reader.deserialize(raw, conn.msgtype)
-                ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+                # the event's own stamp is its node's wall clock (the nodes do not use sim time);
+                # the recorder logs it at the latest sim stamp it has seen: the run's time
                 for prm in msg.changed_parameters:
-                    changes.append((ns or log_ns, str(msg.node), str(prm.name),
-                                    parameter_value(prm.value)))
+                    changes.append((log_ns, str(msg.node), str(prm.name), parameter_value(prm.value)))
                 continue
             if spec.msgtype == "std_msgs/msg/Float64MultiArray":
                 msg = reader.deserialize(raw, conn.msgtype)
