@@ -25,6 +25,13 @@ def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
     assert "started" not in result.stdout and not (tmp_path / "b").exists()
 
 
+def test_realtime_with_the_in_process_engine_is_refused_before_anything_starts(procs, tmp_path):
+    result = procs.run("kb_run", "--engine", "inprocess", "--realtime", "--bag", tmp_path / "b")
+    assert result.returncode == 2
+    assert "--realtime needs --engine nodes or composed" in result.stderr
+    assert "bag" not in result.stdout and not (tmp_path / "b").exists()
+
+
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_a_bag_path_that_cannot_be_made_is_refused(procs, tmp_path, engine):
     (tmp_path / "a_file").write_text("not a directory")

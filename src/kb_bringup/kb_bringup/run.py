@@ -67,7 +67,10 @@ def parse_args(argv):
     p.add_argument("--realtime", action="store_true",
                    help="pace the plant by the wall clock instead of lock-step; reports late commands")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.realtime and args.engine == "inprocess":
+        p.error("--realtime needs --engine nodes or composed (the in-process engine has no wall clock to keep)")
+    return args
 
 
 def ros_environment() -> dict:
@@ -426,10 +429,8 @@ def _run_inprocess(plan: Plan, bag: Path, custom_data: dict) -> engine.Trace:
 
 
 def execute_inprocess(plan: Plan, bag: Path) -> int:
-    """The in-process engine writing the pipeline's topics; 3 if the run ended in the safe stop."""
-    if plan.realtime:
-        print("kb_run: error: --realtime needs the node engine", file=sys.stderr)
-        return 2
+    """The in-process engine writing the pipeline's topics, in lock-step (kb_run refuses --realtime
+    with it); 3 if the run ended in the safe stop."""
     run_info = {"scenario": str(plan.scenario), "controller": plan.controller, "duration": plan.duration,
                 "rate": plan.rate, "seed": plan.values["tissue_sim"]["seed"], "engine": "inprocess"}
     try:
