@@ -194,6 +194,15 @@ def test_report_lists_metrics_parameters_and_figures(analysed):
     assert m["parameter_changes_count"] == 1
 
 
+def test_a_run_shorter_than_the_last_window_says_so(bags, tmp_path, analysed):
+    short = write_bag(bags["root"] / "short_run", duration=2.0)
+    res = cli(str(short), "--out", str(tmp_path / "short"))
+    assert res.returncode == 0, res.stderr
+    text = (tmp_path / "short" / "report.md").read_text()
+    assert '`short_run` lasts 1.99 s, less than the 10 s window: its "last 10 s" figures are of the whole run.' in text
+    assert "less than the 10 s window" not in (analysed / "report.md").read_text()  # a 20 s run
+
+
 def test_compare(bags, tmp_path):
     out = tmp_path / "cmp"
     res = cli("--compare", str(bags["fixed_sqlite"]), str(bags["adaptive"]), "--out", str(out))

@@ -66,6 +66,15 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     return out
 
 
+def _short_run_note(name: str, metrics: dict[str, Any]) -> list[str]:
+    """A run shorter than the last-window: its "last 10 s" figures are of the whole run; say so."""
+    duration, window = metrics.get("duration_s"), metrics.get("last_window_s")
+    if duration is None or window is None or duration >= window:
+        return []
+    return ["", f"`{name}` lasts {duration:.3g} s, less than the {window:g} s window: its "
+            f"\"last {window:g} s\" figures are of the whole run."]
+
+
 def _rel(path: Path, start: Path) -> str:
     return Path(os.path.relpath(path, start)).as_posix()
 
@@ -140,6 +149,7 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
     lines += ["## Key metrics", ""]
     lines += _table(["metric", "value", "unit"],
                     [[label, metrics.get(k), unit] for k, label, unit in KEY_METRICS if k in metrics])
+    lines += _short_run_note(data.name, metrics)
     lines += ["", "## Figures", ""]
     for name, path in figures.items():
         cap = FIGURE_CAPTIONS.get(name, name)
@@ -191,6 +201,8 @@ def write_comparison(runs: Sequence[BagData], metrics: Sequence[dict[str, Any]],
         if any(k in m for m in metrics):
             rows.append([label + (f" ({unit})" if unit else "")] + [m.get(k) for m in metrics])
     lines += _table(["metric"] + list(labels), rows)
+    for lab, m in zip(labels, metrics):
+        lines += _short_run_note(lab, m)
     lines += ["", "## Figures", ""]
     for name, path in figures.items():
         cap = FIGURE_CAPTIONS.get(name, name)
