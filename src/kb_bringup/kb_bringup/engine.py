@@ -110,9 +110,9 @@ class BagWriter:
     numbers per period and the child encodes the messages; BagError if the bag cannot be written."""
 
     def __init__(self, path: str, values: dict, custom_data: dict):
-        self.frame = values["d2m2_plant"]["frame_id"]
+        frame = values["d2m2_plant"]["frame_id"]
         self.bag = BagProcess(path, loop_topics(), custom_data, expand="kb_bringup.period_bag:period_messages",
-                              expand_args=(self.frame, JOINT_NAMES))
+                              expand_args=(frame, JOINT_NAMES))
 
     def __call__(self, ns: int, result):
         self.bag.write(ns, period_row(result).tobytes())
