@@ -6,8 +6,8 @@ Measures, each `--repeats` times: the node pipeline's real-time factor (kb_run, 
 1 kHz, every topic recorded; start-up included and excluded), as separate processes and composed
 in one process; each process's CPU time per period and each hop's latency as the recorder sees it
 (where the time goes); the in-process engine's real-time factor, without and with its bag; the
-controller's own compute per period; and the transport floor (a WrenchStamped ping-pong between
-two processes). No test asserts any of these numbers.
+controller's own compute per period; the cost of the library calls alone in an engine period;
+and the transport floor (a WrenchStamped ping-pong between two processes). No test asserts any of these numbers.
 """
 from __future__ import annotations
 
@@ -173,6 +173,54 @@ def engine_once(duration: float) -> dict:
     return {"rtf": rtf, "rtf_bag": rtf_bag, "stages_us": {k: np.array(v) / 1e3 for k, v in stages.items()}}
 
 
+FLOOR_CALLS = 2000  # periods per timed batch of library_floor
+
+
+def library_floor(batches: int = 30, calls: int = FLOOR_CALLS) -> np.ndarray:
+    """µs per period of the library calls alone that one engine period makes (Pinocchio, filterpy,
+    numpy's generator, LAPACK), back to back on the engine's own objects after 1 s of the paper
+    run, with none of the Python that links them: what a period would cost if that Python were
+    free. One value per batch of `calls` periods."""
+    import pinocchio as pin
+    from scipy.linalg.lapack import dposv
+
+    from d2m2_description.model import tool_frame_id
+
+    plan = make_plan("paper", "adaptive", duration=1.0)
+    loop = engine.Loop(plan.values)
+    for i in range(round(plan.rate)):
+        loop.step(i * round(1e9 / plan.rate))
+    plant, ctrl, kf, rng = loop.plant, loop.controller, loop.filter.kf, loop.tissue._rng
+    q, v, lwa, fid = plant.state.q, plant.state.v, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, tool_frame_id(plant.model)
+    tau, z, spd = np.zeros(plant.model.nv), np.zeros(3), np.eye(plant.model.nv)
+
+    def period():
+        for _ in range(4):  # the plant's RK4 stages (kb_tissue_sim.dynamics)
+            pin.computeFrameJacobian(plant.model, plant.data, q, fid, lwa)
+            pin.aba(plant.model, plant.data, q, v, tau)
+        for model, data in ((plant.model, plant.data), (ctrl.model, ctrl.data)):  # tool_kinematics, twice
+            pin.forwardKinematics(model, data, q, v, tau)
+            pin.computeJointJacobians(model, data)
+            pin.updateFramePlacement(model, data, fid)
+            pin.getFrameVelocity(model, data, fid, lwa)
+            pin.getFrameClassicalAcceleration(model, data, fid, lwa)
+            pin.getFrameJacobian(model, data, fid, lwa)
+        pin.crba(ctrl.model, ctrl.data, q)  # dynamics_terms
+        pin.nonLinearEffects(ctrl.model, ctrl.data, q, v)
+        dposv(spd, spd)  # operational_space's two Cholesky solves
+        dposv(spd, spd)
+        kf.predict_steadystate()  # the Kalman filter once converged
+        kf.update_steadystate(z)
+        rng.uniform(-1.0, 1.0, 3)  # the sensor noise
+
+    def batch():
+        t0 = time.perf_counter_ns()
+        for _ in range(calls):
+            period()
+        return (time.perf_counter_ns() - t0) / calls / 1e3
+    return np.array([batch() for _ in range(batches)])
+
+
 def substep_error(duration: float) -> float:
     """Max |ΔFe| (N) between the default plant integration (substeps) and ten RK4 steps per period."""
     forces = []
@@ -269,7 +317,21 @@ def _hop_table(pipes) -> list:
     return ["| hop (and the downstream node's work) | p50 / p99 (µs) |", "|---|---|", *rows, ""]
 
 
-def report(args, runs, failed, engines, pings, substep_dfe: float) -> str:
+def _library_floor_lines(floor_us: np.ndarray, engine_rtf: float) -> list:
+    floor, period = float(np.median(floor_us)), 1e6 / 1000 / engine_rtf
+    return [
+        "The library calls alone that one period makes (`bench.library_floor`: the plant's four Pinocchio "
+        "Jacobian + ABA stages, the two tool-kinematics passes, crba and nonLinearEffects, two LAPACK Cholesky "
+        "solves, filterpy's steady-state predict and update, the sensor noise draw), timed back to back on the "
+        f"engine's objects with no Python between them: {spread(floor_us)} µs per period (batches of "
+        f"{FLOOR_CALLS} periods). If the rest of the engine cost nothing it would run at "
+        f"{1000 / floor:.0f}x; at 30x, {1000 / 30 - floor:.0f} µs would be left for all of a period's Python "
+        f"(the tissue and reference formulas, the force and update laws, the operational-space algebra, the "
+        f"safety checks, the RK4 sums), which now takes {period - floor:.0f} µs of the engine's {period:.0f} µs "
+        "period (no bag).", ""]
+
+
+def report(args, runs, failed, engines, pings, substep_dfe: float, floor_us: np.ndarray) -> str:
     stages = {label: np.concatenate([e["stages_us"][label] for e in engines]) for label, *_ in STAGES}
     compute = stages[STAGES[3][0]]
     floor = np.concatenate(pings)
@@ -310,6 +372,7 @@ def report(args, runs, failed, engines, pings, substep_dfe: float) -> str:
         "| stage | p50 / p99 (µs) |", "|---|---|", *[f"| {label} | {percentiles(v)} |" for label, v in stages.items()],
         f"| sum of the p50s | {sum(np.percentile(v, 50) for v in stages.values()):.0f} |", "",
         f"At 30x real time a period would have {1e6 / 1000 / 30:.0f} µs.", "",
+        *_library_floor_lines(floor_us, float(np.median([e["rtf"] for e in engines]))),
         f"The plant integrates with one RK4 step per period (`substeps: 1`); against ten, the contact force of "
         f"the {args.duration:g} s run differs by at most {substep_dfe:.1e} N.", "",
         "## Transport floor", "",
@@ -350,7 +413,7 @@ def main(argv=None) -> int:
     for _ in range(args.repeats):
         own_domain()
         pings.append(ping_pong())
-    text = report(args, runs, failed, engines, pings, substep_error(args.duration))
+    text = report(args, runs, failed, engines, pings, substep_error(args.duration), library_floor())
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0
