@@ -22,6 +22,7 @@ setup(
             "kb_topic = kb_bringup.topic_cli:main",
             "kb_bench = kb_bringup.bench:main",
             "kb_ablation = kb_bringup.ablation:main",
+            "kb_sweep = kb_bringup.sweep:main",
             "kb_composed = kb_bringup.composed:main",
         ],
     },

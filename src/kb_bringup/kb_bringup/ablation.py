@@ -12,11 +12,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-
-from kb_bringup import engine
+from kb_bringup import study
 from kb_bringup.scenario import make_plan
 
 CONTROLLER = "adaptive_force_controller"
@@ -40,29 +37,18 @@ VARIANTS = {
 
 
 def scenario_values(controller: str, changes: dict, duration: float) -> dict:
-    plan = make_plan("paper", controller, duration=duration, rate=changes.get("rate"))
-    for node, params in changes.items():
-        if node != "rate":
-            plan.values[node].update(params)
-    return plan.values
+    nodes = {k: v for k, v in changes.items() if k != "rate"}
+    return make_plan("paper", controller, duration=duration, rate=changes.get("rate"), changes=nodes).values
 
 
-def last10(trace: engine.Trace) -> tuple:
-    if trace.fault:
-        return (trace.fault,) * 2 + ("-",)
-    if trace.safe_stop_at is not None:
-        return (f"safe stop at {trace.safe_stop_at:.2f} s: {trace.safe_stop_reason}",) * 2 + ("-",)
-    window = trace.t > trace.t[-1] - 10.0
-    err = trace.error[window]
-    big = np.abs(trace.f_e).max()
-    if not np.isfinite(big) or big > 100.0:
-        return ("unstable",) * 2 + (f"{big:.3g}",)
-    return f"{np.sqrt(np.mean(err**2)):.4f}", f"{np.abs(err).max():.4f}", f"{np.abs(trace.u).max():.1f}"
-
-
-def variant_run(name: str, controller: str, duration: float) -> tuple:
-    """One engine run of a variant: its last10 row cells (runs in a worker process)."""
-    return last10(engine.run(scenario_values(controller, VARIANTS[name][1], duration), duration))
+def cells(s: study.Summary) -> tuple:
+    """The table's RMS, peak and max |u| cells of a run."""
+    if s.outcome == "ok":
+        return f"{s.rms_error:.4f}", f"{s.peak_error:.4f}", f"{s.max_abs_u:.1f}"
+    if s.outcome == "unstable":
+        return ("unstable",) * 2 + (f"{s.max_abs_f_e:.3g}",)
+    text = f"safe stop at {s.safe_stop_at:.2f} s: {s.detail}" if s.outcome == "safe stop" else s.detail
+    return (text,) * 2 + ("-",)
 
 
 def main(argv=None) -> int:
@@ -76,12 +62,24 @@ def main(argv=None) -> int:
     print("| variant | what | fixed RMS (N) | fixed peak (N) | adaptive RMS (N) | adaptive peak (N) | adaptive max abs u |")
     print("|---|---|---|---|---|---|---|")
     names = args.only or list(VARIANTS)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        rows = {(n, c): pool.submit(variant_run, n, c, args.duration) for n in names for c in ("fixed", "adaptive")}
-        for name in names:  # in table order, each as soon as both of its runs are done
-            fixed, adaptive = rows[name, "fixed"].result(), rows[name, "adaptive"].result()
-            print(f"| {name} | {VARIANTS[name][0]} | {fixed[0]} | {fixed[1]} | {adaptive[0]} | {adaptive[1]} | "
-                  f"{adaptive[2]} |", flush=True)
+    tasks = {(n, c): (scenario_values(c, VARIANTS[n][1], args.duration), args.duration)
+             for n in names for c in ("fixed", "adaptive")}
+    done, printed = {}, 0
+    try:
+        for key, (summary, _) in study.spread(study.summarize_run, tasks, args.jobs):
+            done[key] = cells(summary)
+            while printed < len(names) and all((names[printed], c) in done for c in ("fixed", "adaptive")):
+                name = names[printed]  # in table order, each as soon as both of its runs are done
+                fixed, adaptive = done[name, "fixed"], done[name, "adaptive"]
+                print(f"| {name} | {VARIANTS[name][0]} | {fixed[0]} | {fixed[1]} | {adaptive[0]} | {adaptive[1]} | "
+                      f"{adaptive[2]} |", flush=True)
+                printed += 1
+    except KeyboardInterrupt:
+        print(f"kb_ablation: interrupted after {printed} of {len(names)} variants", file=sys.stderr)
+        return 130
+    except study.WorkerDied as err:
+        print(f"kb_ablation: error: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

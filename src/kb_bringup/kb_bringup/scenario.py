@@ -41,7 +41,10 @@ class Plan:
         return self.values["d2m2_plant"]["realtime"]
 
 
-def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None, realtime=None) -> Plan:
+def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None, realtime=None,
+              changes: dict | None = None) -> Plan:
+    """The scenario's values for every node, with the run-wide arguments and `changes` (node ->
+    {parameter: value}, e.g. one point of a study) on top, each checked as the node would."""
     path = find_scenario(scenario)
     sections = param_file.load(str(path))
     names = {n.name for n in NODES}
@@ -49,6 +52,12 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
     if strays:
         raise ConfigError(f"{path}: no node of the suite is called {', '.join(strays)} "
                           f"(nodes: {', '.join(sorted(names))})")
+    changes = changes or {}
+    unknown = sorted(set(changes) - names)
+    if unknown:
+        raise ConfigError(f"no node of the suite is called {', '.join(unknown)} (nodes: {', '.join(sorted(names))})")
+    if controller == "fixed" and set(changes.get(CONTROLLER, {})) & set(FIXED):
+        raise ConfigError(f"the fixed controller has {', '.join(FIXED)} = 0: use the adaptive one to change them")
     plan = Plan(scenario=path, controller=controller)
     run_wide = {"duration": duration, "control_rate": rate, "seed": seed, "realtime": realtime}
     for node in NODES:
@@ -57,6 +66,7 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         own = param_file.own_section(sections, node.name)
         file_values = {k: v for k, v in given.items() if k in known or k in own}
         extra = {k: v for k, v in run_wide.items() if v is not None and k in known}
+        extra.update(changes.get(node.name, {}))
         if node.name == CONTROLLER and controller == "fixed":
             extra.update(FIXED)
         if "autostart" in known:

@@ -1,0 +1,144 @@
+"""kb_sweep: a grid of engine runs as CSV rows; bad arguments refused before any run; a run that
+raises, Ctrl-C and a worker that dies leave every finished row written and a clear message."""
+import contextlib
+import csv
+import io
+import os
+import signal
+from pathlib import Path
+
+import pytest
+
+from conftest import BIN, CONFIG, wait_for
+from kb_bringup import engine, study, sweep
+from kb_bringup.scenario import make_plan
+
+K = "adaptive_force_controller.k"
+SEED = "tissue_sim.seed"
+
+
+def sweep_main(capsys, *args) -> tuple[int, list, str]:
+    """kb_sweep's exit status, its CSV rows (dicts) and its stderr."""
+    try:
+        code = sweep.main(list(args))
+    except SystemExit as exc:  # argparse's refusals
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, list(csv.DictReader(io.StringIO(out))), err
+
+
+def without_wall(rows) -> list:
+    return sorted((tuple(v for k, v in r.items() if k != "wall_s") for r in rows), key=lambda r: int(r[0]))
+
+
+def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(capsys):
+    args = ("--param", K, "0.25", "0.5", "--param", SEED, "1", "2", "--duration", "0.3", "--quiet")
+    code, rows, err = sweep_main(capsys, *args, "--jobs", "2")
+    assert code == 0, err
+    assert sorted((int(r["run"]), r[K], r[SEED]) for r in rows) == [
+        (0, "0.25", "1"), (1, "0.25", "2"), (2, "0.5", "1"), (3, "0.5", "2")]  # the last --param varies fastest
+    assert {r["outcome"] for r in rows} == {"ok"}
+    assert "4 runs" in err and "4 ok" in err
+    code_1, rows_1, _ = sweep_main(capsys, *args, "--jobs", "1")
+    assert code_1 == 0 and without_wall(rows_1) == without_wall(rows)
+    by_run = {int(r["run"]): r for r in rows}
+    assert by_run[0]["force_error_rms_last10s_N"] != by_run[1]["force_error_rms_last10s_N"]  # the seed reaches the tissue
+    direct = study.summarize(engine.run(make_plan("paper", "adaptive", duration=0.3, changes={
+        "adaptive_force_controller": {"k": 0.5}, "tissue_sim": {"seed": 2}}).values, 0.3))
+    assert float(by_run[3]["force_error_rms_last10s_N"]) == direct.rms_error
+    assert float(by_run[3]["theta_hat_3"]) == direct.theta_hat[2]
+
+
+def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
+    code, rows, err = sweep_main(capsys, "--param", "control_rate", "500.0", "--duration", "0.3", "--quiet")
+    assert code == 0, err
+    assert rows[0]["control_rate"] == "500.0" and rows[0]["outcome"] == "ok"
+    plan = make_plan("paper", "adaptive", changes={n: {"control_rate": 500.0} for n in (
+        "d2m2_plant", "tissue_sim", "force_filter", "adaptive_force_controller")}, duration=0.3)
+    direct = study.summarize(engine.run(plan.values, 0.3))
+    assert float(rows[0]["force_error_rms_last10s_N"]) == direct.rms_error
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--param", "nobody.k", "1.0"), "no node of the suite is called 'nobody'"),
+    (("--param", "adaptive_force_controller.kk", "1.0"), "has no parameter 'kk'"),
+    (("--param", K, "fast"), "k='fast' is not a number"),
+    (("--param", SEED, "1.5"), "seed='1.5' is not an integer"),
+    (("--param", K, "0.5", "-1.0"), "k=-1.0 is outside [0.0, 100.0]"),
+    (("--param", K, "nan"), "must be finite"),
+    (("--param", "adaptive_force_controller.regressor", "printed"), "is not one of ['reference', 'sliding']"),
+    (("--param", "d2m2_plant.control_rate", "500.0"), "give it without a node, --param control_rate"),
+    (("--param", "seed", "1"), "give 'seed' as NODE.seed (tissue_sim.seed)"),
+    (("--param", "d2m2_plant.duration", "1.0"), "the run length is --duration"),
+    (("--param", "d2m2_plant.initial_tip_position", "0.4"), "is a list: set it in a scenario file"),
+    (("--param", K, "1.0", "--param", K, "2.0"), "given twice"),
+    (("--param", K), "--param needs a name and at least one value"),
+    (("--param", "adaptive_force_controller.L1", "1.0", "--controller", "fixed"), "the fixed controller has L1"),
+    (("--param", K, "1.0", "--jobs", "0"), "--jobs must be >= 1"),
+    (("--param", K, "1.0", "--scenario", "no_such_scenario"), "unknown scenario 'no_such_scenario'"),
+])
+def test_bad_arguments_are_refused_before_any_run(capsys, args, message):
+    code, rows, err = sweep_main(capsys, *args)
+    assert code == 2
+    assert message in err and "Traceback" not in err
+    assert rows == []  # not even a header: nothing ran
+
+
+def test_a_run_that_raises_is_a_row_with_outcome_error_and_the_study_goes_on(capsys, tmp_path):
+    scenario = tmp_path / "out_of_reach.yaml"
+    text = (CONFIG / "paper.yaml").read_text()
+    scenario.write_text(text.replace("initial_tip_position: [0.4, 0.0, 0.15]", "initial_tip_position: [0.9, 0.0, 0.9]"))
+    code, rows, err = sweep_main(capsys, "--scenario", str(scenario), "--param", SEED, "1", "2", "--duration", "0.3")
+    assert code == 1
+    assert [r["outcome"] for r in rows] == ["error", "error"]
+    assert all("IK did not converge" in r["detail"] for r in rows)
+    assert "kb_sweep: error in run 0: ValueError: working_pose" in err and "Traceback" not in err
+
+
+def _started_sweep(procs, n_runs: int):
+    """kb_sweep of n_runs 5 s runs on one worker, in a process group of its own (as a shell job)."""
+    proc = procs.start([BIN / "kb_sweep", "--param", SEED, *map(str, range(1, n_runs + 1)), "--duration", "5",
+                        "--jobs", "1"], start_new_session=True)
+    header = proc.stdout.readline()
+    assert header.startswith("run,tissue_sim.seed,outcome")
+    first = proc.stdout.readline()  # the first run's row: the second run is in progress
+    assert first.startswith("0,1,ok,")
+    return proc, header + first
+
+
+def _children(pid: int) -> list:
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+@pytest.fixture
+def group_ended():
+    """Ends the process groups a test started (the sweep and its workers), by their leader's PID."""
+    groups = []
+    yield groups.append
+    for pgid in groups:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(pgid, signal.SIGKILL)
+
+
+def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ended):
+    proc, out = _started_sweep(procs, 6)
+    group_ended(proc.pid)
+    os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C: the sweep and its worker
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    rows = list(csv.DictReader(io.StringIO(out + rest)))
+    assert [r["run"] for r in rows] == ["0", "1"]  # the run in progress finished and was written
+    assert all(r["outcome"] == "ok" and r["wall_s"] for r in rows)
+    assert "interrupted: 2 of 6 runs written" in err and "Traceback" not in err
+
+
+def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows(procs, group_ended):
+    proc, out = _started_sweep(procs, 4)
+    group_ended(proc.pid)
+    workers = wait_for(lambda: _children(proc.pid), 30, "the sweep's worker process")
+    os.kill(workers[0], signal.SIGKILL)
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    assert "kb_sweep: error: a worker process died during run" in err and "Traceback" not in err
+    rows = list(csv.DictReader(io.StringIO(out + rest)))
+    assert rows[0]["run"] == "0" and rows[0]["outcome"] == "ok"
