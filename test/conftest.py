@@ -1,6 +1,7 @@
 """Fixtures for tests that start real nodes: an own ROS_DOMAIN_ID each, every process ended by PID."""
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import signal
@@ -87,3 +88,19 @@ def wait_for(predicate, timeout: float, what: str, interval: float = 0.1):
             return value
         time.sleep(interval)
     pytest.fail(f"timed out after {timeout} s waiting for {what}")
+
+
+def children(pid: int) -> list:
+    """PIDs of a process's children (e.g. a study's workers)."""
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+@pytest.fixture
+def group_ended():
+    """Call with a process-group leader's PID: the group (a tool and its workers, started with
+    start_new_session) is ended at teardown, even when the test fails."""
+    groups = []
+    yield groups.append
+    for pgid in groups:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(pgid, signal.SIGKILL)

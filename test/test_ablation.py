@@ -1,6 +1,10 @@
 """kb_ablation: a parameter study spread over worker processes gives the rows one process gives."""
+import os
+import signal
+
 import pytest
 
+from conftest import BIN
 from kb_bringup import ablation
 
 
@@ -22,3 +26,18 @@ def test_a_bad_jobs_count_is_refused(capsys):
         ablation.main(["--jobs", "0"])
     assert exc.value.code == 2
     assert "--jobs must be >= 1" in capsys.readouterr().err
+
+
+def test_ctrl_c_prints_the_variants_whose_runs_finish_and_starts_no_other(procs, group_ended):
+    proc = procs.start([BIN / "kb_ablation", "--duration", "5", "--jobs", "1", "--only", "chosen", "k3_reference",
+                        "slow_filter"], start_new_session=True)
+    group_ended(proc.pid)
+    header = [proc.stdout.readline(), proc.stdout.readline()]
+    assert header[0].startswith("| variant |")
+    first = proc.stdout.readline()  # chosen's two runs are done; k3_reference's fixed run is in progress
+    assert first.startswith("| chosen |")
+    os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C: kb_ablation and its worker
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert rest == ""  # k3_reference's adaptive run never started: no row for it
+    assert "interrupted after 1 of 3 variants" in err and "Traceback" not in err

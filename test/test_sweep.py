@@ -1,15 +1,13 @@
 """kb_sweep: a grid of engine runs as CSV rows; bad arguments refused before any run; a run that
 raises, Ctrl-C and a worker that dies leave every finished row written and a clear message."""
-import contextlib
 import csv
 import io
 import os
 import signal
-from pathlib import Path
 
 import pytest
 
-from conftest import BIN, CONFIG, wait_for
+from conftest import BIN, CONFIG, children, wait_for
 from kb_bringup import engine, study, sweep
 from kb_bringup.scenario import make_plan
 
@@ -95,10 +93,11 @@ def test_a_run_that_raises_is_a_row_with_outcome_error_and_the_study_goes_on(cap
     assert "kb_sweep: error in run 0: ValueError: working_pose" in err and "Traceback" not in err
 
 
-def _started_sweep(procs, n_runs: int):
+def _started_sweep(procs, n_runs: int, group_ended):
     """kb_sweep of n_runs 5 s runs on one worker, in a process group of its own (as a shell job)."""
     proc = procs.start([BIN / "kb_sweep", "--param", SEED, *map(str, range(1, n_runs + 1)), "--duration", "5",
                         "--jobs", "1"], start_new_session=True)
+    group_ended(proc.pid)
     header = proc.stdout.readline()
     assert header.startswith("run,tissue_sim.seed,outcome")
     first = proc.stdout.readline()  # the first run's row: the second run is in progress
@@ -106,23 +105,8 @@ def _started_sweep(procs, n_runs: int):
     return proc, header + first
 
 
-def _children(pid: int) -> list:
-    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-
-
-@pytest.fixture
-def group_ended():
-    """Ends the process groups a test started (the sweep and its workers), by their leader's PID."""
-    groups = []
-    yield groups.append
-    for pgid in groups:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(pgid, signal.SIGKILL)
-
-
 def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ended):
-    proc, out = _started_sweep(procs, 6)
-    group_ended(proc.pid)
+    proc, out = _started_sweep(procs, 6, group_ended)
     os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C: the sweep and its worker
     rest, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -133,9 +117,8 @@ def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ende
 
 
 def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows(procs, group_ended):
-    proc, out = _started_sweep(procs, 4)
-    group_ended(proc.pid)
-    workers = wait_for(lambda: _children(proc.pid), 30, "the sweep's worker process")
+    proc, out = _started_sweep(procs, 4, group_ended)
+    workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
     os.kill(workers[0], signal.SIGKILL)
     rest, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err

@@ -57,6 +57,9 @@ def summarize_run(values: dict, duration: float) -> tuple[Summary, float]:
     return summary, time.monotonic() - t0
 
 
+POLL_S = 0.1  # s, how often spread looks for a Ctrl-C while it waits for runs
+
+
 class WorkerDied(Exception):
     """A worker process ended without returning its run (killed, out of memory)."""
 
@@ -67,34 +70,33 @@ def _ignore_sigint():
 
 def spread(fn, tasks: dict, jobs: int):
     """Yield (key, fn(*args)) for each key: args of tasks, as each finishes, over `jobs` worker
-    processes; a run is handed to a worker only when one is free. On Ctrl-C (KeyboardInterrupt,
-    re-raised at the end) no other run starts, and those in progress finish and are yielded.
-    WorkerDied if a worker dies."""
-    todo = iter(tasks.items())
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint) as pool:
-        running = {}
+    processes; a run is handed to a worker only when one is free. Ctrl-C (SIGINT, whenever it
+    comes, even while the caller handles a result) starts no other run: those in progress finish
+    and are yielded, then KeyboardInterrupt is raised. WorkerDied if a worker dies."""
+    todo, stop = iter(tasks.items()), []
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    try:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint) as pool:
+            running = {}
 
-        def start_next():
-            for key, args in todo:
-                running[pool.submit(fn, *args)] = key
-                return
-        for _ in range(jobs):
-            start_next()
-        interrupted = False
-        while running:
-            try:
-                done, _ = wait(running, return_when=FIRST_COMPLETED)
-            except KeyboardInterrupt:
-                interrupted = True
-                continue
-            for future in done:
-                key = running.pop(future)
-                try:
-                    result = future.result()
-                except BrokenProcessPool as err:
-                    raise WorkerDied(f"a worker process died during run {key} ({err})") from None
-                if not interrupted:
-                    start_next()
-                yield key, result
-    if interrupted:
+            def start_next():
+                for key, args in todo:
+                    running[pool.submit(fn, *args)] = key
+                    return
+            for _ in range(jobs):
+                start_next()
+            while running:
+                done, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                for future in done:
+                    key = running.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool as err:
+                        raise WorkerDied(f"a worker process died during run {key} ({err})") from None
+                    if not stop:
+                        start_next()
+                    yield key, result
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if stop:
         raise KeyboardInterrupt
