@@ -4,7 +4,7 @@ import signal
 
 import pytest
 
-from conftest import BIN
+from conftest import BIN, children, wait_for
 from kb_bringup import ablation
 
 
@@ -41,3 +41,15 @@ def test_ctrl_c_prints_the_variants_whose_runs_finish_and_starts_no_other(procs,
     assert proc.returncode == 130, err
     assert rest == ""  # k3_reference's adaptive run never started: no row for it
     assert "interrupted after 1 of 3 variants" in err and "Traceback" not in err
+
+
+def test_a_worker_that_dies_ends_the_table_with_a_clear_error(procs, group_ended):
+    proc = procs.start([BIN / "kb_ablation", "--duration", "5", "--jobs", "1", "--only", "chosen"],
+                       start_new_session=True)
+    group_ended(proc.pid)
+    assert proc.stdout.readline().startswith("| variant |")
+    os.kill(wait_for(lambda: children(proc.pid), 30, "the ablation's worker")[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    assert "kb_ablation: error: a worker process died during run ('chosen', 'fixed')" in err
+    assert "Traceback" not in err
