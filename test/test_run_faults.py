@@ -273,3 +273,28 @@ def test_at_a_stop_the_runner_waits_for_a_topic_the_recorder_received_late(tmp_p
     else:
         assert waited >= 0.5 and r.lagging() == ["/tissue/pose"]
         assert "warning: the bag ends early on /tissue/pose (t = 0.128 s)" in out
+
+
+@pytest.mark.parametrize("engine", ["nodes", "composed", "inprocess"])
+def test_a_bag_that_appears_before_the_run_opens_it_is_left_untouched(ros_env, tmp_path, capsys, engine):
+    """kb_run checks the bag path, then opens the bag once the nodes are up: another run started in
+    the same second (the default bag name is to the second) may have made it meanwhile. The run
+    must end with a clear error (exit 1, every node ended) and never write into the other's bag."""
+    from kb_bringup import run
+    from kb_bringup.scenario import make_plan
+    plan = make_plan("paper", "adaptive", duration=0.2)
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("the other run's bag\n")
+    if engine == "inprocess":
+        code = run.execute_inprocess(plan, bag)
+    else:
+        r = run.Run(plan, bag, dict(ros_env), quiet=True, composed=engine == "composed")
+        code = run.execute(r)
+        assert [p.exit_code() is not None for p in r.procs] == [True] * len(r.procs)
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert f"kb_run: error: cannot open the bag {bag}" in err and "exists" in err
+    assert "Traceback" not in err
+    assert [p.name for p in bag.iterdir()] == ["metadata.yaml"]
+    assert (bag / "metadata.yaml").read_text() == "the other run's bag\n"

@@ -34,9 +34,13 @@ class BagError(RuntimeError):
 
 
 def open_bag(path: str, topics, custom_data: dict):
-    """A rosbag2 (MCAP) writer at path with custom_data, and its connection per (topic, msgtype)."""
-    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
+    """A rosbag2 (MCAP) writer at path with custom_data, and its connection per (topic, msgtype);
+    BagError if the bag cannot be made (e.g. the path exists: rosbags never writes into one)."""
+    try:
+        writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+    except Exception as err:  # noqa: BLE001 - rosbags' WriterError, or the OSError beneath it
+        raise BagError(f"cannot open the bag {path}: {err}") from None
     for key, value in custom_data.items():
         writer.set_custom_data(key, value)
     typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -66,7 +70,7 @@ def _serve(conn):
         writer, conns = open_bag(path, topics, custom_data)
         expanded = _function(expand) if expand else None  # item -> its (topic, ns, data) messages
     except Exception as err:  # noqa: BLE001 (reported to the parent, which raises it)
-        conn.send(f"cannot open the bag {path}: {err}")
+        conn.send(str(err) if isinstance(err, BagError) else f"cannot open the bag {path}: {err}")
         return
     conn.send(None)
     error = None

@@ -400,7 +400,7 @@ def execute(run: Run) -> int:
             if run.safe_stop is not None:
                 print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}", file=sys.stderr)
                 code = EXIT_SAFE_STOP
-    except (RunFailed, BagError) as err:  # BagError: the composed recorder's writer could not start
+    except (RunFailed, BagError) as err:  # BagError: the recorder could not open the bag (or its writer start)
         print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
         code = 1
     except (ConfigError, FileNotFoundError) as err:  # ConfigError: a composed node refused its parameters
