@@ -40,7 +40,7 @@ def test_ctrl_c_prints_the_variants_whose_runs_finish_and_starts_no_other(procs,
     rest, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert rest == ""  # k3_reference's adaptive run never started: no row for it
-    assert "interrupted after 1 of 3 variants" in err and "Traceback" not in err
+    assert "stopped by SIGINT: 1 of 3 variants printed" in err and "Traceback" not in err
 
 
 def test_a_worker_that_dies_ends_the_table_with_a_clear_error(procs, group_ended):

@@ -44,7 +44,8 @@ def test_a_bag_path_that_cannot_be_made_is_refused(procs, tmp_path, engine):
 @pytest.mark.parametrize("args, message", [
     (("--rate", "3000"), "control_rate=3000.0 Hz gives a period of 333333.333 ns"),
     (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0]"),
-    (("--duration", "0"), "a run needs a duration > 0"),
+    (("--duration", "0"), "a run needs at least one period: a duration >= 1/control_rate = 0.001 s"),
+    (("--duration", "0.0004"), "a run needs at least one period"),
 ])
 def test_a_rate_or_duration_the_loop_cannot_run_is_refused(procs, tmp_path, args, message):
     result = procs.run("kb_run", *args, "--bag", tmp_path / "b")

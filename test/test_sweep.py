@@ -4,6 +4,7 @@ import csv
 import io
 import os
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -40,10 +41,10 @@ def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(cap
     code_1, rows_1, _ = sweep_main(capsys, *args, "--jobs", "1")
     assert code_1 == 0 and without_wall(rows_1) == without_wall(rows)
     by_run = {int(r["run"]): r for r in rows}
-    assert by_run[0]["force_error_rms_last10s_N"] != by_run[1]["force_error_rms_last10s_N"]  # the seed reaches the tissue
+    assert by_run[0]["force_error_rms_window_N"] != by_run[1]["force_error_rms_window_N"]  # the seed reaches the tissue
     direct = study.summarize(engine.run(make_plan("paper", "adaptive", duration=0.3, changes={
         "adaptive_force_controller": {"k": 0.5}, "tissue_sim": {"seed": 2}}).values, 0.3))
-    assert float(by_run[3]["force_error_rms_last10s_N"]) == direct.rms_error
+    assert float(by_run[3]["force_error_rms_window_N"]) == direct.rms_error
     assert float(by_run[3]["theta_hat_3"]) == direct.theta_hat[2]
 
 
@@ -54,7 +55,7 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     plan = make_plan("paper", "adaptive", changes={n: {"control_rate": 500.0} for n in (
         "d2m2_plant", "tissue_sim", "force_filter", "adaptive_force_controller")}, duration=0.3)
     direct = study.summarize(engine.run(plan.values, 0.3))
-    assert float(rows[0]["force_error_rms_last10s_N"]) == direct.rms_error
+    assert float(rows[0]["force_error_rms_window_N"]) == direct.rms_error
 
 
 @pytest.mark.parametrize("args, message", [
@@ -62,12 +63,18 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     (("--param", "adaptive_force_controller.kk", "1.0"), "has no parameter 'kk'"),
     (("--param", K, "fast"), "k='fast' is not a number"),
     (("--param", SEED, "1.5"), "seed='1.5' is not an integer"),
-    (("--param", K, "0.5", "-1.0"), "k=-1.0 is outside [0.0, 100.0]"),
+    (("--param", K, "0.5", "-1.0"), "--param adaptive_force_controller.k: k=-1.0 is outside [0.0, 100.0]"),
     (("--param", K, "nan"), "must be finite"),
     (("--param", "adaptive_force_controller.regressor", "printed"), "is not one of ['reference', 'sliding']"),
     (("--param", "d2m2_plant.control_rate", "500.0"), "give it without a node, --param control_rate"),
     (("--param", "seed", "1"), "give 'seed' as NODE.seed (tissue_sim.seed)"),
     (("--param", "d2m2_plant.duration", "1.0"), "the run length is --duration"),
+    (("--param", "adaptive_force_controller.stale_periods", "1", "100"), "it acts in real time only"),
+    (("--param", "force_filter.autostart", "true", "false"), "the engine has no lifecycle"),
+    (("--param", "frame_id", "map"), "it names the messages' frame only"),
+    (("--param", "d2m2_plant.command_timeout", "0.1"), "the node pipeline's wall-clock watchdog"),
+    (("--param", SEED, "1", "--duration", "0.0004"), "a run needs at least one period"),
+    (("--param", SEED, "1", "--window", "0"), "--window must be > 0"),
     (("--param", "d2m2_plant.initial_tip_position", "0.4"), "is a list: set it in a scenario file"),
     (("--param", K, "1.0", "--param", K, "2.0"), "given twice"),
     (("--param", K), "--param needs a name and at least one value"),
@@ -79,6 +86,7 @@ def test_bad_arguments_are_refused_before_any_run(capsys, args, message):
     code, rows, err = sweep_main(capsys, *args)
     assert code == 2
     assert message in err and "Traceback" not in err
+    assert "paper.yaml" not in err  # a command-line value is not blamed on the scenario file
     assert rows == []  # not even a header: nothing ran
 
 
@@ -99,9 +107,9 @@ def _started_sweep(procs, n_runs: int, group_ended):
                         "--jobs", "1"], start_new_session=True)
     group_ended(proc.pid)
     header = proc.stdout.readline()
-    assert header.startswith("run,tissue_sim.seed,outcome")
+    assert header.startswith("run,scenario,controller,duration_s,window_s,tissue_sim.seed,outcome")
     first = proc.stdout.readline()  # the first run's row: the second run is in progress
-    assert first.startswith("0,1,ok,")
+    assert first.startswith("0,paper,adaptive,5.0,10.0,1,ok,")
     return proc, header + first
 
 
@@ -113,7 +121,7 @@ def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ende
     rows = list(csv.DictReader(io.StringIO(out + rest)))
     assert [r["run"] for r in rows] == ["0", "1"]  # the run in progress finished and was written
     assert all(r["outcome"] == "ok" and r["wall_s"] for r in rows)
-    assert "interrupted: 2 of 6 runs written" in err and "Traceback" not in err
+    assert "stopped by SIGINT: 2 of 6 runs written" in err and "Traceback" not in err
 
 
 def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows(procs, group_ended):
@@ -125,3 +133,65 @@ def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows
     assert "kb_sweep: error: a worker process died during run" in err and "Traceback" not in err
     rows = list(csv.DictReader(io.StringIO(out + rest)))
     assert rows[0]["run"] == "0" and rows[0]["outcome"] == "ok"
+
+
+def test_negative_values_in_any_notation_are_values_not_options(capsys):
+    code, rows, err = sweep_main(capsys, "--param", "force_reference.offset", "-1e-1", "-.5", "--duration", "0.01",
+                                 "--quiet")
+    assert code == 0, err
+    assert sorted(r["force_reference.offset"] for r in rows) == ["-0.1", "-0.5"]
+    assert {r["scenario"] for r in rows} == {"paper"} and {r["duration_s"] for r in rows} == {"0.01"}
+
+
+def test_a_run_shorter_than_the_window_is_said_to_cover_the_whole_run(capsys):
+    code, rows, err = sweep_main(capsys, "--param", SEED, "1", "--duration", "0.2", "--window", "0.1")
+    assert code == 0 and "note" not in err
+    code, rows, err = sweep_main(capsys, "--param", SEED, "1", "--duration", "0.2")
+    assert code == 0 and "runs of 0.2 s are shorter than the 10 s window" in err
+    assert rows[0]["window_s"] == "10.0"
+
+
+def test_a_stop_signal_after_the_last_run_has_started_is_no_stop():
+    results = []
+    for key, value in study.spread(abs, {0: (-1,)}, 1):
+        os.kill(os.getpid(), signal.SIGINT)  # while the caller handles the last result
+        results.append((key, value))
+    assert results == [(0, 1)]
+
+
+def test_a_stop_signal_starts_no_other_run_and_yields_those_in_progress():
+    results = []
+    with pytest.raises(study.Stopped) as stop:
+        for key, value in study.spread(abs, {i: (-i,) for i in range(5)}, 1):
+            if not results:
+                os.kill(os.getpid(), signal.SIGTERM)
+            results.append((key, value))
+    assert stop.value.signum == signal.SIGTERM
+    assert results == [(0, 0), (1, 1)]  # run 1 had started when run 0 was handed over
+
+
+def test_sigterm_writes_the_run_in_progress_and_leaves_no_worker(procs, group_ended):
+    proc, out = _started_sweep(procs, 6, group_ended)
+    workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
+    proc.send_signal(signal.SIGTERM)  # as a batch scheduler sends it: to kb_sweep alone
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert [r["run"] for r in csv.DictReader(io.StringIO(out + rest))] == ["0", "1"]
+    assert "stopped by SIGTERM: 2 of 6 runs written" in err
+    wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end")
+
+
+def test_a_killed_sweep_leaves_no_worker(procs, group_ended):
+    proc, _ = _started_sweep(procs, 4, group_ended)
+    workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
+    proc.kill()
+    proc.wait(30)
+    wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end with it")
+
+
+def test_a_closed_stdout_stops_the_study_quietly(procs, group_ended):
+    proc, _ = _started_sweep(procs, 4, group_ended)
+    proc.stdout.close()  # as `kb_sweep ... | head -2` does after two lines
+    err = proc.stderr.read()
+    assert proc.wait(60) == 141, err
+    assert "kb_sweep: stdout was closed" in err and "Traceback" not in err

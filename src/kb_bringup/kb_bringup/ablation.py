@@ -74,9 +74,9 @@ def main(argv=None) -> int:
                 print(f"| {name} | {VARIANTS[name][0]} | {fixed[0]} | {fixed[1]} | {adaptive[0]} | {adaptive[1]} | "
                       f"{adaptive[2]} |", flush=True)
                 printed += 1
-    except KeyboardInterrupt:
-        print(f"kb_ablation: interrupted after {printed} of {len(names)} variants", file=sys.stderr)
-        return 130
+    except study.Stopped as stop:
+        print(f"kb_ablation: stopped by {stop}: {printed} of {len(names)} variants printed", file=sys.stderr)
+        return 128 + stop.signum
     except study.WorkerDied as err:
         print(f"kb_ablation: error: {err}", file=sys.stderr)
         return 1

@@ -11,9 +11,9 @@ from pathlib import Path
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent():
-    """In the child: get SIGTERM if the runner dies, so no node outlives its run."""
-    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+def die_with_parent(signum: int = signal.SIGTERM):
+    """In a child: get signum when the parent dies, so that no child outlives its run."""
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signum)
 
 
 def executable(name: str) -> str:
@@ -31,7 +31,7 @@ class NodeProcess:
         self._log = open(log_path, "w", encoding="utf-8")
         self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env,
                                      stdin=subprocess.DEVNULL, start_new_session=True,
-                                     preexec_fn=_die_with_parent)
+                                     preexec_fn=die_with_parent)
 
     @property
     def pid(self) -> int:

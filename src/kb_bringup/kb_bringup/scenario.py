@@ -75,8 +75,9 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         reason = node.check(values) if node.check else None
         if reason:
             raise ConfigError(f"{reason} (node {node.name}, {path})")
-        if values.get("duration", 1.0) <= 0.0 and node.name == "d2m2_plant":
-            raise ConfigError("a run needs a duration > 0 (--duration or d2m2_plant.duration)")
+        if node.name == "d2m2_plant" and round(values["duration"] * values["control_rate"]) < 1:
+            raise ConfigError(f"a run needs at least one period: a duration >= 1/control_rate = "
+                              f"{1.0 / values['control_rate']:g} s (--duration or d2m2_plant.duration)")
         plan.overrides[node.name] = extra
         plan.values[node.name] = values
     return plan

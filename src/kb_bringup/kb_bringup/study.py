@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from kb_bringup import engine
+from kb_bringup.processes import die_with_parent
 
-LAST_S = 10.0  # s, the window of the error figures (the whole run if it is shorter)
+LAST_S = 10.0  # s, the default window of the error figures (the whole run if it is shorter)
 UNSTABLE_N = 100.0  # N, a contact force beyond this (or non-finite) marks the run unstable
 
 
@@ -23,15 +24,15 @@ class Summary:
     run raised: detail says what); the figures are nan where they do not apply."""
     outcome: str
     detail: str = ""
-    rms_error: float = math.nan  # N, RMS of Fe − Fd over the last LAST_S
-    peak_error: float = math.nan  # N, max |Fe − Fd| over the last LAST_S
-    max_abs_f_e: float = math.nan  # N, over the run
+    rms_error: float = math.nan  # N, RMS of Fe − Fd over the run's last `window` s
+    peak_error: float = math.nan  # N, max |Fe − Fd| over the same window
+    max_abs_f_e: float = math.nan  # N, the true contact force over the run
     max_abs_u: float = math.nan  # m/s², the force law's u over the run
     theta_hat: tuple = (math.nan,) * 3  # at the end
     safe_stop_at: float = math.nan  # s
 
 
-def summarize(trace: engine.Trace) -> Summary:
+def summarize(trace: engine.Trace, window: float = LAST_S) -> Summary:
     if trace.t.size == 0:
         return Summary("fault", trace.fault)
     overall = dict(max_abs_f_e=float(np.abs(trace.f_e).max()), max_abs_u=float(np.abs(trace.u).max()),
@@ -42,41 +43,54 @@ def summarize(trace: engine.Trace) -> Summary:
         return Summary("safe stop", trace.safe_stop_reason, safe_stop_at=trace.safe_stop_at, **overall)
     if not math.isfinite(overall["max_abs_f_e"]) or overall["max_abs_f_e"] > UNSTABLE_N:
         return Summary("unstable", f"max |Fe| {overall['max_abs_f_e']:.3g} N", **overall)
-    err = trace.error[trace.t > trace.t[-1] - LAST_S]
+    err = trace.error[trace.t > trace.t[-1] - window]
     return Summary("ok", rms_error=float(np.sqrt(np.mean(err**2))), peak_error=float(np.abs(err).max()), **overall)
 
 
-def summarize_run(values: dict, duration: float) -> tuple[Summary, float]:
+def summarize_run(values: dict, duration: float, window: float = LAST_S) -> tuple[Summary, float]:
     """One engine run's Summary and its wall time (s); what the run raises becomes the outcome
     "error" (in a worker process, a traceback would only end the study)."""
     t0 = time.monotonic()
     try:
-        summary = summarize(engine.run(values, duration))
+        summary = summarize(engine.run(values, duration), window)
     except Exception as err:  # noqa: BLE001 - reported as the run's outcome, with its type
         summary = Summary("error", f"{type(err).__name__}: {err}")
     return summary, time.monotonic() - t0
 
 
-POLL_S = 0.1  # s, how often spread looks for a Ctrl-C while it waits for runs
+POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class WorkerDied(Exception):
     """A worker process ended without returning its run (killed, out of memory)."""
 
 
-def _ignore_sigint():
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+class Stopped(Exception):
+    """Ctrl-C or SIGTERM came before every run had started."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _worker_init():
+    """In a worker: the stop signals are the parent's to handle, and the worker ends with it."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+    die_with_parent(signal.SIGKILL)
 
 
 def spread(fn, tasks: dict, jobs: int):
     """Yield (key, fn(*args)) for each key: args of tasks, as each finishes, over `jobs` worker
-    processes; a run is handed to a worker only when one is free. Ctrl-C (SIGINT, whenever it
+    processes; a run is handed to a worker only when one is free. Ctrl-C or SIGTERM (whenever it
     comes, even while the caller handles a result) starts no other run: those in progress finish
-    and are yielded, then KeyboardInterrupt is raised. WorkerDied if a worker dies."""
+    and are yielded, then Stopped is raised if some runs never started. WorkerDied if a worker dies."""
     todo, stop = iter(tasks.items()), []
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    previous = {s: signal.signal(s, lambda signum, _: stop.append(signum)) for s in STOP_SIGNALS}
+    left = len(tasks)
     try:
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init) as pool:
             running = {}
 
             def start_next():
@@ -93,10 +107,12 @@ def spread(fn, tasks: dict, jobs: int):
                         result = future.result()
                     except BrokenProcessPool as err:
                         raise WorkerDied(f"a worker process died during run {key} ({err})") from None
+                    left -= 1
                     if not stop:
                         start_next()
                     yield key, result
     finally:
-        signal.signal(signal.SIGINT, previous)
-    if stop:
-        raise KeyboardInterrupt
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if stop and left:
+        raise Stopped(stop[0])

@@ -1,21 +1,32 @@
 """kb_sweep: a parameter study through the in-process engine, one CSV row per run.
 
     kb_sweep --param NODE.NAME V [V ...] [--param ...] [--scenario paper] [--controller adaptive]
-             [--duration 45] [--jobs N] [--quiet] > study.csv
+             [--duration S] [--window 10] [--jobs N] [--quiet] > study.csv
 
-Runs every combination of the given values (a grid; `--param tissue_sim.seed 1 2 3` repeats it
-over seeds) on the scenario, spread over N worker processes (default: one per core), and writes
-one CSV row per run to stdout as each run ends (column `run` is its place in the grid): the
-values, the outcome (ok, unstable, safe stop, fault, error) and the force error, force, u and θ̂
-figures. A parameter that several nodes share (control_rate, frame_id) is given without a node:
-`--param control_rate 1000.0 5000.0`. Every value is checked as the node would check it before
-the first run starts. Ctrl-C: the runs in progress finish and are written, the rest are not
-started. Exit 0, 1 if a run raised or a worker died, 2 for bad arguments, 130 on Ctrl-C.
+Runs every combination of the given values (a grid, the last --param varying fastest;
+`--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, spread over N worker
+processes (default: one per core). A parameter that several nodes share (control_rate) is given
+without a node: `--param control_rate 1000.0 5000.0`; lists go in a scenario file. Every value is
+checked as the node would check it before the first run starts.
+
+Output: one CSV row per run on stdout, written as each run ends (so in the order runs end;
+`run` is the run's place in the grid). Columns: run, scenario, controller, duration_s, window_s,
+the swept parameters, outcome, detail, force_error_rms_window_N and force_error_peak_window_N
+(Fe - Fd over the run's last window_s, the whole run if it is shorter), max_abs_f_e_N (the true
+contact force; the safe stop acts on the filtered one), max_abs_u_m_s2 (u_limit, 50 by default,
+when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s.
+Outcomes: ok; safe stop (detail: the reason; no error figures); fault (the force filter ended
+the run); unstable (|Fe| above 100 N or not finite); error (the run raised; detail says what).
+
+Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written. Exit status:
+0; 1 if a run raised or a worker died; 2 for bad arguments; 130 / 143 when stopped by Ctrl-C /
+SIGTERM; 141 if stdout was closed (e.g. `| head`).
 """
 from __future__ import annotations
 
 import argparse
 import csv
+import re
 import itertools
 import math
 import os
@@ -27,9 +38,15 @@ from kb_bringup.scenario import make_plan
 from kb_bringup.suite import NODES
 from kb_common.spec import SEQUENCES, ConfigError
 
-FIGURES = ("force_error_rms_last10s_N", "force_error_peak_last10s_N", "max_abs_f_e_N", "max_abs_u",
+FIGURES = ("force_error_rms_window_N", "force_error_peak_window_N", "max_abs_f_e_N", "max_abs_u_m_s2",
            "theta_hat_1", "theta_hat_2", "theta_hat_3", "safe_stop_at_s")
-NOT_SWEPT = {"duration": "the run length is --duration", "realtime": "the engine runs in lock-step"}
+# parameters that change no figure of an engine run
+NOT_SWEPT = {"duration": "the run length is --duration", "realtime": "the engine runs in lock-step",
+             "stale_periods": "it acts in real time only, and the engine runs in lock-step",
+             "autostart": "the engine has no lifecycle", "frame_id": "it names the messages' frame only",
+             "command_timeout": "it is the node pipeline's wall-clock watchdog",
+             "wait_for_nodes": "it is the node pipeline's start-up"}
+NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$", re.IGNORECASE)  # -1, -0.5, -1e-3: values, not options
 
 
 def _owners(name: str) -> list:
@@ -80,6 +97,14 @@ def typed(spec: str, default, text: str):
         raise ConfigError(f"{spec}={text!r} is not {KINDS[type(default)]}") from None
 
 
+def _checked(spec: str, param, text: str):
+    value = typed(spec, param.default, text)
+    reason = param.problem(value)
+    if reason:
+        raise ConfigError(f"--param {spec}: {reason}")
+    return value
+
+
 def grid(params: list) -> tuple[list, list]:
     """--param lists -> (column names, [changes per run]): every combination, the last --param varying fastest."""
     names, axes = [], []
@@ -87,9 +112,9 @@ def grid(params: list) -> tuple[list, list]:
         nodes, name = target(spec)
         if spec in names:
             raise ConfigError(f"--param {spec} is given twice")
-        default = _param(nodes[0], name).default
+        param = _param(nodes[0], name)
         names.append(spec)
-        axes.append([(nodes, name, typed(spec, default, t)) for t in texts])
+        axes.append([(nodes, name, _checked(spec, param, t)) for t in texts])
     points = []
     for combo in itertools.product(*axes):
         changes = {}
@@ -101,17 +126,23 @@ def grid(params: list) -> tuple[list, list]:
 
 
 def parse_args(argv):
-    p = argparse.ArgumentParser(prog="kb_sweep", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="kb_sweep", description=__doc__.split("\n\n")[0],
+                                epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p._negative_number_matcher = NUMBER  # argparse's own takes -1e-3 for an option
     p.add_argument("--param", nargs="+", action="append", required=True, metavar=("NODE.NAME", "V"),
                    help="a parameter and its values (repeat for a grid)")
     p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
     p.add_argument("--controller", choices=("fixed", "adaptive"), default="adaptive")
     p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's)")
+    p.add_argument("--window", type=float, default=study.LAST_S,
+                   help="final window of the error figures, s (default: %(default)g)")
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
+    if not args.window > 0:
+        p.error("--window must be > 0")
     if any(len(entry) < 2 for entry in args.param):
         p.error("--param needs a name and at least one value")
     return args
@@ -124,13 +155,20 @@ def plans(args) -> tuple[list, dict, list]:
     tasks = {}
     for i, (changes, _) in enumerate(points):
         plan = make_plan(args.scenario, args.controller, duration=args.duration, changes=changes)
-        tasks[i] = (plan.values, plan.duration)
+        tasks[i] = (plan.values, plan.duration, args.window)
     return names, tasks, [shown for _, shown in points]
 
 
-def row(i: int, shown: list, s: study.Summary, wall: float) -> list:
+def row(i: int, fixed: list, shown: list, s: study.Summary, wall: float) -> list:
     figures = (s.rms_error, s.peak_error, s.max_abs_f_e, s.max_abs_u, *s.theta_hat, s.safe_stop_at)
-    return [i, *shown, s.outcome, s.detail, *("" if math.isnan(x) else repr(x) for x in figures), f"{wall:.3f}"]
+    return [i, *fixed, *shown, s.outcome, s.detail, *("" if math.isnan(x) else repr(x) for x in figures),
+            f"{wall:.3f}"]
+
+
+def _note(args, duration: float):
+    if not args.quiet and duration < args.window:
+        print(f"kb_sweep: note: runs of {duration:g} s are shorter than the {args.window:g} s window: the error "
+              "figures cover the whole run, its start (Fe(0) = 0 against Fd(0)) included", file=sys.stderr)
 
 
 def main(argv=None) -> int:
@@ -140,14 +178,19 @@ def main(argv=None) -> int:
     except ConfigError as err:
         print(f"kb_sweep: error: {err}", file=sys.stderr)
         return 2
+    duration = tasks[0][1]
+    _note(args, duration)
+    fixed = [args.scenario, args.controller, repr(duration), repr(args.window)]
     out = csv.writer(sys.stdout, lineterminator="\n")
-    out.writerow(["run", *names, "outcome", "detail", *FIGURES, "wall_s"])
-    sys.stdout.flush()
     counts, errors, t0 = {}, 0, time.monotonic()
+    runs = study.spread(study.summarize_run, tasks, args.jobs)
     try:
-        for i, (summary, wall) in study.spread(study.summarize_run, tasks, args.jobs):
-            out.writerow(row(i, shown[i], summary, wall))
-            sys.stdout.flush()  # each row as soon as its run ends: an interrupted study keeps them
+        out.writerow(["run", "scenario", "controller", "duration_s", "window_s", *names, "outcome", "detail",
+                      *FIGURES, "wall_s"])
+        sys.stdout.flush()
+        for i, (summary, wall) in runs:
+            out.writerow(row(i, fixed, shown[i], summary, wall))
+            sys.stdout.flush()  # each row as soon as its run ends: a stopped study keeps them
             counts[summary.outcome] = counts.get(summary.outcome, 0) + 1
             if summary.outcome == "error":
                 errors += 1
@@ -155,12 +198,19 @@ def main(argv=None) -> int:
             elif not args.quiet:
                 print(f"kb_sweep: run {i} done ({summary.outcome}), {sum(counts.values())} of {len(tasks)}",
                       file=sys.stderr, flush=True)
-    except KeyboardInterrupt:
-        print(f"kb_sweep: interrupted: {sum(counts.values())} of {len(tasks)} runs written", file=sys.stderr)
-        return 130
+    except study.Stopped as stop:
+        print(f"kb_sweep: stopped by {stop}: {sum(counts.values())} of {len(tasks)} runs written", file=sys.stderr)
+        return 128 + stop.signum
     except study.WorkerDied as err:
         print(f"kb_sweep: error: {err}; {sum(counts.values())} of {len(tasks)} runs written", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # the reader went away (| head): stop, quietly on stdout
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print(f"kb_sweep: stdout was closed: {sum(counts.values())} of {len(tasks)} runs written; the study stops",
+              file=sys.stderr)
+        return 141
+    finally:
+        runs.close()  # a study that stops early lets the runs in progress end
     tally = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
     print(f"kb_sweep: {len(tasks)} runs in {time.monotonic() - t0:.1f} s wall on {args.jobs} worker(s): {tally}",
           file=sys.stderr)
