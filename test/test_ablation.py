@@ -53,3 +53,11 @@ def test_a_worker_that_dies_ends_the_table_with_a_clear_error(procs, group_ended
     assert proc.returncode == 1, err
     assert "kb_ablation: error: a worker process died during run ('chosen', 'fixed')" in err
     assert "Traceback" not in err
+
+
+def test_a_duration_the_loop_cannot_run_is_refused_before_any_run(capsys):
+    with pytest.raises(SystemExit) as exc:
+        ablation.main(["--duration", "0"])
+    assert exc.value.code == 2
+    out, err = capsys.readouterr()
+    assert "a run needs at least one period" in err and out == ""

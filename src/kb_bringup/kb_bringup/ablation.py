@@ -15,6 +15,7 @@ import sys
 
 from kb_bringup import study
 from kb_bringup.scenario import make_plan
+from kb_common.spec import ConfigError
 
 CONTROLLER = "adaptive_force_controller"
 # name: (what it is, parameter changes per node)
@@ -59,11 +60,14 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
+    names = args.only or list(VARIANTS)
+    try:
+        tasks = {(n, c): (scenario_values(c, VARIANTS[n][1], args.duration), args.duration)
+                 for n in names for c in ("fixed", "adaptive")}
+    except ConfigError as err:
+        p.error(str(err))
     print("| variant | what | fixed RMS (N) | fixed peak (N) | adaptive RMS (N) | adaptive peak (N) | adaptive max abs u |")
     print("|---|---|---|---|---|---|---|")
-    names = args.only or list(VARIANTS)
-    tasks = {(n, c): (scenario_values(c, VARIANTS[n][1], args.duration), args.duration)
-             for n in names for c in ("fixed", "adaptive")}
     done, printed = {}, 0
     try:
         for key, (summary, _) in study.spread(study.summarize_run, tasks, args.jobs):

@@ -27,6 +27,7 @@ import numpy as np
 
 from kb_bringup import engine, run
 from kb_bringup.scenario import CONFIG_DIR, make_plan
+from kb_common.spec import ConfigError
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -401,6 +402,12 @@ def main(argv=None) -> int:
     if args.echo:
         echo_main()
         return 0
+    if args.repeats < 1:
+        p.error("--repeats must be >= 1")
+    try:
+        make_plan("paper", "adaptive", duration=args.duration)
+    except ConfigError as err:
+        p.error(str(err))
     runs, failed = {}, {}
     for mode, _ in MODES:
         results = [pipeline_once(args.duration, mode == "composed") for _ in range(args.repeats)]
