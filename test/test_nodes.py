@@ -154,3 +154,11 @@ def test_a_query_whose_reply_is_lost_is_asked_again(client):
         stop.set()
         thread.join()
         node.destroy_node()
+
+
+@pytest.mark.parametrize("executable", ["force_reference", "kb_composed"])
+def test_an_argument_that_is_not_a_ros_argument_stops_the_node(procs, executable):
+    proc = procs.node(executable, "--duration", "5", "--ros-args", "-p", "offset:=2.0")
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2, err
+    assert "unexpected argument(s) --duration 5: a node takes ROS arguments only" in err and "Traceback" not in err

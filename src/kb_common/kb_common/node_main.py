@@ -1,7 +1,7 @@
 """The entry point every node of the suite shares: init, build, spin, shut down cleanly.
 
-A node that cannot start (bad parameter file, bad value) prints one line naming the node and
-the problem and exits with status 2; Ctrl-C and SIGTERM (rclpy's signal handlers) end it with
+A node that cannot start (bad parameter file, bad value, an argument that is not a ROS argument)
+prints one line naming the node and the problem and exits with status 2; Ctrl-C and SIGTERM (rclpy's signal handlers) end it with
 status 0; a RuntimeFailure while running exits 1 with a one-line message.
 """
 from __future__ import annotations
@@ -12,6 +12,7 @@ import traceback
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
 
 from kb_common import lean, param_file
 from kb_common.params import params_files
@@ -48,6 +49,11 @@ def run_nodes(node_classes, args=None, name: str | None = None) -> int:
         rclpy.init(args=args)
     except Exception as err:  # rcl reports a malformed --params-file here  # noqa: BLE001
         return _fail(name, f"cannot start: {err}".replace("\n", " "), EXIT_CONFIG)
+    stray = remove_ros_args(sys.argv if args is None else args)[1:]
+    if stray:  # e.g. `--duration 5`: a node would otherwise run with the value it did not get
+        rclpy.try_shutdown()
+        return _fail(name, f"unexpected argument(s) {' '.join(stray)}: a node takes ROS arguments only "
+                     "(--ros-args -p NAME:=VALUE, --params-file FILE)", EXIT_CONFIG)
     nodes = []
     try:
         for node_class in node_classes:
