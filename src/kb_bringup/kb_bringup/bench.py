@@ -5,9 +5,10 @@
 Measures, each `--repeats` times: the node pipeline's real-time factor (kb_run, lock-step,
 1 kHz, every topic recorded; start-up included and excluded), as separate processes and composed
 in one process; each process's CPU time per period and each hop's latency as the recorder sees it
-(where the time goes); the in-process engine's real-time factor, without and with its bag; the
-controller's own compute per period; the cost of the library calls alone in an engine period;
-and the transport floor (a WrenchStamped ping-pong between two processes). No test asserts any of these numbers.
+(where the time goes); the in-process engine's real-time factor, without and with its bag, and
+that of a parameter study over every core; the controller's own compute per period; the cost of
+the library calls alone in an engine period; and the transport floor (a WrenchStamped ping-pong
+between two processes). No test asserts any of these numbers.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kb_bringup import engine, run
+from kb_bringup import engine, run, study
 from kb_bringup.scenario import CONFIG_DIR, make_plan
 from kb_common.spec import ConfigError
 
@@ -222,6 +223,22 @@ def library_floor(batches: int = 30, calls: int = FLOOR_CALLS) -> np.ndarray:
     return np.array([batch() for _ in range(batches)])
 
 
+STUDY_RUNS = 4  # engine runs per timed study
+
+
+def study_once(duration: float) -> float:
+    """Real-time factor of a parameter study as kb_sweep runs it: STUDY_RUNS paper runs (seeds 1, 2, ...)
+    spread over one worker per core, all runs' simulated time over the study's wall time."""
+    tasks = {i: (make_plan("paper", "adaptive", duration=duration, seed=i + 1).values, duration)
+             for i in range(STUDY_RUNS)}
+    t0 = time.monotonic()
+    outcomes = [summary.outcome for _, (summary, _) in study.spread(study.summarize_run, tasks, os.cpu_count())]
+    wall = time.monotonic() - t0
+    if outcomes != ["ok"] * STUDY_RUNS:
+        raise SystemExit(f"kb_bench: a study run did not end ok: {outcomes}")
+    return STUDY_RUNS * duration / wall
+
+
 def substep_error(duration: float) -> float:
     """Max |ΔFe| (N) between the default plant integration (substeps) and ten RK4 steps per period."""
     forces = []
@@ -332,7 +349,7 @@ def _library_floor_lines(floor_us: np.ndarray, engine_rtf: float) -> list:
         "period (no bag).", ""]
 
 
-def report(args, runs, failed, engines, pings, substep_dfe: float, floor_us: np.ndarray) -> str:
+def report(args, runs, failed, engines, pings, substep_dfe: float, floor_us: np.ndarray, studies: list) -> str:
     stages = {label: np.concatenate([e["stages_us"][label] for e in engines]) for label, *_ in STAGES}
     compute = stages[STAGES[3][0]]
     floor = np.concatenate(pings)
@@ -356,6 +373,10 @@ def report(args, runs, failed, engines, pings, substep_dfe: float, floor_us: np.
     lines += [
         f"| in-process engine, no bag (`engine.run`) | {spread([e['rtf'] for e in engines])} |",
         f"| in-process engine writing the bag (`kb_run --engine inprocess`) | {spread([e['rtf_bag'] for e in engines])} |",
+        f"| parameter study: {STUDY_RUNS} engine runs over {os.cpu_count()} worker processes (kb_sweep's pool), "
+        f"all runs' simulated time per wall s | {spread(studies)} |",
+        "", f"At the study's median, 100 runs of {args.duration:g} s would take "
+        f"{100 * args.duration / np.median(studies) / 60:.1f} min.",
         "", *[f"{len(failed[mode])} of the {args.repeats} `--engine {mode}` runs failed and are left out: "
               + "; ".join(failed[mode]) for mode, _ in MODES if failed[mode]],
         "", "## Where the time goes", "",
@@ -416,11 +437,13 @@ def main(argv=None) -> int:
         if not runs[mode]:
             raise SystemExit(f"kb_bench: every {mode} run failed: {failed[mode]}")
     engines = [engine_once(args.duration) for _ in range(args.repeats)]
+    studies = [study_once(args.duration) for _ in range(args.repeats)]
     pings = []
     for _ in range(args.repeats):
         own_domain()
         pings.append(ping_pong())
-    text = report(args, runs, failed, engines, pings, substep_error(args.duration), library_floor())
+    text = report(args, runs, failed, engines, pings, substep_error(args.duration), library_floor(),
+                  studies)
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0
