@@ -78,12 +78,8 @@ def main(argv=None) -> int:
                 print(f"| {name} | {VARIANTS[name][0]} | {fixed[0]} | {fixed[1]} | {adaptive[0]} | {adaptive[1]} | "
                       f"{adaptive[2]} |", flush=True)
                 printed += 1
-    except study.Stopped as stop:
-        print(f"kb_ablation: stopped by {stop}: {printed} of {len(names)} variants printed", file=sys.stderr)
-        return 128 + stop.signum
-    except study.WorkerDied as err:
-        print(f"kb_ablation: error: {err}", file=sys.stderr)
-        return 1
+    except (study.Stopped, study.WorkerDied) as err:
+        return study.ended("kb_ablation", err, f"{printed} of {len(names)} variants printed")
     return 0
 
 

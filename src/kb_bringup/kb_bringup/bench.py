@@ -29,6 +29,7 @@ import numpy as np
 from kb_bringup import engine, run, study
 from kb_bringup.scenario import CONFIG_DIR, make_plan
 from kb_common.spec import ConfigError
+from kb_common.stamps import period_ns
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -128,7 +129,7 @@ def pipeline_once(duration: float, composed: bool) -> dict:
     periods = len(clock)
     cpu = {name: (sampler.last[name] - sampler.first[name]) / periods * 1e6 for name in sampler.first}
     return {"rtf_total": duration / wall, "rtf_loop": (duration - 1.0 / plan.rate) / loop_wall,
-            "cpu_us": cpu, "hops_us": hop_latencies(r.recorder.arrivals, round(1e9 / plan.rate))}
+            "cpu_us": cpu, "hops_us": hop_latencies(r.recorder.arrivals, period_ns(plan.rate))}
 
 
 # (label, Loop attribute, method): the core modules one engine period runs, in order
@@ -155,7 +156,7 @@ def _engine_loop(plan, stages: dict | None = None) -> float:
     loop = engine.Loop(plan.values)
     for label, attr, method in STAGES if stages is not None else ():
         _timed(getattr(loop, attr), method, stages.setdefault(label, []))
-    step = round(1e9 / plan.rate)
+    step = period_ns(plan.rate)
     t0 = time.monotonic()
     for i in range(round(plan.duration * plan.rate)):
         loop.step(i * step)
@@ -189,9 +190,9 @@ def library_floor(batches: int = 30, calls: int = FLOOR_CALLS) -> np.ndarray:
     from d2m2_description.model import tool_frame_id
 
     plan = make_plan("paper", "adaptive", duration=1.0)
-    loop = engine.Loop(plan.values)
+    loop, step = engine.Loop(plan.values), period_ns(plan.rate)
     for i in range(round(plan.rate)):
-        loop.step(i * round(1e9 / plan.rate))
+        loop.step(i * step)
     plant, ctrl, kf, rng = loop.plant, loop.controller, loop.filter.kf, loop.tissue._rng
     q, v, lwa, fid = plant.state.q, plant.state.v, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, tool_frame_id(plant.model)
     tau, z, spd = np.zeros(plant.model.nv), np.zeros(3), np.eye(plant.model.nv)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -88,7 +89,6 @@ def spread(fn, tasks: dict, jobs: int):
     and are yielded, then Stopped is raised if some runs never started. WorkerDied if a worker dies."""
     todo, stop = iter(tasks.items()), []
     previous = {s: signal.signal(s, lambda signum, _: stop.append(signum)) for s in STOP_SIGNALS}
-    left = len(tasks)
     try:
         with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init) as pool:
             running = {}
@@ -107,12 +107,21 @@ def spread(fn, tasks: dict, jobs: int):
                         result = future.result()
                     except BrokenProcessPool as err:
                         raise WorkerDied(f"a worker process died during run {key} ({err})") from None
-                    left -= 1
                     if not stop:
                         start_next()
                     yield key, result
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-    if stop and left:
+    if stop and next(todo, None) is not None:  # a run that never started
         raise Stopped(stop[0])
+
+
+def ended(tool: str, err: Exception, progress: str) -> int:
+    """Say why a study ended early (Stopped or WorkerDied, from spread), with how far it got
+    (`progress`); its exit status: 128 + the signal, or 1."""
+    if isinstance(err, Stopped):
+        print(f"{tool}: stopped by {err}: {progress}", file=sys.stderr)
+        return 128 + err.signum
+    print(f"{tool}: error: {err}; {progress}", file=sys.stderr)
+    return 1

@@ -198,12 +198,8 @@ def main(argv=None) -> int:
             elif not args.quiet:
                 print(f"kb_sweep: run {i} done ({summary.outcome}), {sum(counts.values())} of {len(tasks)}",
                       file=sys.stderr, flush=True)
-    except study.Stopped as stop:
-        print(f"kb_sweep: stopped by {stop}: {sum(counts.values())} of {len(tasks)} runs written", file=sys.stderr)
-        return 128 + stop.signum
-    except study.WorkerDied as err:
-        print(f"kb_sweep: error: {err}; {sum(counts.values())} of {len(tasks)} runs written", file=sys.stderr)
-        return 1
+    except (study.Stopped, study.WorkerDied) as err:
+        return study.ended("kb_sweep", err, f"{sum(counts.values())} of {len(tasks)} runs written")
     except BrokenPipeError:  # the reader went away (| head): stop, quietly on stdout
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         print(f"kb_sweep: stdout was closed: {sum(counts.values())} of {len(tasks)} runs written; the study stops",
