@@ -23,6 +23,7 @@ setup(
             "kb_bench = kb_bringup.bench:main",
             "kb_ablation = kb_bringup.ablation:main",
             "kb_sweep = kb_bringup.sweep:main",
+            "kb_sweep_summary = kb_bringup.sweep_summary:main",
             "kb_composed = kb_bringup.composed:main",
         ],
     },

@@ -35,11 +35,10 @@ import time
 
 from kb_bringup import study
 from kb_bringup.scenario import make_plan
+from kb_bringup.study_csv import header, stdout_closed
 from kb_bringup.suite import NODES
 from kb_common.spec import SEQUENCES, ConfigError
 
-FIGURES = ("force_error_rms_window_N", "force_error_peak_window_N", "max_abs_f_e_N", "max_abs_u_m_s2",
-           "theta_hat_1", "theta_hat_2", "theta_hat_3", "safe_stop_at_s")
 # parameters that change no figure of an engine run
 NOT_SWEPT = {"duration": "the run length is --duration", "realtime": "the engine runs in lock-step",
              "stale_periods": "it acts in real time only, and the engine runs in lock-step",
@@ -185,8 +184,7 @@ def main(argv=None) -> int:
     counts, errors, t0 = {}, 0, time.monotonic()
     runs = study.spread(study.summarize_run, tasks, args.jobs)
     try:
-        out.writerow(["run", "scenario", "controller", "duration_s", "window_s", *names, "outcome", "detail",
-                      *FIGURES, "wall_s"])
+        out.writerow(header(names))
         sys.stdout.flush()
         for i, (summary, wall) in runs:
             out.writerow(row(i, fixed, shown[i], summary, wall))
@@ -201,7 +199,7 @@ def main(argv=None) -> int:
     except (study.Stopped, study.WorkerDied) as err:
         return study.ended("kb_sweep", err, f"{sum(counts.values())} of {len(tasks)} runs written")
     except BrokenPipeError:  # the reader went away (| head): stop, quietly on stdout
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        stdout_closed()
         print(f"kb_sweep: stdout was closed: {sum(counts.values())} of {len(tasks)} runs written; the study stops",
               file=sys.stderr)
         return 141

@@ -1,0 +1,125 @@
+"""kb_sweep_summary: a real kb_sweep study in groups (mean, std, min, max over the ok runs);
+a file that is not a whole kb_sweep CSV gets one line and exit 2, a cut last line a warning."""
+import csv
+import io
+import os
+import statistics
+import subprocess
+
+import pytest
+
+from conftest import BIN
+from kb_bringup import sweep_summary
+from kb_bringup.study_csv import header
+
+K = "adaptive_force_controller.k"
+SEED = "tissue_sim.seed"
+RMS = "force_error_rms_window_N"
+
+
+@pytest.fixture(scope="module")
+def study_csv(tmp_path_factory) -> str:
+    """A real study: k 0.25 / 0.5 over seeds 1, 2, 3, written by kb_sweep."""
+    path = tmp_path_factory.mktemp("study") / "study.csv"
+    out = subprocess.run([str(BIN / "kb_sweep"), "--param", K, "0.25", "0.5", "--param", SEED, "1", "2", "3",
+                          "--duration", "0.2", "--quiet"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    path.write_text(out.stdout)
+    return str(path)
+
+
+def summarize(capsys, *args) -> tuple[int, list, str]:
+    """kb_sweep_summary's exit status, its CSV rows (dicts) and its stderr."""
+    code = sweep_summary.main(list(args))
+    out, err = capsys.readouterr()
+    return code, list(csv.DictReader(io.StringIO(out))), err
+
+
+def rows_of(path: str) -> list:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_by_default_the_seeds_are_replicates_of_each_swept_value(capsys, study_csv):
+    code, groups, err = summarize(capsys, study_csv)
+    assert code == 0, err
+    assert [g[K] for g in groups] == ["0.25", "0.5"] and SEED not in groups[0]
+    runs = rows_of(study_csv)
+    for g in groups:
+        rms = [float(r[RMS]) for r in runs if r[K] == g[K]]
+        assert (g["runs"], g["ok"], g["safe_stop"], g["error"]) == ("3", "3", "0", "0")
+        assert float(g[f"{RMS}_mean"]) == pytest.approx(statistics.fmean(rms), rel=1e-15)
+        assert float(g[f"{RMS}_std"]) == pytest.approx(statistics.stdev(rms), rel=1e-12)
+        assert (float(g[f"{RMS}_min"]), float(g[f"{RMS}_max"])) == (min(rms), max(rms))
+        assert (g["scenario"], g["controller"], g["duration_s"]) == ("paper", "adaptive", "0.2")
+
+
+def test_by_names_the_groups_and_by_alone_makes_one(capsys, study_csv):
+    code, groups, _ = summarize(capsys, study_csv, "--by", SEED)
+    assert code == 0 and [g[SEED] for g in groups] == ["1", "2", "3"] and {g["runs"] for g in groups} == {"2"}
+    code, groups, _ = summarize(capsys, study_csv, "--by")
+    assert code == 0 and len(groups) == 1 and groups[0]["runs"] == "6"
+
+
+def test_runs_that_did_not_end_ok_are_counted_not_averaged(capsys, tmp_path):
+    ok = ["0", "paper", "adaptive", "1.0", "1.0", "0.5", "ok", "", "0.02", "0.05", "3.1", "4.0", "1", "2", "3", "", "1.0"]
+    stop = ["1", "paper", "adaptive", "1.0", "1.0", "0.5", "safe stop", "above 8 N", "", "", "9.0", "50.0", "1", "2",
+            "3", "0.4", "1.0"]
+    error = ["2", "paper", "adaptive", "1.0", "1.0", "0.5", "error", "ValueError: x", *[""] * 8, "1.0"]
+    path = tmp_path / "study.csv"
+    path.write_text("\n".join(",".join(r) for r in (header([K]), ok, stop, error)) + "\n")
+    code, groups, err = summarize(capsys, str(path))
+    assert code == 0, err
+    (g,) = groups
+    assert (g["runs"], g["ok"], g["safe_stop"], g["error"]) == ("3", "1", "1", "1")
+    assert (g[f"{RMS}_mean"], g[f"{RMS}_std"], g["max_abs_f_e_N_max"]) == ("0.02", "", "3.1")
+
+
+def test_a_last_line_cut_short_is_left_out_with_a_warning(capsys, study_csv, tmp_path):
+    text = open(study_csv).read()
+    cut = tmp_path / "cut.csv"
+    cut.write_text(text[:text.rstrip("\n").rindex("\n") + 30])  # a study killed while it wrote its last row
+    code, groups, err = summarize(capsys, str(cut), "--by")
+    assert code == 0, err
+    assert groups[0]["runs"] == "5" and "last line is cut short" in err
+
+
+BAD_FILES = {
+    "empty": ("", "is empty"),
+    "header only": (",".join(header([K])) + "\n", "holds no runs"),
+    "another CSV": ("t,f_e\n0.0,1.0\n", "not a kb_sweep CSV"),
+    "a bad middle line": (",".join(header([K])) + "\n0,paper\n" + "1,paper,adaptive,1,1,0.5,ok,,0.1,0.1,1,1,1,1,1,,1\n",
+                          "line 2: 2 fields, the header has 17"),
+    "a bad figure": (",".join(header([K])) + "\n0,paper,adaptive,1,1,0.5,ok,,nan,0.1,1,1,1,1,1,,1\n",
+                     "force_error_rms_window_N = 'nan' is not a finite number"),
+    "an unknown outcome": (",".join(header([K])) + "\n0,paper,adaptive,1,1,0.5,done,,0.1,0.1,1,1,1,1,1,,1\n",
+                           "outcome 'done' is none of"),
+    "two studies": (",".join(header([K])) + "\n" + "0,paper,adaptive,1,1,0.5,ok,,0.1,0.1,1,1,1,1,1,,1\n" * 2,
+                    "run 0 appears twice"),
+}
+
+
+@pytest.mark.parametrize("case", BAD_FILES)
+def test_a_file_that_is_not_a_whole_study_gets_one_line_and_exit_2(capsys, tmp_path, case):
+    text, message = BAD_FILES[case]
+    path = tmp_path / "study.csv"
+    path.write_text(text)
+    code, groups, err = summarize(capsys, str(path))
+    assert (code, groups) == (2, [])
+    assert err.startswith("kb_sweep_summary: error: ") and message in err and err.count("\n") == 1
+
+
+def test_a_missing_file_and_an_unknown_column_get_one_line_and_exit_2(capsys, study_csv, tmp_path):
+    code, _, err = summarize(capsys, str(tmp_path / "nope.csv"))
+    assert code == 2 and "cannot read" in err and "No such file" in err
+    code, _, err = summarize(capsys, study_csv, "--by", "k")
+    assert code == 2 and f"not a swept column of the study (swept: {K}, {SEED})" in err
+
+
+def test_a_closed_stdout_ends_it_quietly(study_csv):
+    read, write = os.pipe()
+    os.close(read)  # as `| head` that has gone
+    proc = subprocess.run([str(BIN / "kb_sweep_summary"), study_csv], stdout=write, stderr=subprocess.PIPE,
+                          text=True, timeout=60)
+    os.close(write)
+    assert proc.returncode == 141 and "Traceback" not in proc.stderr
