@@ -41,6 +41,25 @@ def test_a_bag_path_that_cannot_be_made_is_refused(procs, tmp_path, engine):
     assert "Traceback" not in result.stderr
 
 
+def test_overwrite_replaces_a_bag_and_refuses_anything_else(procs, tmp_path):
+    folder = tmp_path / "thesis"
+    (folder / "figures").mkdir(parents=True)
+    (folder / "thesis.tex").write_text("years of work")
+    (tmp_path / "notes.txt").write_text("a file")
+    for path, what in ((folder, "it holds figures/, thesis.tex"), (tmp_path / "notes.txt", "it is a file")):
+        result = procs.run("kb_run", "--engine", "inprocess", "--duration", "0.1", "--bag", path, "--overwrite")
+        assert result.returncode == 2 and f"{path} is not a bag directory ({what})" in result.stderr, result.stderr
+        assert "Traceback" not in result.stderr
+    assert (folder / "thesis.tex").read_text() == "years of work" and (folder / "figures").is_dir()
+    assert (tmp_path / "notes.txt").read_text() == "a file"
+    bag = tmp_path / "bag"
+    for _ in range(2):  # a bag (with the logs/ of a nodes run) is replaced
+        result = procs.run("kb_run", "--engine", "inprocess", "--duration", "0.1", "--bag", bag, "--overwrite")
+        assert result.returncode == 0, result.stderr
+        (bag / "logs").mkdir()
+    assert sorted(p.name for p in bag.iterdir()) == ["bag.mcap", "logs", "metadata.yaml"]
+
+
 @pytest.mark.parametrize("args, message", [
     (("--rate", "3000"), "control_rate=3000.0 Hz gives a period of 333333.333 ns"),
     (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0]"),
@@ -167,6 +186,23 @@ def test_ctrl_c_or_sigterm_stops_the_run_and_closes_the_bag(procs, tmp_path, sig
     topics = read_topics(bag, {"/clock", "/tissue/contact_wrench"})
     n = len(topics["/clock"])
     assert n > 10 and abs(len(topics["/tissue/contact_wrench"]) - n) <= 1
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_stops_an_in_process_run_and_closes_the_bag(procs, tmp_path, signum):
+    bag = tmp_path / "bag"
+    proc = procs.node("kb_run", "--engine", "inprocess", "--duration", "600", "--bag", bag)
+    assert "inprocess engine" in proc.stdout.readline()
+    wait_for(lambda: any(bag.glob("*.mcap")) or proc.poll() is not None, 60, "the bag")
+    time.sleep(1.0)  # some periods written
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signum, err
+    assert re.search(rf"stopped by signal {int(signum)} at t = [\d.]+ s; bag {bag} closed", err), err
+    assert "Traceback" not in err
+    topics = read_topics(bag, {"/clock", "/tissue/contact_wrench", "/d2m2/wrench_command"})
+    n = len(topics["/clock"])
+    assert n > 10 and len(topics["/tissue/contact_wrench"]) == len(topics["/d2m2/wrench_command"]) == n
 
 
 def during_a_run(procs, bag, duration, client_class, act):

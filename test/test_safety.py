@@ -1,11 +1,13 @@
 """Safety: the latched safe stop, saturation, and faults injected into in-process and node runs."""
+import re
+
 import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 
-from bag_io import read_topics
+from bag_io import read_topics, stamp_ns
 from conftest import CONFIG, wait_for
 from kb_bringup import engine
 from kb_bringup.scenario import make_plan
@@ -181,14 +183,23 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
     assert reference["rejected /clock: malformed message"] == "1"
 
 
-def test_node_run_past_the_force_limit_exits_3_in_the_safe_stop(procs, tmp_path):
-    result, bag = kb_run_scenario(procs, tmp_path, [("    offset: 3.0\n", "    offset: 9.0\n")], duration="7.0")
+@pytest.mark.parametrize("engine", ["nodes", "inprocess"])
+def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diagnostics(procs, tmp_path, engine):
+    result, bag = kb_run_scenario(procs, tmp_path, [("    offset: 3.0\n", "    offset: 9.0\n")], duration="7.0",
+                                  extra=("--engine", engine))
     assert result.returncode == 3, result.stderr
     assert "safe stop" in result.stderr and "above the limit 8 N" in result.stderr
     topics = read_topics(bag, {"/tissue/contact_wrench", "/diagnostics"})
     fe = np.array([m.wrench.force.z for _, m in topics["/tissue/contact_wrench"]])
     assert fe.max() < 8.5 and fe[-1] < 0.5
-    assert any(s.level == s.ERROR and "SAFE STOP" in s.message for s in diagnostics_of(topics, "adaptive_force_controller"))
+    stops = [(stamp_ns(m), s) for _, m in topics["/diagnostics"] for s in m.status
+             if s.name == "adaptive_force_controller" and s.level == s.ERROR]
+    first_ns, first = stops[0]
+    at = re.fullmatch(r"SAFE STOP since t = ([\d.]+) s: contact force [\d.]+ N above the limit 8 N", first.message)
+    assert at, first.message
+    assert {kv.key: kv.value for kv in first.values}["mode"] == "safe stop: retracting"
+    if engine == "inprocess":  # written at the period the stop latched, as the node publishes it at once
+        assert first_ns == round(float(at.group(1)) * 1e9)
 
 
 def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_path):

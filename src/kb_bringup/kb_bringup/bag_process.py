@@ -6,7 +6,8 @@ cannot (e.g. the path exists); write(topic, ns, data) queues a serialized messag
 child a batch at a time (BATCH messages, or what came within FLUSH_S); close() hands over the rest and returns once the child has closed the
 bag. With expand="module:function", write(*item) queues anything picklable instead and the child
 writes the (topic, ns, data) messages that function(*item, *expand_args) yields: the in-process engine hands
-over one row of numbers per period and the child encodes its messages, off the loop's core.
+over one row of numbers per period and the child encodes its messages, off the loop's core;
+write_raw(topic, ns, data) then queues one message as it is.
 If the child fails or dies, the next write or close raises BagError with its reason. The
 child ignores Ctrl-C (the parent decides when the bag ends), and closes the bag with everything
 it was handed if the parent dies.
@@ -20,6 +21,7 @@ import subprocess
 import sys
 import time
 from multiprocessing.connection import Connection
+from typing import NamedTuple
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
@@ -31,6 +33,13 @@ START_TIMEOUT = 60.0  # s for the child to start and open the bag
 
 class BagError(RuntimeError):
     """The bag could not be opened or written; the message says why."""
+
+
+class Raw(NamedTuple):
+    """A serialized message to write as it is, in a BagProcess that expands its other items."""
+    topic: str
+    ns: int
+    data: bytes
 
 
 def open_bag(path: str, topics, custom_data: dict):
@@ -77,7 +86,7 @@ def _serve(conn):
     try:
         while (batch := conn.recv()) is not None:
             for item in batch:
-                for topic, ns, data in expanded(*item, *args) if expanded else (item,):
+                for topic, ns, data in expanded(*item, *args) if expanded and not isinstance(item, Raw) else (item,):
                     writer.write(conns[topic], ns, data)
     except EOFError:
         pass  # the parent died: keep what it handed over
@@ -127,6 +136,13 @@ class BagProcess:
 
     def write(self, *item):
         """Queue (topic, ns, data), or with expand, the arguments of one call of it."""
+        self._queue(item)
+
+    def write_raw(self, topic: str, ns: int, data: bytes):
+        """Queue one serialized message, written as it is even when the items are expanded."""
+        self._queue(Raw(topic, ns, data))
+
+    def _queue(self, item):
         self._batch.append(item)
         if len(self._batch) >= BATCH or time.monotonic() > self._flush_at:
             self.flush()
@@ -178,5 +194,6 @@ class BagProcess:
         return code
 
 
-if __name__ == "__main__":
-    _serve(Connection(int(sys.argv[1])))
+if __name__ == "__main__":  # the child: run from the module itself, whose Raw the pickles name
+    from kb_bringup import bag_process
+    bag_process._serve(Connection(int(sys.argv[1])))

@@ -3,7 +3,8 @@
 Each period does what the node pipeline does, in the same order and with the same float64
 values (messages carry float64 exactly), so for the same parameters and seed it gives the same
 contact force at every stamp. `run(plan)` returns the trace as numpy arrays; kb_run
---engine inprocess also writes them as a bag with the pipeline's topics.
+--engine inprocess also writes them as a bag with the pipeline's loop topics, and on /diagnostics
+the controller's status (once a simulated second, and when the safe stop latches).
 """
 from __future__ import annotations
 
@@ -11,10 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rosbags.typesys import Stores, get_typestore
+
 from d2m2_description.model import JOINT_NAMES
 from kb_bringup.bag_process import BagProcess
-from kb_bringup.suite import loop_topics
-from kb_common.stamps import period_ns, seconds
+from kb_bringup.suite import CONTROLLER, EXTRA_TOPICS, loop_topics
+from kb_common.stamps import NS, period_ns, seconds
 from kb_force_control import config as control
 from kb_force_control.cartesian import Measurement
 from kb_force_control.kalman import SensorFault
@@ -70,14 +73,18 @@ class Loop:
         return state, contact, (f_hat, f_hat_dot), reference, command
 
 
-def run(values: dict, duration: float, on_step=None) -> Trace:
-    """Run duration s; on_step(ns, step result) sees every period (e.g. to write a bag)."""
-    loop = Loop(values)
+def run(values: dict, duration: float, on_step=None, until=None, loop: Loop | None = None) -> Trace:
+    """Run duration s, or until until() is true (checked before each period: a stop signal);
+    on_step(ns, step result) sees every period (e.g. to write a bag). loop: the Loop of values to
+    run, if the caller watches it (BagWriter)."""
+    loop = loop or Loop(values)
     step_ns = period_ns(values["d2m2_plant"]["control_rate"])
     n = round(duration * 1e9 / step_ns)
     rec = {name: [] for name in TRACE_FIELDS}
     fault = ""
     for i in range(n):
+        if until is not None and until():
+            break
         ns = i * step_ns
         try:
             result = loop.step(ns)
@@ -104,18 +111,44 @@ def period_row(result) -> np.ndarray:
                            reference, cmd.wrench, cmd.u_task, cmd.theta_hat, state.q, state.v))
 
 
-class BagWriter:
-    """on_step for `run`: each period's messages as the nodes publish them, same topics, written
-    by a child process (BagProcess) while the loop runs on: this process hands over one row of
-    numbers per period and the child encodes the messages; BagError if the bag cannot be written."""
+DIAGNOSTICS = dict(EXTRA_TOPICS)["/diagnostics"]
+_TYPES = get_typestore(Stores.ROS2_JAZZY)
 
-    def __init__(self, path: str, values: dict, custom_data: dict):
+
+def controller_status(ns: int, controller, periods: int) -> bytes:
+    """The controller's /diagnostics at ns, as its node gives it (level, message, mode, θ̂), CDR."""
+    T, (stopped, message, extra) = _TYPES.types, controller.status()
+    Status = T["diagnostic_msgs/msg/DiagnosticStatus"]
+    values = {"periods": periods, "sim time (s)": f"{seconds(ns):.3f}", **extra}
+    status = Status(level=Status.ERROR if stopped else Status.OK, name=CONTROLLER,
+                    message=message, hardware_id="kb_force_control_suite",
+                    values=[T["diagnostic_msgs/msg/KeyValue"](key=k, value=str(v)) for k, v in values.items()])
+    stamp = T["builtin_interfaces/msg/Time"](sec=ns // NS, nanosec=ns % NS)
+    header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="")
+    return bytes(_TYPES.serialize_cdr(T[DIAGNOSTICS](header=header, status=[status]), DIAGNOSTICS))
+
+
+class BagWriter:
+    """on_step for `run` of loop: each period's messages as the nodes publish them, same topics,
+    written by a child process (BagProcess) while the loop runs on: this process hands over one
+    row of numbers per period and the child encodes the messages; BagError if the bag cannot be
+    written. /diagnostics gets the controller's status once a simulated second and when the
+    safe stop latches (the node publishes it once a wall second, and at the latch)."""
+
+    def __init__(self, path: str, values: dict, custom_data: dict, loop: Loop):
         frame = values["d2m2_plant"]["frame_id"]
-        self.bag = BagProcess(path, loop_topics(), custom_data, expand="kb_bringup.period_bag:period_messages",
-                              expand_args=(frame, JOINT_NAMES))
+        self.bag = BagProcess(path, (*loop_topics(), ("/diagnostics", DIAGNOSTICS)), custom_data,
+                              expand="kb_bringup.period_bag:period_messages", expand_args=(frame, JOINT_NAMES))
+        self.controller = loop.controller
+        self.periods, self._second, self._stopped = 0, -1, False
 
     def __call__(self, ns: int, result):
         self.bag.write(ns, period_row(result).tobytes())
+        self.periods += 1
+        latched = self.controller.safety.stopped and not self._stopped
+        if latched or ns // NS != self._second:
+            self._second, self._stopped = ns // NS, self.controller.safety.stopped
+            self.bag.write_raw("/diagnostics", ns, controller_status(ns, self.controller, self.periods))
 
     def close(self):
         self.bag.close()

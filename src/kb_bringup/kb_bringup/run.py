@@ -82,15 +82,34 @@ def ros_environment() -> dict:
     return env
 
 
+BAG_FILES = ("metadata.yaml", "*.mcap", "*.db3", "*.db3-shm", "*.db3-wal")  # what a rosbag2 directory holds
+
+
+def refuse_non_bag(path: Path):
+    """--overwrite replaces a bag (what a run writes: the storage files, metadata.yaml, logs/)
+    and nothing else: ConfigError for a file, a link or a directory holding anything more."""
+    if path.is_symlink() or not path.is_dir():
+        raise ConfigError(f"--overwrite: {path} is not a bag directory (it is a "
+                          f"{'link' if path.is_symlink() else 'file'}); kb_run replaces only a bag")
+    other = sorted(p.name + ("/" if p.is_dir() else "") for p in path.iterdir()
+                   if not (p.name == "logs" and p.is_dir() and not p.is_symlink())
+                   and not (p.is_file() and any(p.match(pattern) for pattern in BAG_FILES)))
+    if other:
+        shown = ", ".join(other[:5]) + (f" and {len(other) - 5} more" if len(other) > 5 else "")
+        raise ConfigError(f"--overwrite: {path} is not a bag directory (it holds {shown}); kb_run replaces only "
+                          "a bag: its storage files, metadata.yaml and logs/")
+
+
 def bag_path(args, plan: Plan) -> Path:
     if args.bag is None:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         path = BAGS_DIR / f"{plan.scenario.stem}_{plan.controller}_{stamp}"
     else:
         path = args.bag
-    if path.exists():
+    if path.exists() or path.is_symlink():
         if not args.overwrite:
             raise ConfigError(f"bag {path} exists (use --overwrite or another --bag)")
+        refuse_non_bag(path)
         shutil.rmtree(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -419,10 +438,11 @@ def execute(run: Run) -> int:
     return code
 
 
-def _run_inprocess(plan: Plan, bag: Path, custom_data: dict) -> engine.Trace:
-    writer = engine.BagWriter(str(bag), plan.values, custom_data)
+def _run_inprocess(plan: Plan, bag: Path, custom_data: dict, until) -> engine.Trace:
+    loop = engine.Loop(plan.values)
+    writer = engine.BagWriter(str(bag), plan.values, custom_data, loop)
     try:
-        trace = engine.run(plan.values, plan.duration, on_step=writer)
+        trace = engine.run(plan.values, plan.duration, on_step=writer, until=until, loop=loop)
     finally:
         writer.close()  # what was handed over is in the bag, whatever ended the run
     return trace
@@ -430,15 +450,25 @@ def _run_inprocess(plan: Plan, bag: Path, custom_data: dict) -> engine.Trace:
 
 def execute_inprocess(plan: Plan, bag: Path) -> int:
     """The in-process engine writing the pipeline's topics, in lock-step (kb_run refuses --realtime
-    with it); 3 if the run ended in the safe stop."""
+    with it); 3 if the run ended in the safe stop. Ctrl-C or SIGTERM ends the run at the next
+    period, the bag closed with every period before it."""
     run_info = {"scenario": str(plan.scenario), "controller": plan.controller, "duration": plan.duration,
                 "rate": plan.rate, "seed": plan.values["tissue_sim"]["seed"], "engine": "inprocess"}
+    stop = []
+    previous = {s: signal.signal(s, lambda signum, _: stop.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         trace = _run_inprocess(plan, bag, {"kb.parameters": yaml.safe_dump(plan.values, sort_keys=True),
-                                           "kb.run": yaml.safe_dump(run_info)})
+                                           "kb.run": yaml.safe_dump(run_info)}, until=lambda: bool(stop))
     except BagError as err:
         print(f"kb_run: error: {err}", file=sys.stderr)
         return 1
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if stop:
+        print(f"kb_run: stopped by signal {stop[0]} at t = {trace.t[-1] if trace.t.size else 0.0:.3f} s; "
+              f"bag {bag} closed", file=sys.stderr)
+        return 128 + stop[0]
     if trace.fault:
         print(f"kb_run: error: {trace.fault}", file=sys.stderr)
         return 1

@@ -56,6 +56,11 @@ class CartesianController:
         self.safety = safety
         self._rows = np.array(TASK_ROWS)
 
+    def status(self) -> tuple[bool, str, dict]:
+        """(safe stop latched, the state in one line, its mode and θ̂): the controller's /diagnostics."""
+        return self.safety.stopped, self.safety.summary(), {
+            "mode": self.safety.mode.value, "theta_hat": [round(float(x), 6) for x in self.law.theta_hat]}
+
     def update(self, t: float, m: Measurement, period: float) -> Command:
         M, h = dynamics_terms(self.model, self.data, m.q, m.v)
         tool = tool_kinematics(self.model, self.data, m.q, m.v)

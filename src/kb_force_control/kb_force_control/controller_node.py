@@ -129,11 +129,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
     def _status(self):
         if self.controller is None:
             return OK, "unconfigured (lifecycle)", {}
-        safety = self.controller.safety
-        extra = {"mode": safety.mode.value, "theta_hat": [round(x, 6) for x in self.controller.law.theta_hat]}
-        if safety.stopped:
-            return ERROR, f"SAFE STOP since t = {safety.stop_time:.3f} s: {safety.reason}", extra
-        return OK, "tracking the force reference", extra
+        stopped, message, extra = self.controller.status()
+        return (ERROR if stopped else OK), message, extra
 
     def _inputs(self, ns: int, m: dict) -> dict:
         """Rejected inputs (None) are replaced by their last valid message, and stop the controller."""

@@ -52,6 +52,12 @@ class SafetySupervisor:
     def stopped(self) -> bool:
         return self.mode is not Mode.TRACKING
 
+    def summary(self) -> str:
+        """The state in one line, as the controller's /diagnostics gives it."""
+        if self.stopped:
+            return f"SAFE STOP since t = {self.stop_time:.3f} s: {self.reason}"
+        return "tracking the force reference"
+
     def trigger(self, t: float, reason: str):
         """Latch the safe stop (the first reason is kept)."""
         if not self.stopped:
