@@ -89,6 +89,39 @@ def test_bad_scenario_files_are_refused_naming_the_problem(procs, tmp_path, edit
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize("tool", ["kb_run nodes", "kb_run inprocess", "kb_sweep"])
+@pytest.mark.parametrize("content, message", [
+    (None, "No such file"), ("t,x,y,z\n0,0,0,0\n", "at least 4 rows"), ("0,0\n1,1\n", "4 columns")])
+def test_a_bad_motion_csv_is_refused_before_anything_starts(procs, tmp_path, tool, content, message):
+    motion = tmp_path / "motion.csv"
+    if content is not None:
+        motion.write_text(content)
+    scenario = tmp_path / "replay.yaml"
+    scenario.write_text((CONFIG / "paper.yaml").read_text().replace(
+        "tissue_sim:\n  ros__parameters:\n", f"tissue_sim:\n  ros__parameters:\n    motion_csv: {motion}\n", 1))
+    program, *engine = tool.split()
+    args = ("--engine", *engine, "--bag", tmp_path / "b") if engine else ("--param", "tissue_sim.seed", "1", "2")
+    result = procs.run(program, "--scenario", scenario, "--duration", "0.1", *args)
+    assert result.returncode == 2, result.stderr
+    assert f"motion_csv: cannot read motion CSV {motion}" in result.stderr or "motion_csv: motion" in result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert "started" not in result.stdout and not (tmp_path / "b").exists()
+
+
+def test_a_motion_csv_with_a_header_line_is_replayed(procs, tmp_path):
+    motion = tmp_path / "motion.csv"
+    t = np.linspace(0.0, 2.0, 201)
+    motion.write_text("t,x,y,z\n" + "".join(f"{a},0.0,0.0,{0.002 * np.sin(6 * a)}\n" for a in t))
+    scenario = tmp_path / "replay.yaml"
+    scenario.write_text((CONFIG / "paper.yaml").read_text().replace(
+        "tissue_sim:\n  ros__parameters:\n", f"tissue_sim:\n  ros__parameters:\n    motion_csv: {motion}\n", 1))
+    result = procs.run("kb_run", "--engine", "inprocess", "--scenario", scenario, "--duration", "1.0",
+                       "--bag", tmp_path / "b")
+    assert result.returncode == 0, result.stderr
+    z = np.array([m.pose.position.z for _, m in read_topics(tmp_path / "b", {"/tissue/pose"})["/tissue/pose"]])
+    assert np.ptp(z) == pytest.approx(0.004, rel=0.02)  # the replayed ±2 mm, relative to the first row
+
+
 def started_pids(proc, count=5, timeout=60.0) -> dict:
     """Read `started NODE (pid N)` lines from a running kb_run's stdout."""
     pids = {}

@@ -74,6 +74,11 @@ def check_tissue(v: dict) -> str | None:
         return "respiration_* and heart_* amplitude and phase must each have 3 values (x, y, z)"
     if len(v["sensor_dropout"]) != 2:
         return "sensor_dropout must be [start, end] in s"
+    if v["motion_csv"]:  # read now, so that a bad file is refused before any node starts
+        try:
+            ReplayedMotion.from_csv(v["motion_csv"])
+        except ValueError as err:
+            return f"motion_csv: {err}"
     return None
 
 

@@ -54,6 +54,26 @@ class PhysiologicalMotion:
                             -(amp * (w * w) * sin).sum(axis=0))
 
 
+def _header_lines(path: str) -> int:
+    """How many lines to skip: up to a first data line of four names (a header), else none."""
+    with open(path, encoding="utf-8") as f:
+        for n, line in enumerate(f, start=1):
+            fields = [x.strip() for x in line.split("#")[0].split(",")]
+            if fields == [""]:
+                continue
+            is_names = len(fields) == 4 and all(x and not _is_number(x) for x in fields)
+            return n if is_names else 0
+    return 0
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 class ReplayedMotion:
     """A user's recorded motion (CSV of t,x,y,z in s and m), interpolated by a C2 cubic spline.
 
@@ -77,8 +97,9 @@ class ReplayedMotion:
 
     @classmethod
     def from_csv(cls, path: str) -> "ReplayedMotion":
+        """Rows of t,x,y,z (s, m); `#` comments, and a header line of four names (t,x,y,z), are skipped."""
         try:
-            rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+            rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=_header_lines(path))
         except (OSError, ValueError) as err:
             raise ValueError(f"cannot read motion CSV {path}: {err}") from None
         if rows.shape[1] != 4:
