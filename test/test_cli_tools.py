@@ -14,6 +14,7 @@ import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
+from bag_io import custom_data
 from conftest import BIN, next_domain, wait_for
 from kb_bringup import param_cli
 from kb_common.qos import LOOP_QOS
@@ -118,6 +119,14 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     assert again == params, {k: (params.get(k), again.get(k)) for k in set(params) | set(again)
                              if params.get(k) != again.get(k)}
     assert second.poll() is None
+
+    # ... and is a scenario for kb_run: tune live, dump, run again.
+    run = procs.run("kb_run", "--scenario", path, "--engine", "inprocess", "--duration", "0.1", "--bag", tmp_path / "b")
+    assert run.returncode == 0, run.stderr
+    assert custom_data(tmp_path / "b")["kb.parameters"][CTRL]["k"] == 2.0
+    path.write_text(printed.replace("use_sim_time: false", "use_sim_time: true"))
+    run = procs.run("kb_run", "--scenario", path, "--engine", "inprocess", "--duration", "0.1", "--bag", tmp_path / "c")
+    assert run.returncode == 2 and "use_sim_time=True is not supported" in run.stderr, run.stderr
 
 
 def test_a_node_or_topic_that_is_not_there_is_an_error_within_the_timeout(procs, capsys):

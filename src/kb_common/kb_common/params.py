@@ -15,7 +15,7 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.parameter import Parameter
 
 from kb_common import param_file
-from kb_common.spec import ConfigError, Param
+from kb_common.spec import ROS_OWN, ConfigError, Param
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
@@ -97,7 +97,7 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
 
 def _refuse_unknown(node, by_name):
     """A parameter file section or -p naming a parameter this node lacks stops the node."""
-    known = set(by_name) | {"use_sim_time", "start_type_description_service"}
+    known = set(by_name) | set(ROS_OWN)
     for path in params_files():
         _refuse(node, set(param_file.own_section(param_file.load(path), node.get_name())) - known,
                 f" (parameter file: {path})", by_name)

@@ -12,6 +12,8 @@ from typing import Any, Callable
 
 
 SEQUENCES = (list, tuple, array.array)  # rclpy hands double arrays over as array('d')
+# What rclpy declares on every node (so `kb_param dump` writes them), with the value the suite runs with.
+ROS_OWN = {"use_sim_time": False, "start_type_description_service": True}
 
 
 class ConfigError(Exception):
@@ -60,8 +62,20 @@ def _same_type(default, value) -> bool:
     return type(value) is type(default)
 
 
+def _ros_own(overrides: dict, where: str) -> dict:
+    """overrides without rclpy's own parameters, once they are checked: a dumped file loads, and
+    a value the suite does not run with is refused rather than ignored."""
+    for name, value in ROS_OWN.items():
+        if name in overrides and overrides[name] is not value:
+            raise ConfigError(f"{name}={overrides[name]!r} is not supported: the suite runs with {name}: "
+                              f"{str(value).lower()} (its nodes stamp every message with the plant's simulated "
+                              f"time themselves){where}")
+    return {k: v for k, v in overrides.items() if k not in ROS_OWN}
+
+
 def resolve(specs, overrides: dict, where: str = "") -> dict:
     """Defaults of specs updated by overrides, each checked; raises ConfigError."""
+    overrides = _ros_own(overrides, where)
     names = {p.name for p in specs}
     unknown = sorted(set(overrides) - names)
     if unknown:
