@@ -1,12 +1,17 @@
 """kb_demo (`make demo`): the paper's scenario, fixed and adaptive, through all the nodes.
 
-Records bags/demo_fixed/ and bags/demo_adaptive/, writes the comparison report into
-bags/demo_report/ and prints the paper's two results against the targets of the node-suite
-issue. Extra arguments go to both runs (e.g. `kb_demo --duration 10`).
+    kb_demo [--duration S] [--seed N] [--engine nodes|composed|inprocess] [--out DIR]
+
+Records DIR/demo_fixed/ and DIR/demo_adaptive/ (DIR: bags/ by default; both replaced if they
+are bags), writes the comparison report into DIR/demo_report/ and prints the paper's two results
+against the targets of the node-suite issue. --duration, --seed and --engine go to both runs
+(kb_run's options of the same names).
 """
 from __future__ import annotations
 
+import argparse
 import sys
+from pathlib import Path
 
 from kb_analysis.cli import main as analyze
 from kb_analysis.metrics import compute_metrics
@@ -32,20 +37,38 @@ def targets(fixed: dict, adaptive: dict) -> list[tuple[str, bool]]:
     ]
 
 
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="kb_demo", description=__doc__.split("\n\n")[0],
+                                epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--duration", type=float, help="simulated seconds of each run (default: the scenario's, 45)")
+    p.add_argument("--seed", type=int, help="sensor noise seed (default: the scenario's)")
+    p.add_argument("--engine", choices=("nodes", "composed", "inprocess"), default="nodes",
+                   help="kb_run's engine (default: %(default)s, every node its own process)")
+    p.add_argument("--out", type=Path, default=BAGS_DIR, help="directory of the bags and the report (default: bags/)")
+    return p.parse_args(argv)
+
+
+def run_args(args) -> list[str]:
+    """The options that both runs get."""
+    given = (("--duration", args.duration), ("--seed", args.seed), ("--engine", args.engine))
+    return [x for option, value in given if value is not None for x in (option, str(value))]
+
+
 def main(argv=None) -> int:
-    extra = sys.argv[1:] if argv is None else list(argv)
-    bags = {c: BAGS_DIR / f"demo_{c}" for c in RUNS}
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    bags = {c: args.out / f"demo_{c}" for c in RUNS}
     for controller, bag in bags.items():
-        code = run.main(["--controller", controller, "--bag", str(bag), "--overwrite", *extra])
+        code = run.main(["--controller", controller, "--bag", str(bag), "--overwrite", *run_args(args)])
         if code != 0:
             print(f"kb_demo: the {controller} run failed (status {code})", file=sys.stderr)
             return code
-    report = BAGS_DIR / "demo_report"
+    report = args.out / "demo_report"
     code = analyze(["--compare", str(bags["fixed"]), str(bags["adaptive"]), "--out", str(report)])
     if code != 0:
         return code
     fixed, adaptive = (compute_metrics(read_bag(bags[c])) for c in RUNS)
-    print("\nThe paper's results through the node pipeline:")
+    how = {"nodes": "the node pipeline", "composed": "the composed node pipeline", "inprocess": "the in-process engine"}
+    print(f"\nThe paper's results through {how[args.engine]}:")
     results = targets(fixed, adaptive)
     for text, ok in results:
         print(f"  [{'ok' if ok else 'MISSED'}] {text}")
