@@ -13,6 +13,7 @@ from kb_bringup import engine
 from kb_bringup.scenario import make_plan
 from kb_common import msgs
 from kb_common.qos import LOOP_QOS
+from kb_force_control.cartesian import Measurement
 from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor
 
 LIMITS = SafetyLimits(force_limit=8.0, release_force=0.5, retract_speed=0.01, u_limit=50.0, wrench_limit=60.0)
@@ -65,6 +66,19 @@ def test_a_reference_past_the_limit_ends_in_retract_then_hold():
     z = trace.tool_p[:, 2]
     assert np.ptp(z[-500:]) < 1e-4  # then holds still
     assert z[-1] > z[after][0]  # retracted upwards, away from the tissue
+
+
+def test_a_non_finite_force_law_command_is_never_sent_the_safe_stop_is():
+    loop = engine.Loop(paper_values(0.1))
+    for i in range(100):
+        loop.step(i * 1_000_000)
+    tool, state = loop.plant.tool, loop.plant.state
+    m = Measurement(state.q, state.v, tool.p, np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 2.0]), np.zeros(3),
+                    (float("nan"), 0.0, 0.0))  # a reference the force law turns into a NaN command
+    command = loop.controller.update(0.1, m, 0.001)
+    assert np.isfinite(command.wrench).all() and command.force is None  # the safe stop's command
+    assert loop.controller.safety.reason == "the force law gave a non-finite command"
+    assert loop.controller.safety.stop_time == 0.1
 
 
 def test_a_short_sensor_dropout_is_coasted_over_and_never_reaches_the_command():
