@@ -163,9 +163,14 @@ def test_a_composed_node_that_fails_at_once_leaves_every_published_message_in_th
 @pytest.mark.parametrize("engine, status", [("nodes", 1), ("composed", 2)])  # nodes: the plant process exits 2
 def test_an_unreachable_start_pose_is_refused_naming_the_plant(procs, tmp_path, engine, status):
     edit = [("    initial_tip_position: [0.4, 0.0, 0.15]\n", "    initial_tip_position: [0.9, 0.9, 0.9]\n")]
-    result, _ = kb_run_scenario(procs, tmp_path, edit, extra=("--engine", engine))
+    result, bag = kb_run_scenario(procs, tmp_path, edit, extra=("--engine", engine))
     assert result.returncode == status, result.stderr
     assert "cannot place the robot" in result.stderr and "Traceback" not in result.stderr
+    logs = tmp_path / "bag.logs"
+    assert f"no bag was written; the nodes' logs are in {logs}" in result.stderr and not bag.exists()
+    assert (logs / "run_overrides.yaml").is_file()
+    if engine == "nodes":  # composed: the error is kb_run's own, above
+        assert "cannot place the robot" in (logs / "d2m2_plant.log").read_text()
 
 
 def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_path):

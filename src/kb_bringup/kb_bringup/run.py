@@ -361,6 +361,8 @@ class Run:
             except BagError as err:  # composed: the writer process failed; what it wrote is closed
                 self.bag_error = str(err)
             shutil.move(str(self.logs), str(self.bag / "logs"))
+        elif self.logs.exists():  # the run ended before its bag opened (a node failed at start)
+            print(f"kb_run: no bag was written; the nodes' logs are in {self.logs}", file=sys.stderr, flush=True)
         if rclpy.ok():
             rclpy.shutdown()
 
