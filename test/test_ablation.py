@@ -21,6 +21,13 @@ def test_two_workers_print_the_rows_of_one_in_table_order(capsys):
     assert float(cells[2]) > 0.0 and float(cells[4]) > 0.0  # RMS errors are numbers, not a fault
 
 
+def test_runs_shorter_than_the_window_are_said_to_cover_the_whole_run(capsys):
+    assert ablation.main(["--duration", "0.3", "--only", "chosen"]) == 0
+    assert "kb_ablation: note: runs of 0.3 s are shorter than the 10 s window" in capsys.readouterr().err
+    assert ablation.main(["--duration", "10", "--only", "chosen"]) == 0
+    assert "note" not in capsys.readouterr().err
+
+
 def test_a_bad_jobs_count_is_refused(capsys):
     with pytest.raises(SystemExit) as exc:
         ablation.main(["--jobs", "0"])

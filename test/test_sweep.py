@@ -148,7 +148,7 @@ def test_a_run_shorter_than_the_window_is_said_to_cover_the_whole_run(capsys):
     assert code == 0 and "note" not in err
     code, rows, err = sweep_main(capsys, "--param", SEED, "1", "--duration", "0.2")
     assert code == 0 and "runs of 0.2 s are shorter than the 10 s window" in err
-    assert rows[0]["window_s"] == "10.0"
+    assert rows[0]["window_s"] == "0.2"  # the window the figures cover
 
 
 def test_a_stop_signal_after_the_last_run_has_started_is_no_stop():

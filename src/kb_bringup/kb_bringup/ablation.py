@@ -3,7 +3,8 @@
     kb_ablation [--duration 45] [--only NAME ...] [--jobs N]
 
 Runs each variant of the paper scenario with fixed (L = 0) and adaptive gains and prints a
-Markdown table of the force error |Fe − Fd| over the last 10 s; the runs are spread over N
+Markdown table of the force error |Fe − Fd| over the last 10 s (the whole run if it is shorter,
+which it then says); the runs are spread over N
 worker processes (default: one per core). The engine runs the same core
 modules as the node pipeline and gives the same contact force (see docs/BENCHMARKS.md).
 """
@@ -66,6 +67,9 @@ def main(argv=None) -> int:
                  for n in names for c in ("fixed", "adaptive")}
     except ConfigError as err:
         p.error(str(err))
+    note = study.window_note("kb_ablation", args.duration)
+    if note:
+        print(note, file=sys.stderr)
     print("| variant | what | fixed RMS (N) | fixed peak (N) | adaptive RMS (N) | adaptive peak (N) | adaptive max abs u |")
     print("|---|---|---|---|---|---|---|")
     done, printed = {}, 0

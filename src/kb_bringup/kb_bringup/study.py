@@ -48,6 +48,14 @@ def summarize(trace: engine.Trace, window: float = LAST_S) -> Summary:
     return Summary("ok", rms_error=float(np.sqrt(np.mean(err**2))), peak_error=float(np.abs(err).max()), **overall)
 
 
+def window_note(tool: str, duration: float, window: float = LAST_S) -> str | None:
+    """What a study says when its runs are shorter than the error figures' window, or None."""
+    if duration >= window:
+        return None
+    return (f"{tool}: note: runs of {duration:g} s are shorter than the {window:g} s window: the error figures "
+            "cover the whole run, its start (Fe(0) = 0 against Fd(0)) included")
+
+
 def summarize_run(values: dict, duration: float, window: float = LAST_S) -> tuple[Summary, float]:
     """One engine run's Summary and its wall time (s); what the run raises becomes the outcome
     "error" (in a worker process, a traceback would only end the study)."""

@@ -10,7 +10,8 @@ without a node: `--param control_rate 1000.0 5000.0`; lists go in a scenario fil
 checked as the node would check it before the first run starts.
 
 Output: one CSV row per run on stdout, written as each run ends (so in the order runs end;
-`run` is the run's place in the grid). Columns: run, scenario, controller, duration_s, window_s,
+`run` is the run's place in the grid). Columns: run, scenario, controller, duration_s, window_s
+(the error figures' window: --window, or the run's length if shorter),
 the swept parameters, outcome, detail, force_error_rms_window_N and force_error_peak_window_N
 (Fe - Fd over the run's last window_s, the whole run if it is shorter), max_abs_f_e_N (the true
 contact force; the safe stop acts on the filtered one), max_abs_u_m_s2 (u_limit, 50 by default,
@@ -164,12 +165,6 @@ def row(i: int, fixed: list, shown: list, s: study.Summary, wall: float) -> list
             f"{wall:.3f}"]
 
 
-def _note(args, duration: float):
-    if not args.quiet and duration < args.window:
-        print(f"kb_sweep: note: runs of {duration:g} s are shorter than the {args.window:g} s window: the error "
-              "figures cover the whole run, its start (Fe(0) = 0 against Fd(0)) included", file=sys.stderr)
-
-
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
@@ -178,8 +173,10 @@ def main(argv=None) -> int:
         print(f"kb_sweep: error: {err}", file=sys.stderr)
         return 2
     duration = tasks[0][1]
-    _note(args, duration)
-    fixed = [args.scenario, args.controller, repr(duration), repr(args.window)]
+    note = study.window_note("kb_sweep", duration, args.window)
+    if note and not args.quiet:
+        print(note, file=sys.stderr)
+    fixed = [args.scenario, args.controller, repr(duration), repr(min(args.window, duration))]
     out = csv.writer(sys.stdout, lineterminator="\n")
     counts, errors, t0 = {}, 0, time.monotonic()
     runs = study.spread(study.summarize_run, tasks, args.jobs)
