@@ -162,3 +162,12 @@ def test_an_argument_that_is_not_a_ros_argument_stops_the_node(procs, executable
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2, err
     assert "unexpected argument(s) --duration 5: a node takes ROS arguments only" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("executable, says", [("force_reference", "force_reference: "),
+                                              ("kb_composed", "every node of the suite in one process")])
+def test_help_prints_the_usage_and_starts_nothing(procs, executable, says):
+    proc = procs.node(executable, "--help")
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert out.startswith(f"usage: {executable} [--ros-args") and says in out and "kb_param list" in out

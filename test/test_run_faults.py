@@ -62,7 +62,8 @@ def test_overwrite_replaces_a_bag_and_refuses_anything_else(procs, tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (("--rate", "3000"), "control_rate=3000.0 Hz gives a period of 333333.333 ns"),
-    (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0]"),
+    (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0] (node d2m2_plant, given on the command line)"),
+    (("--duration", "-1"), "duration=-1.0 is outside [0.0, 1000000.0] (node d2m2_plant, given on the command line)"),
     (("--duration", "0"), "a run needs at least one period: a duration >= 1/control_rate = 0.001 s"),
     (("--duration", "0.0004"), "a run needs at least one period"),
 ])

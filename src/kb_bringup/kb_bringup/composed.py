@@ -25,7 +25,7 @@ def node_class(path: str):
 
 
 def main(args=None):
-    sys.exit(node_main.run_nodes([node_class(n.node_class) for n in NODES], args, name=NAME))
+    sys.exit(node_main.run_nodes([node_class(n.node_class) for n in NODES], args, name=NAME, doc=__doc__))
 
 
 if __name__ == "__main__":

@@ -41,6 +41,16 @@ class Plan:
         return self.values["d2m2_plant"]["realtime"]
 
 
+def _check_given(node, given: dict):
+    """A bad value given on top of the scenario (--duration, a study's value) is named as such,
+    not blamed on the file."""
+    specs = {p.name: p for p in node.specs}
+    for name, value in given.items():
+        reason = specs[name].problem(value) if name in specs else None
+        if reason:
+            raise ConfigError(f"{reason} (node {node.name}, given on the command line)")
+
+
 def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None, realtime=None,
               changes: dict | None = None) -> Plan:
     """The scenario's values for every node, with the run-wide arguments and `changes` (node ->
@@ -71,6 +81,7 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
             extra.update(FIXED)
         if "autostart" in known:
             extra["autostart"] = False  # the runner drives the lifecycle of managed nodes
+        _check_given(node, extra)
         values = resolve(node.specs, {**file_values, **extra}, f" (node {node.name}, {path})")
         reason = node.check(values) if node.check else None
         if reason:

@@ -1,6 +1,7 @@
 """The entry point every node of the suite shares: init, build, spin, shut down cleanly.
 
-A node that cannot start (bad parameter file, bad value, an argument that is not a ROS argument)
+`NODE --help` prints its usage and exits 0. A node that cannot start (bad parameter file, bad
+value, an argument that is not a ROS argument)
 prints one line naming the node and the problem and exits with status 2; Ctrl-C and SIGTERM (rclpy's signal handlers) end it with
 status 0; a RuntimeFailure while running exits 1 with a one-line message.
 """
@@ -36,10 +37,20 @@ def run(node_class, args=None) -> int:
     return run_nodes((node_class,), args)
 
 
-def run_nodes(node_classes, args=None, name: str | None = None) -> int:
+HELP = ("usage: {name} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE ...] [-r FROM:=TO ...]]\n\n{doc}\n\n"
+        "Parameters: `kb_param list|describe NODE` on a running node; config/paper.yaml sets them all.\n")
+
+
+def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None = None) -> int:
     """Create every class of node_classes in one fresh context and spin them in one wait set
-    until shutdown (a composed process when there are several). Errors name the node."""
+    until shutdown (a composed process when there are several). Errors name the node; -h or
+    --help (before any ROS argument) prints the usage with doc (default: the node's module
+    docstring) and exits 0."""
     name = name or getattr(node_classes[0], "NODE_NAME", node_classes[0].__name__)
+    if remove_ros_args(sys.argv if args is None else args)[1:] in (["-h"], ["--help"]):
+        doc = doc or sys.modules[node_classes[0].__module__].__doc__ or ""
+        print(HELP.format(name=name, doc=doc.strip()), end="")
+        return 0
     try:
         for path in params_files(sys.argv if args is None else args):
             param_file.load(path)  # a clear error naming the file, before rcl's own parser
