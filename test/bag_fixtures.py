@@ -1,7 +1,8 @@
 """Write small synthetic rosbag2 bags in the suite's layout, with rosbags (no rclpy).
 
 The force error is chosen by the caller, so metrics can be checked against values computed by
-hand. Fd follows the paper's eq. 26 and Fe = Fd + error(t).
+hand. Fd follows the paper's eq. 26 and Fe = Fd + error(t). /diagnostics is written only when asked
+(`diagnostics=`, e.g. :func:`suite_diagnostics`), as older bags and foreign bags lack it.
 """
 
 from __future__ import annotations
@@ -94,6 +95,52 @@ def _param_event(ns: int, node: str, name: str, value: float, new: bool = False)
         deleted_parameters=[])
 
 
+CONTROLLER = "adaptive_force_controller"
+NODE_NAMES = ("d2m2_plant", "tissue_sim", "force_filter", "force_reference", CONTROLLER)
+OK, ERROR = 0, 2
+
+
+def diag_status(name: str, level: int, message: str, **values):
+    T = TS.types
+    return T["diagnostic_msgs/msg/DiagnosticStatus"](
+        level=level, name=name, message=message, hardware_id="kb_force_control_suite",
+        values=[T["diagnostic_msgs/msg/KeyValue"](key=k.replace("_", " "), value=str(v))
+                for k, v in values.items()])
+
+
+def diag_array(ns: int, *statuses):
+    """A DiagnosticArray stamped `ns` (a node stamps it with the latest sim time it has seen)."""
+    return TS.types["diagnostic_msgs/msg/DiagnosticArray"](header=_header(ns), status=list(statuses))
+
+
+def safe_stop_message(t: float, reason: str) -> str:
+    """The controller's status message when stopped (controller_node._status)."""
+    return f"SAFE STOP since t = {t:.3f} s: {reason}"
+
+
+def suite_diagnostics(duration: float, safe_stop: tuple[float, str] | None = None,
+                      every_s: float = 1.0) -> list:
+    """[(log_ns, DiagnosticArray)] as the suite's nodes publish them: each node's own status every
+    `every_s` (one array per node), and the controller's at once when the safe stop (t, reason)
+    latches, then ERROR with the same message at every later publication."""
+    out = []
+    stop_ns = None if safe_stop is None else int(round(safe_stop[0] * 1e9))
+    if stop_ns is not None:
+        out.append((stop_ns, diag_array(stop_ns, diag_status(
+            CONTROLLER, ERROR, safe_stop_message(*safe_stop), mode="safe stop: retracting"))))
+    step = int(round(every_s * 1e9))
+    for ns in range(0, int(round(duration * 1e9)), step):
+        for name in NODE_NAMES:
+            if name != CONTROLLER:
+                status = diag_status(name, OK, "ok", periods=ns // 10_000_000)
+            elif stop_ns is not None and ns >= stop_ns:
+                status = diag_status(name, ERROR, safe_stop_message(*safe_stop), mode="safe stop: holding")
+            else:
+                status = diag_status(name, OK, "tracking the force reference", mode="tracking")
+            out.append((ns, diag_array(ns, status)))
+    return sorted(out, key=lambda x: x[0])
+
+
 def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
               storage: str = "mcap",
               error: Callable[[float], float] = default_error,
@@ -105,13 +152,17 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
               drop_estimates: Iterable[int] = (),
               custom: bool = True,
               controller: str = "adaptive",
-              parameters: dict | None = None) -> Path:
+              parameters: dict | None = None,
+              run: dict | None = None,
+              diagnostics: Iterable[tuple[int, object]] | None = None) -> Path:
     """Write a bag at `path` and return it.
 
     omit: topics not written; wrong_type: topic -> message type written instead (std_msgs Float64);
     rename: topic -> name under which it is written; drop_reference / drop_control: sample indices
     left out of /force_reference / of the control input and estimates (missed periods; stamps
-    then unmatched); drop_estimates: indices left out of the parameter estimates only.
+    then unmatched); drop_estimates: indices left out of the parameter estimates only; run: entries
+    of kb.run replaced (e.g. a planned "duration" longer than the bag: a run stopped early);
+    diagnostics: (log_ns, DiagnosticArray or raw bytes written as they are) on /diagnostics.
     """
     omit, wrong_type, rename = set(omit), dict(wrong_type or {}), dict(rename or {})
     drop_reference, drop_control = set(drop_reference), set(drop_control)
@@ -129,6 +180,9 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
         "/adaptive_force_controller/control_input": "geometry_msgs/msg/AccelStamped",
         "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
     }
+    pending_diag = sorted(diagnostics, key=lambda x: x[0]) if diagnostics is not None else []
+    if diagnostics is not None:
+        topics["/diagnostics"] = "diagnostic_msgs/msg/DiagnosticArray"
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         conns = {}
         for topic, msgtype in topics.items():
@@ -140,7 +194,7 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
             writer.set_custom_data("kb.parameters", yaml.safe_dump(parameters or PARAMETERS))
             writer.set_custom_data("kb.run", yaml.safe_dump(
                 {"scenario": "synthetic", "controller": controller, "duration": duration,
-                 "rate": rate, "seed": 1}))
+                 "rate": rate, "seed": 1, **(run or {})}))
 
         def put(topic: str, ns: int, msg) -> None:
             if topic not in conns:
@@ -149,7 +203,14 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
                 msg = TS.types["std_msgs/msg/Float64"](data=0.0)
                 writer.write(conns[topic], ns, TS.serialize_cdr(msg, wrong_type[topic]))
                 return
+            if isinstance(msg, (bytes, bytearray, memoryview)):      # malformed on purpose
+                writer.write(conns[topic], ns, bytes(msg))
+                return
             writer.write(conns[topic], ns, TS.serialize_cdr(msg, conns[topic].msgtype))
+
+        def put_diagnostics(until_ns: int | None) -> None:
+            while pending_diag and (until_ns is None or pending_diag[0][0] <= until_ns):
+                put("/diagnostics", *pending_diag.pop(0))
 
         th0 = np.array([0.04, 0.5, 50.0])
         th_end = np.array([-0.1, 0.8, 20.0])
@@ -159,6 +220,7 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
             fd = float(fd_of(t))
             fe = fd + error(t)
             put("/clock", ns, _clock(ns))
+            put_diagnostics(ns)
             if k == 0:
                 put("/parameter_events", ns, _param_event(ns, "/tissue_sim", "alpha", 0.0567,
                                                           new=True))
@@ -182,4 +244,5 @@ def write_bag(path: Path, *, duration: float = 20.0, rate: float = 100.0,
                 if k not in drop_estimates:
                     put("/adaptive_force_controller/parameter_estimates", ns,
                         _f64array(th0 + (th_end - th0) * frac))
+        put_diagnostics(None)
     return path

@@ -138,7 +138,11 @@ def _summary(label: str, m: dict[str, Any]) -> None:
           f"RMS {f('force_error_rms_last10s_N')} N / peak {f('force_error_peak_last10s_N')} N, "
           + (f"within ±{m.get('force_error_band_N'):g} N after {f('force_error_band_time_s')} s"
              if m.get("force_error_band_time_s") is not None
-             else f"not settled within ±{m.get('force_error_band_N'):g} N"))
+             else f"not settled within ±{m.get('force_error_band_N'):g} N")
+          + (f"; ended in the safe stop at t = {m['safe_stop']['at_s']:.3f} s (error figures up "
+             "to it)" if m.get("safe_stop") else "")
+          + (f"; ended early: {f('duration_s')} of the planned {f('planned_duration_s')} s"
+             if m.get("ended_early") else ""))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -42,6 +42,33 @@ def _suptitle(fig: plt.Figure, text: str, data: BagData) -> None:
     fig.suptitle(f"{text} — {run_label(data)}", fontsize=12)
 
 
+def last_window_phrase(spans: Sequence[tuple[str, float]], window_s: float) -> str:
+    """What a plot of the last `window_s` of runs spanning `spans` ((name, s) pairs) shows.
+
+    A run shorter than the window is drawn whole (see metrics.last_window_mask); the phrase says so
+    instead of claiming a window the run does not have: "last 10 s of each run", "the whole run
+    (1.99 s: shorter than the 10 s window)", "last 10 s of each run (the whole run for fixed: ...)".
+    """
+    each = " of each run" if len(spans) > 1 else ""
+    short = [(name, span) for name, span in spans if span < window_s]
+    if not short:
+        return f"last {window_s:g} s{each}"
+    if len(short) == len(spans):
+        lengths = ", ".join(f"{span:.3g} s" for _, span in short)
+        whole = "each whole run" if len(spans) > 1 else "the whole run"
+        return f"{whole} ({lengths}: shorter than the {window_s:g} s window)"
+    return (f"last {window_s:g} s{each} (the whole run for "
+            + ", ".join(f"{name}: {span:.3g} s" for name, span in short) + ")")
+
+
+def _span_s(stamp_ns: np.ndarray) -> float:
+    return float((stamp_ns[-1] - stamp_ns[0]) * 1e-9) if len(stamp_ns) else 0.0
+
+
+def _short_label(data: BagData) -> str:
+    return str((data.run or {}).get("controller") or data.name)
+
+
 def fig4_tissue_motion(data: BagData, path: Path) -> Path | None:
     """Tissue point displacement from its first position, X/Y/Z in mm."""
     s = data.series.get("tissue_pose")
@@ -99,7 +126,9 @@ def fig6_7_force_tracking(data: BagData, path: Path, band: float, window_s: floa
     ax.axhline(-band, color="C7", lw=0.9, ls=":")
     ax.set_ylabel("force error (N)")
     ax.set_xlabel("time (s)")
-    ax.set_title(f"force error, zoom on the last {window_s:g} s")
+    ax.set_title("force error, zoom on the "
+                 + last_window_phrase([(data.name, _span_s(fe["stamp_ns"]))], window_s)
+                 .removeprefix("the "))
     ax.legend(loc="upper right")
     _suptitle(fig, f"{num} — force tracking", data)
     return _save(fig, path)
@@ -159,13 +188,15 @@ def write_figures(data: BagData, out: Path, band: float) -> dict[str, Path]:
 def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: float = 10.0) -> Path:
     """Force errors of several runs on one time axis (whole run and last `window_s`)."""
     fig, axes = plt.subplots(2, 1, figsize=(9, 7))
+    spans = []
     for i, data in enumerate(runs):
         fe = force_error(data)
+        spans.append((_short_label(data), _span_s(fe["stamp_ns"])))
         axes[0].plot(fe["t"], fe["e"], color=f"C{i}", lw=1.0, label=run_label(data))
         last = last_window_mask(fe["stamp_ns"], window_s)
         axes[1].plot(fe["t"][last], fe["e"][last], color=f"C{i}", lw=1.0, label=run_label(data))
     axes[0].set_title(r"force error $\Delta F = F_e - F_d$")
-    axes[1].set_title(f"force error, last {window_s:g} s of each run")
+    axes[1].set_title("force error, " + last_window_phrase(spans, window_s))
     for ax in axes:
         ax.axhline(0, color="k", lw=0.6)
         ax.set_xlabel("time (s)")
@@ -175,7 +206,7 @@ def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: fl
     for ax in axes:
         ax.legend(loc="upper right")
     fig.suptitle("Force error compared (Fig. 6 vs Fig. 7): "
-                 + " vs ".join(str((d.run or {}).get("controller") or d.name) for d in runs),
+                 + " vs ".join(_short_label(d) for d in runs),
                  fontsize=12)
     return _save(fig, path)
 

@@ -7,6 +7,12 @@ Conventions (all times from header stamps, integer nanoseconds where exactness m
 * "Last W s": samples with stamp > last stamp - W (so at rate R exactly W*R samples).
 * Band time: the earliest time after which |e| <= band holds for every later sample up to the end;
   ``None`` if the last sample is outside the band. Reported relative to the bag's time origin.
+* Safe stop (from /diagnostics, see reading.py): the force-tracking metrics (error RMS, mean, peak,
+  last window, band time) use only the samples stamped at or before the stop, since after it the
+  controller retracts on purpose; ``tracking_window_end_s`` is the last sample they use. Without a
+  stop they use the whole run.
+* Ended early: the recorded span of the aligned force samples is shorter than the planned
+  ``kb.run`` duration by more than two control periods (a complete run spans one period less).
 * Loop timing of a topic with nominal period P: messages per period = count / (number of periods
   spanned, ``round((last - first) / P) + 1``); a gap g > 1.5 P between consecutive stamps counts as
   ``round(g / P) - 1`` missed periods; largest stamp gap in s.
@@ -37,6 +43,11 @@ def align_by_stamp(stamp_a: np.ndarray, stamp_b: np.ndarray) -> tuple[np.ndarray
 def rms(x: np.ndarray) -> float:
     x = np.asarray(x, dtype=float)
     return float(np.sqrt(np.mean(x * x))) if x.size else math.nan
+
+
+def abs_max(x: np.ndarray) -> float | None:
+    x = np.asarray(x, dtype=float)
+    return float(np.max(np.abs(x))) if x.size else None
 
 
 def last_window_mask(stamp_ns: np.ndarray, window_s: float = LAST_WINDOW_S) -> np.ndarray:
@@ -78,6 +89,51 @@ def loop_timing(stamp_ns: np.ndarray, period_s: float) -> dict[str, float | int]
         "msgs_per_period": n / spanned,
         "missed_periods": missed,
         "max_gap_s": float(gaps.max() * 1e-9) if gaps.size else 0.0,
+    }
+
+
+def tracking_mask(stamp_ns: np.ndarray, stop_ns: int | None) -> np.ndarray:
+    """Samples the force-tracking metrics use: all of them, or those stamped at or before the stop."""
+    stamp_ns = np.asarray(stamp_ns, dtype=np.int64)
+    if stop_ns is None:
+        return np.ones(stamp_ns.shape, dtype=bool)
+    return stamp_ns <= stop_ns
+
+
+def planned_duration(run: dict[str, Any] | None) -> float | None:
+    """The run's planned duration in s (``kb.run`` "duration"), None if absent or not a number > 0."""
+    value = (run or {}).get("duration")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    value = float(value)
+    return value if math.isfinite(value) and value > 0 else None
+
+
+def ended_early(span_s: float, planned_s: float | None, period_s: float | None) -> bool | None:
+    """Whether a run spanning `span_s` (first to last stamp) fell short of its plan.
+
+    A complete run spans one period less than planned (its last stamp is one period before the
+    end), so more than two periods short is early; without a known period, 1 % of the plan.
+    """
+    if planned_s is None:
+        return None
+    tolerance = 2 * period_s if period_s else 0.01 * planned_s
+    return planned_s - span_s > tolerance
+
+
+def tracking_metrics(t: np.ndarray, stamp_ns: np.ndarray, e: np.ndarray, band: float,
+                     window_s: float) -> dict[str, Any]:
+    """Force-error metrics of the aligned samples given (the whole run or up to the safe stop)."""
+    last = last_window_mask(stamp_ns, window_s)
+    return {
+        "force_error_rms_N": rms(e),
+        "force_error_abs_max_N": abs_max(e),
+        "force_error_mean_N": float(np.mean(e)) if e.size else None,
+        "last_window_s": float(window_s),
+        "force_error_rms_last10s_N": rms(e[last]),
+        "force_error_peak_last10s_N": abs_max(e[last]),
+        "force_error_band_N": float(band),
+        "force_error_band_time_s": band_time(t, e, band),
     }
 
 
@@ -162,19 +218,21 @@ def compute_metrics(data: BagData, band: float = 0.05, rate_override: float | No
         raise BagError(f"{data.path}: {data.roles['contact_wrench']} and "
                        f"{data.roles['force_reference']} share no header stamp; "
                        "cannot compute the force error")
-    last = last_window_mask(st, window_s)
+    period, source = control_period(data, rate_override)
+    stop = data.safe_stop
     m["duration_s"] = float((st[-1] - st[0]) * 1e-9)
+    m["planned_duration_s"] = planned_duration(data.run)
+    m["ended_early"] = ended_early(m["duration_s"], m["planned_duration_s"], period)
+    m["diagnostics_recorded"] = "diagnostics" not in data.missing
+    m["safe_stop"] = None if stop is None else {"at_s": float(stop.at_s), "reason": stop.reason}
     m["force_samples_matched"] = int(e.size)
     m["contact_wrench_unmatched"] = fe["unmatched_contact"]
     m["force_reference_unmatched"] = fe["unmatched_reference"]
-    m["force_error_rms_N"] = rms(e)
-    m["force_error_abs_max_N"] = float(np.max(np.abs(e)))
-    m["force_error_mean_N"] = float(np.mean(e))
-    m["last_window_s"] = float(window_s)
-    m["force_error_rms_last10s_N"] = rms(e[last])
-    m["force_error_peak_last10s_N"] = float(np.max(np.abs(e[last])))
-    m["force_error_band_N"] = float(band)
-    m["force_error_band_time_s"] = band_time(t, e, band)
+    keep = tracking_mask(st, None if stop is None else stop.stamp_ns)
+    m["force_samples_tracked"] = int(keep.sum())
+    m["tracking_window_end_s"] = float(t[keep][-1]) if keep.any() else None
+    m["tracking_duration_s"] = float((st[keep][-1] - st[keep][0]) * 1e-9) if keep.any() else None
+    m.update(tracking_metrics(t[keep], st[keep], e[keep], band, window_s))
 
     est = data.series.get("parameter_estimates")
     theta = true_theta(data.parameters)
@@ -201,7 +259,6 @@ def compute_metrics(data: BagData, band: float = 0.05, rate_override: float | No
     m["parameter_changes_count"] = (None if "parameter_events" in data.missing
                                     else len(data.parameter_changes))
 
-    period, source = control_period(data, rate_override)
     m["control_period_s"] = period
     m["control_period_source"] = source
     total_missed, worst_gap, worst_mpp = 0, 0.0, None

@@ -6,11 +6,17 @@ meant for the user.
 
 Times are kept as integer nanoseconds (``stamp_ns``, from ``header.stamp``; ``log_ns``, the bag's
 log time) so that series can be aligned exactly by stamp.
+
+The controller's safe stop is read from ``/diagnostics`` when the bag has it: the first status named
+``adaptive_force_controller`` whose message is ``SAFE STOP since t = T s: REASON``
+(kb_force_control's controller node). Bags without the topic have no safe-stop information.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 import struct
 from pathlib import Path
 from typing import Any
@@ -35,6 +41,7 @@ class TopicSpec:
     msgtype: str
     required: bool = False
     purpose: str = ""
+    lenient: bool = False   # a wrong type is a note (the role is skipped), not an error
 
 
 # Roles read from the bag. Only the force topics are required: every other figure or metric is
@@ -58,8 +65,16 @@ TOPIC_SPECS: tuple[TopicSpec, ...] = (
               False, "tool-tip pose (loop timing)"),
     TopicSpec("parameter_events", "/parameter_events", "rcl_interfaces/msg/ParameterEvent",
               False, "parameter changes during the run (report)"),
+    TopicSpec("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
+              False, "the controller's safe stop (report, tracking metrics)", lenient=True),
 )
 EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
+DIAG_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+_NOT_SERIES = (EVENT_TYPE, DIAG_TYPE)        # roles read into BagData fields, not into a Series
+CONTROLLER_STATUS = "adaptive_force_controller"
+SAFE_STOP_PREFIX = "SAFE STOP"
+# controller_node._status: f"SAFE STOP since t = {t:.3f} s: {reason}"
+_SAFE_STOP_RE = re.compile(r"SAFE STOP since t = (?P<t>\S+) s: (?P<reason>.*)\Z", re.S)
 SPECS_BY_ROLE = {s.role: s for s in TOPIC_SPECS}
 
 # Layout of the numeric columns extracted per message type.
@@ -102,6 +117,22 @@ class Series:
         return self.values[:, self.fields.index(name)]
 
 
+@dataclasses.dataclass(frozen=True)
+class SafeStop:
+    """The controller's safe stop, as its status on /diagnostics reports it.
+
+    ``at_s`` is the stop's sim time as the controller gives it (to the ms), ``stamp_ns`` the same
+    instant as a stamp: the status's header stamp when it is that time to the ms (the status the
+    controller publishes at once when the stop latches), else ``at_s`` in ns. ``source`` says where
+    the time came from: "status message" or "header stamp" (the message had no readable time).
+    """
+
+    at_s: float
+    stamp_ns: int
+    reason: str
+    source: str = "status message"
+
+
 @dataclasses.dataclass
 class BagData:
     """Everything the analysis needs from one bag."""
@@ -119,6 +150,7 @@ class BagData:
     t0_ns: int                                  # time origin of all plots (earliest stamp)
     parameter_changes: list[tuple[int, str, str, Any]] = dataclasses.field(default_factory=list)
     # (stamp_ns, node, parameter, new value) of every changed parameter in /parameter_events
+    safe_stop: SafeStop | None = None           # from /diagnostics; None: none, or not recorded
 
     @property
     def name(self) -> str:
@@ -275,17 +307,34 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
                 missing[spec.role] = topic
                 continue
             have = topics[topic][0]
+            if have != spec.msgtype and spec.lenient:
+                notes.append(f"topic {topic} has type {have}, expected {spec.msgtype}: "
+                             f"{spec.purpose} skipped")
+                missing[spec.role] = topic
+                continue
             if have != spec.msgtype:
                 raise BagError(f"{bag}: topic {topic} has type {have}, expected {spec.msgtype}")
             wanted.setdefault(topic, []).append(spec)
 
         rows: dict[str, list] = {s.role: [] for specs in wanted.values() for s in specs
-                                 if s.msgtype != EVENT_TYPE}
+                                 if s.msgtype not in _NOT_SERIES}
         changes: list[tuple[int, str, str, Any]] = []
+        safe_stop: SafeStop | None = None
+        diag_count, diag_bad, stop_note = 0, 0, None
         conns = [c for c in reader.connections if c.topic in wanted]
         for conn, log_ns, raw in reader.messages(connections=conns):
             specs = wanted[conn.topic]
             spec = specs[0]                     # roles sharing a topic share its type
+            if spec.msgtype == DIAG_TYPE:
+                diag_count += 1
+                try:
+                    found, note = safe_stop_status(reader.deserialize(raw, conn.msgtype), conn.topic)
+                except Exception:  # noqa: BLE001 - malformed bytes fail anywhere in the decoder
+                    diag_bad += 1
+                    continue
+                if found is not None and (safe_stop is None or found.stamp_ns < safe_stop.stamp_ns):
+                    safe_stop, stop_note = found, note
+                continue
             if spec.msgtype == EVENT_TYPE:
                 msg = reader.deserialize(raw, conn.msgtype)
                 # the event's own stamp is its node's wall clock (the nodes do not use sim time);
@@ -372,6 +421,11 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             est.stamp_ns = est.log_ns + offset
             est.time_source = "log time" + (f" + {offset * 1e-9:.6g} s" if offset else "")
 
+    if diag_bad:
+        notes.append(f"{diag_bad} of {diag_count} message(s) on {roles['diagnostics']} could not "
+                     "be decoded (malformed); ignored")
+    if stop_note:
+        notes.append(stop_note)
     parameters = _load_yaml_custom(custom, PARAMETERS_KEY, notes)
     run = _load_yaml_custom(custom, RUN_KEY, notes)
     for role, topic in missing.items():
@@ -382,7 +436,48 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
     t0 = int(min(stamped))
     return BagData(path=bag, storage=storage, topics=topics, roles=roles, series=series,
                    missing=missing, parameters=parameters, run=run, custom_data=custom,
-                   notes=notes, t0_ns=t0, parameter_changes=sorted(changes))
+                   notes=notes, t0_ns=t0, parameter_changes=sorted(changes), safe_stop=safe_stop)
+
+
+def safe_stop_status(msg: Any, topic: str = "/diagnostics") -> tuple[SafeStop | None, str | None]:
+    """The controller's safe stop reported in one DiagnosticArray (None if it reports none), and a
+    note when the time had to be taken from the header stamp.
+
+    A status counts when it is named ``adaptive_force_controller`` (any namespace) and its message
+    starts with "SAFE STOP"; other statuses are ignored.
+    """
+    st = msg.header.stamp
+    stamp_ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+    for status in msg.status:
+        name = str(status.name).rstrip("/").split("/")[-1]
+        message = str(status.message)
+        if name != CONTROLLER_STATUS or not message.startswith(SAFE_STOP_PREFIX):
+            continue
+        match = _SAFE_STOP_RE.match(message)
+        t = _finite_float(match.group("t")) if match else None
+        reason = match.group("reason") if match else message[len(SAFE_STOP_PREFIX):].strip(" :,;")
+        reason = " ".join(reason.split()) or "not given"
+        if t is not None:
+            t_ns = int(round(t * 1e9))
+            exact = abs(stamp_ns - t_ns) <= 500_000      # the message gives t to the ms
+            return SafeStop(t, stamp_ns if exact else t_ns, reason), None
+        return (SafeStop(stamp_ns / 1e9, stamp_ns, reason, "header stamp"),
+                f"{topic}: the safe-stop status {_short(message)!r} gives no readable time; "
+                f"its header stamp ({stamp_ns * 1e-9:.3f} s) is used")
+    return None, None
+
+
+def _finite_float(text: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _short(text: str, limit: int = 120) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def parameter_value(v: Any) -> Any:

@@ -11,6 +11,10 @@ from .reading import BagData, SPECS_BY_ROLE
 
 # Headline metrics: (key, label, unit)
 KEY_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("duration_s", "recorded duration (aligned force samples)", "s"),
+    ("planned_duration_s", "planned duration (kb.run)", "s"),
+    ("ended_early", "ended early (recorded shorter than planned)", ""),
+    ("tracking_window_end_s", "force-tracking metrics computed up to", "s"),
     ("force_error_rms_N", "force error RMS, whole run", "N"),
     ("force_error_rms_last10s_N", "force error RMS, last 10 s", "N"),
     ("force_error_peak_last10s_N", "force error peak |ΔF|, last 10 s", "N"),
@@ -31,6 +35,11 @@ KEY_METRICS: tuple[tuple[str, str, str], ...] = (
     ("contact_wrench_unmatched", "contact-force samples without a reference stamp", ""),
     ("force_reference_unmatched", "reference samples without a contact-force stamp", ""),
 )
+
+# Computed up to the safe stop when there is one (metrics.tracking_metrics); labelled so.
+TRACKING_KEYS = frozenset({"force_error_rms_N", "force_error_rms_last10s_N",
+                           "force_error_peak_last10s_N", "force_error_abs_max_N",
+                           "force_error_band_time_s"})
 
 MAX_CHANGES = 50
 
@@ -68,11 +77,67 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
 
 def _short_run_note(name: str, metrics: dict[str, Any]) -> list[str]:
     """A run shorter than the last-window: its "last 10 s" figures are of the whole run; say so."""
-    duration, window = metrics.get("duration_s"), metrics.get("last_window_s")
+    window = metrics.get("last_window_s")
+    if metrics.get("safe_stop"):
+        tracked = metrics.get("tracking_duration_s")
+        if tracked is None or window is None or tracked >= window:
+            return []
+        return ["", f"`{name}` up to its safe stop lasts {tracked:.3g} s, less than the "
+                f"{window:g} s window: its \"last {window:g} s\" figures are of all of that."]
+    duration = metrics.get("duration_s")
     if duration is None or window is None or duration >= window:
         return []
     return ["", f"`{name}` lasts {duration:.3g} s, less than the {window:g} s window: its "
             f"\"last {window:g} s\" figures are of the whole run."]
+
+
+def metric_label(key: str, label: str, metrics: dict[str, Any], per_run: bool = True) -> str:
+    """KEY_METRICS label with the actual window, and (per run) "up to the safe stop" if it cut."""
+    window = metrics.get("last_window_s")
+    if window is not None:
+        label = label.replace("last 10 s", f"last {window:g} s")
+    if per_run and metrics.get("safe_stop") and key in TRACKING_KEYS:
+        label = label.replace("whole run", "up to the safe stop")
+        if window is not None:
+            label = label.replace(f"last {window:g} s", f"last {window:g} s before the safe stop")
+        if "safe stop" not in label:
+            label += " (up to the safe stop)"
+    return label
+
+
+def safe_stop_text(data: BagData, metrics: dict[str, Any]) -> str:
+    """The safe stop in a few words: when and why, none, or why it is not known."""
+    stop = metrics.get("safe_stop")
+    if stop:
+        return f"at t = {stop['at_s']:.3f} s: {stop['reason']}"
+    if metrics.get("diagnostics_recorded"):
+        return "none"
+    topic = data.roles.get("diagnostics", "/diagnostics")
+    return (f"not known (`{topic}` not readable)" if topic in data.topics
+            else f"not known (`{topic}` not recorded)")
+
+
+def run_end_lines(metrics: dict[str, Any]) -> list[str]:
+    """Bold lines for the top of a report: the run ended in the safe stop, or before its end."""
+    lines: list[str] = []
+    stop = metrics.get("safe_stop")
+    if stop:
+        end, tracked = metrics.get("tracking_window_end_s"), metrics.get("tracking_duration_s")
+        if end is None or tracked is None:
+            cover = "no force sample precedes it, so the force-tracking metrics are empty"
+        else:
+            cover = (f"the force-tracking metrics (force error RMS, mean and peak, last "
+                     f"{metrics.get('last_window_s'):g} s, band time) cover t ∈ "
+                     f"[{fmt(end - tracked)}, {fmt(end)}] s only, up to the stop: after it the "
+                     "controller retracts on purpose")
+        lines += [f"**The run ended in the controller's safe stop at t = {stop['at_s']:.3f} s: "
+                  f"{fmt(stop['reason'])}.** In this report {cover}; the figures and the other "
+                  f"metrics show the whole recording ({fmt(metrics.get('duration_s'))} s).", ""]
+    if metrics.get("ended_early"):
+        lines += [f"**The run ended early: recorded {fmt(metrics.get('duration_s'))} s of the "
+                  f"planned {fmt(metrics.get('planned_duration_s'))} s** (`kb.run` duration; the "
+                  "run was stopped before its end, e.g. by Ctrl-C or a failed node).", ""]
+    return lines
 
 
 def _rel(path: Path, start: Path) -> str:
@@ -135,9 +200,14 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
                  out: Path) -> Path:
     """Write out/report.md and return its path."""
     lines = [f"# Run report: `{data.name}`", ""]
+    lines += run_end_lines(metrics)
+    planned = metrics.get("planned_duration_s")
     lines += [f"- bag: `{data.path}` ({data.storage})",
-              f"- duration (aligned force samples): {fmt(metrics.get('duration_s'))} s; "
+              f"- duration (aligned force samples): {fmt(metrics.get('duration_s'))} s"
+              + (f" of the planned {fmt(planned)} s" if planned is not None else "") + "; "
               f"time origin {data.t0_ns * 1e-9:.9g} s (earliest header stamp)",
+              "- safe stop (controller status on "
+              f"`{data.roles.get('diagnostics', '/diagnostics')}`): {safe_stop_text(data, metrics)}",
               f"- controller: {fmt((data.run or {}).get('controller'))}, "
               f"scenario: {fmt((data.run or {}).get('scenario'))}",
               f"- control period: {fmt(metrics.get('control_period_s'))} s "
@@ -148,7 +218,8 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
               f"`{data.roles['control_input']}`", ""]
     lines += ["## Key metrics", ""]
     lines += _table(["metric", "value", "unit"],
-                    [[label, metrics.get(k), unit] for k, label, unit in KEY_METRICS if k in metrics])
+                    [[metric_label(k, label, metrics), metrics.get(k), unit]
+                     for k, label, unit in KEY_METRICS if k in metrics])
     lines += _short_run_note(data.name, metrics)
     lines += ["", "## Figures", ""]
     for name, path in figures.items():
@@ -196,13 +267,22 @@ def write_comparison(runs: Sequence[BagData], metrics: Sequence[dict[str, Any]],
     for lab, d, rep in zip(labels, runs, reports):
         lines.append(f"- **{lab}**: `{d.path}` — [report]({_rel(rep, out)})")
     lines += ["", "## Metrics side by side", ""]
-    rows = []
+    rows = [["safe stop"] + [safe_stop_text(d, m) for d, m in zip(runs, metrics)]]
     for k, label, unit in KEY_METRICS:
         if any(k in m for m in metrics):
+            label = metric_label(k, label, metrics[0], per_run=False)
             rows.append([label + (f" ({unit})" if unit else "")] + [m.get(k) for m in metrics])
     lines += _table(["metric"] + list(labels), rows)
+    stopped = [f"`{lab}` up to its safe stop at t = {m['safe_stop']['at_s']:.3f} s"
+               for lab, m in zip(labels, metrics) if m.get("safe_stop")]
+    if stopped:
+        lines += ["", "The force-tracking figures (force error RMS, peaks, band time) cover "
+                  + ", ".join(stopped) + " only: after the stop the controller retracts on purpose."]
     for lab, m in zip(labels, metrics):
         lines += _short_run_note(lab, m)
+        if m.get("ended_early"):
+            lines += ["", f"`{lab}` ended early: recorded {fmt(m.get('duration_s'))} s of the "
+                      f"planned {fmt(m.get('planned_duration_s'))} s."]
     lines += ["", "## Figures", ""]
     for name, path in figures.items():
         cap = FIGURE_CAPTIONS.get(name, name)
