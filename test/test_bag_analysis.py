@@ -511,3 +511,12 @@ def test_bad_command_line(bags, tmp_path):
                         "two or more bags")
     with pytest.raises(BagError):
         read_bag(tmp_path / "missing")
+
+
+def test_the_notes_say_none_only_when_there_is_none(bags, tmp_path):
+    from kb_analysis.report import write_report
+    data = read_bag(bags["adaptive"])
+    data.notes = []  # a bag with nothing to note but the estimates' timing
+    text = write_report(data, km.compute_metrics(data), {}, tmp_path).read_text()
+    notes = text.split("## Notes\n\n")[1].strip().splitlines()
+    assert len(notes) == 1 and "parameter estimates" in notes[0] and "timing" in notes[0]

@@ -230,3 +230,12 @@ def test_ctrl_c_ends_the_topic_tools_quietly(procs, clock, inherited):
     hz.send_signal(signal.SIGINT)
     out, err = hz.communicate(timeout=10)
     assert hz.returncode == 0 and "Traceback" not in err, err
+
+
+def test_echo_prints_a_single_byte_field_as_its_number():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from kb_bringup.topic_cli import message_text
+    msg = DiagnosticArray(status=[DiagnosticStatus(level=DiagnosticStatus.ERROR, name="n", message="m")])
+    status = yaml.safe_load(message_text(msg))["status"][0]
+    assert status["level"] == 2 and status["name"] == "n"

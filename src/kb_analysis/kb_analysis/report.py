@@ -233,10 +233,11 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
     lines += _table(["key", "value"], [[f"`{k}`", v] for k, v in metrics.items()]) + [""]
     lines += topics_section(data)
     lines += ["## Notes", ""]
-    lines += [f"- {n}" for n in data.notes] or ["- none"]
+    notes = list(data.notes)
     if "parameter_estimates" in data.series:
         s = data.series["parameter_estimates"]
-        lines.append(f"- parameter estimates ({s.topic}) timing: {s.time_source}")
+        notes.append(f"parameter estimates ({s.topic}) timing: {s.time_source}")
+    lines += [f"- {n}" for n in notes] or ["- none"]
     lines.append("")
     path = out / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")

@@ -58,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
 def to_plain(value):
     """A ROS message (or field value) as plain dicts, lists and scalars, fields in message order."""
     if hasattr(value, "get_fields_and_field_types"):
-        return {name: to_plain(getattr(value, name)) for name in value.get_fields_and_field_types()}
+        return {name: _field(getattr(value, name), kind) for name, kind in value.get_fields_and_field_types().items()}
     if isinstance(value, (list, tuple, array.array)) or type(value).__module__ == "numpy":
         if hasattr(value, "tolist"):
             value = value.tolist()
@@ -68,6 +68,13 @@ def to_plain(value):
     if isinstance(value, bytes):
         return list(value)
     return value
+
+
+def _field(value, kind: str):
+    """A field as plain data; a single `byte` (rclpy: bytes of length 1, e.g. DiagnosticStatus.level) as its number."""
+    if kind == "octet" and isinstance(value, bytes) and len(value) == 1:
+        return value[0]
+    return to_plain(value)
 
 
 def message_text(msg) -> str:
