@@ -58,6 +58,7 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
     """
     by_name = {p.name: p for p in specs}
     _refuse_unknown(node, by_name)
+    _warn_shadowed(node)
     values = {}
     for p in specs:
         try:
@@ -95,13 +96,33 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
     return live
 
 
+_PROCESS_NAMES: set = set()  # the parameters some node of this process declares (share_command_line)
+
+
+def share_command_line(names):
+    """In a process of several nodes (kb_composed): `-p NAME:=VALUE` sets NAME on every node that
+    declares it (rcl applies -p to all nodes), so a node refuses only a name no node of the
+    process declares."""
+    _PROCESS_NAMES.update(names)
+
+
 def _refuse_unknown(node, by_name):
     """A parameter file section or -p naming a parameter this node lacks stops the node."""
     known = set(by_name) | set(ROS_OWN)
     for path in params_files():
         _refuse(node, set(param_file.own_section(param_file.load(path), node.get_name())) - known,
                 f" (parameter file: {path})", by_name)
-    _refuse(node, set(param_file.cli_overrides(sys.argv)) - known, " (command line -p)", by_name)
+    _refuse(node, set(param_file.cli_overrides(sys.argv)) - known - _PROCESS_NAMES, " (command line -p)", by_name)
+
+
+def _warn_shadowed(node):
+    """rcl gives a node's own section of a parameter file precedence over -p (which is `/**`,
+    for every node): say so when a -p value is not the one the node gets."""
+    given = param_file.cli_overrides(sys.argv)
+    for path in params_files():
+        for name in sorted(set(given) & set(param_file.own_section(param_file.load(path), node.get_name()))):
+            node.get_logger().warning(f"-p {name}:={given[name]} is not used: {path} sets {name} in this node's own "
+                                      "section, which rcl applies over -p; give the value in a later --params-file")
 
 
 def _refuse(node, unknown: set, where: str, by_name):
