@@ -55,8 +55,8 @@ def error(result, *fragments):
     """Exit 1 with one line `kb_...: error: ...` (DDS may add its own log lines on stderr)."""
     assert result.returncode == 1, (result.stdout, result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
-    ours = [line for line in result.stderr.splitlines() if line.startswith(("kb_param:", "kb_topic:"))]
-    assert len(ours) == 1 and re.match(r"kb_(param|topic): error: ", ours[0]), result.stderr
+    ours = [line for line in result.stderr.splitlines() if line.startswith(("kb_param:", "kb_topic:", "kb_lifecycle:"))]
+    assert len(ours) == 1 and re.match(r"kb_(param|topic|lifecycle): error: ", ours[0]), result.stderr
     for fragment in fragments:
         assert fragment in ours[0], result.stderr
     return ours[0]
@@ -239,3 +239,15 @@ def test_echo_prints_a_single_byte_field_as_its_number():
     msg = DiagnosticArray(status=[DiagnosticStatus(level=DiagnosticStatus.ERROR, name="n", message="m")])
     status = yaml.safe_load(message_text(msg))["status"][0]
     assert status["level"] == 2 and status["name"] == "n"
+
+
+def test_kb_lifecycle_gets_and_sets_a_managed_nodes_state(procs):
+    start_controller(procs)  # autostart: configured and activated
+    assert ok(kb(procs, "kb_lifecycle", "get", CTRL)) == "active\n"
+    assert ok(kb(procs, "kb_lifecycle", "set", "/" + CTRL, "deactivate")) == "Transitioning successful\n"
+    assert ok(kb(procs, "kb_lifecycle", "get", CTRL)) == "inactive\n"
+    error(kb(procs, "kb_lifecycle", "set", CTRL, "deactivate"), f"/{CTRL} could not deactivate (state: inactive)")
+    error(kb(procs, "kb_lifecycle", "get", "d2m2_plant", "--timeout", "1"), "does not answer",
+          "the managed nodes are force_filter, adaptive_force_controller")
+    bad = kb(procs, "kb_lifecycle", "set", CTRL, "explode")
+    assert bad.returncode == 2 and "invalid choice: 'explode'" in bad.stderr

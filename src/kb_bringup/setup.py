@@ -19,6 +19,7 @@ setup(
             "kb_demo = kb_bringup.demo:main",
             "ros2run = kb_bringup.ros2run:main",
             "kb_param = kb_bringup.param_cli:main",
+            "kb_lifecycle = kb_bringup.lifecycle_cli:main",
             "kb_topic = kb_bringup.topic_cli:main",
             "kb_bench = kb_bringup.bench:main",
             "kb_ablation = kb_bringup.ablation:main",
