@@ -186,3 +186,16 @@ def test_a_p_value_the_params_file_shadows_is_named_and_composed_takes_any_nodes
     assert proc.poll() is None, "".join(lines) + proc.stderr.read()
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 0
+
+
+def test_ctrl_c_while_a_node_starts_ends_it_with_status_0(procs):
+    """rclpy's signal handler shuts the context down while the node's own shutdown runs: that
+    race gave 'rcl_shutdown already called' as a traceback, exit 1 (about one start in five)."""
+    for _ in range(6):
+        proc = procs.node("adaptive_force_controller", "--ros-args", "--params-file", CONFIG / "paper.yaml",
+                          "-p", "k:=0.7")
+        first = proc.stderr.readline()  # the -p warning: the node is declaring its parameters
+        proc.send_signal(signal.SIGINT)
+        rest = proc.stderr.read()
+        assert proc.wait(30) == 0, first + rest
+        assert "Traceback" not in rest

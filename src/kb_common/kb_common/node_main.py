@@ -13,18 +13,30 @@ import traceback
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.utilities import remove_ros_args
 
 from kb_common import lean, param_file
 from kb_common.params import params_files
 from kb_common.spec import ConfigError
 
+RCLError = rclpy_implementation.RCLError
 EXIT_CONFIG = 2
 EXIT_RUNTIME = 1
 
 
 class RuntimeFailure(Exception):
     """A node found it cannot go on (e.g. an input stopped coming); the message says why."""
+
+
+def _shutdown():
+    """rclpy.try_shutdown, quiet when rclpy's signal handler shut the context down meanwhile
+    (Ctrl-C during a node's start: try_shutdown checks, then shuts down, and can lose that race)."""
+    try:
+        rclpy.try_shutdown()
+    except RCLError:
+        if rclpy.ok():
+            raise
 
 
 def _fail(name: str, message: str, code: int):
@@ -47,7 +59,8 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
     --help (before any ROS argument) prints the usage with doc (default: the node's module
     docstring) and exits 0."""
     name = name or getattr(node_classes[0], "NODE_NAME", node_classes[0].__name__)
-    if remove_ros_args(sys.argv if args is None else args)[1:] in (["-h"], ["--help"]):
+    argv = sys.argv if args is None else args
+    if argv[1:argv.index("--ros-args") if "--ros-args" in argv else None] in (["-h"], ["--help"]):
         doc = doc or sys.modules[node_classes[0].__module__].__doc__ or ""
         print(HELP.format(name=name, doc=doc.strip()), end="")
         return 0
@@ -62,7 +75,7 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
         return _fail(name, f"cannot start: {err}".replace("\n", " "), EXIT_CONFIG)
     stray = remove_ros_args(sys.argv if args is None else args)[1:]
     if stray:  # e.g. `--duration 5`: a node would otherwise run with the value it did not get
-        rclpy.try_shutdown()
+        _shutdown()
         return _fail(name, f"unexpected argument(s) {' '.join(stray)}: a node takes ROS arguments only "
                      "(--ros-args -p NAME:=VALUE, --params-file FILE)", EXIT_CONFIG)
     nodes = []
@@ -87,4 +100,4 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
     finally:
         for node in nodes:
             node.destroy_node()
-        rclpy.try_shutdown()
+        _shutdown()
