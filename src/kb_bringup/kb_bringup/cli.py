@@ -71,6 +71,16 @@ def tool_node(prefix: str):
         rclpy.try_shutdown(context=context)
 
 
+def service_tool(prog: str, parser, run, argv=None) -> int:
+    """main() of a tool that calls a node's services (kb_param, kb_lifecycle): parse argv,
+    refuse a --timeout <= 0 (exit 2), then run(args) through run_tool."""
+    args = parser.parse_args(argv)
+    if args.timeout <= 0:
+        print(f"{prog}: error: --timeout must be positive", file=sys.stderr)
+        return 2
+    return run_tool(prog, lambda: run(args))
+
+
 def run_tool(prog: str, body) -> int:
     """body() -> exit status, with DDS noise off stdout; Ctrl-C and a closed pipe exit 0, errors
     print one line (never a traceback) and exit 1. Ctrl-C works even when the tool was started

@@ -18,7 +18,7 @@ import sys
 
 import yaml
 
-from kb_bringup.cli import CliError, run_tool, tool_node
+from kb_bringup.cli import CliError, service_tool, tool_node
 
 PROG = "kb_param"
 
@@ -165,11 +165,7 @@ def _run(args) -> int:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
-    if args.timeout <= 0:
-        print(f"{PROG}: error: --timeout must be positive", file=sys.stderr)
-        return 2
-    return run_tool(PROG, lambda: _run(args))
+    return service_tool(PROG, _parser(), _run, argv)
 
 
 if __name__ == "__main__":
