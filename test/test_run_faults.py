@@ -46,12 +46,22 @@ def test_overwrite_replaces_a_bag_and_refuses_anything_else(procs, tmp_path):
     (folder / "figures").mkdir(parents=True)
     (folder / "thesis.tex").write_text("years of work")
     (tmp_path / "notes.txt").write_text("a file")
-    for path, what in ((folder, "it holds figures/, thesis.tex"), (tmp_path / "notes.txt", "it is a file")):
+    for name, files in (("recordings", ("session1.mcap", "session2.mcap")), ("server", ("logs/server.log",)),
+                        ("meta", ("metadata.yaml",)), ("notes", ("logs/run.log", "logs/notes/todo.txt"))):
+        for f in files:  # names a bag might hold, but not a bag kb_run wrote
+            (tmp_path / name / f).parent.mkdir(parents=True, exist_ok=True)
+            (tmp_path / name / f).write_text("mine")
+    cases = ((folder, "it holds figures/, thesis.tex"), (tmp_path / "notes.txt", "it is a file"),
+             (tmp_path / "recordings", "it holds session1.mcap, session2.mcap"),
+             (tmp_path / "server", "it holds no storage file"), (tmp_path / "meta", "it holds metadata.yaml"),
+             (tmp_path / "notes", "it holds logs/"))
+    for path, what in cases:
         result = procs.run("kb_run", "--engine", "inprocess", "--duration", "0.1", "--bag", path, "--overwrite")
         assert result.returncode == 2 and f"{path} is not a bag directory ({what})" in result.stderr, result.stderr
         assert "Traceback" not in result.stderr
     assert (folder / "thesis.tex").read_text() == "years of work" and (folder / "figures").is_dir()
     assert (tmp_path / "notes.txt").read_text() == "a file"
+    assert all((tmp_path / n).is_dir() for n in ("recordings", "server", "meta", "notes"))
     bag = tmp_path / "bag"
     for _ in range(2):  # a bag (with the logs/ of a nodes run) is replaced
         result = procs.run("kb_run", "--engine", "inprocess", "--duration", "0.1", "--bag", bag, "--overwrite")
