@@ -247,7 +247,12 @@ def test_kb_lifecycle_gets_and_sets_a_managed_nodes_state(procs):
     assert ok(kb(procs, "kb_lifecycle", "set", "/" + CTRL, "deactivate")) == "Transitioning successful\n"
     assert ok(kb(procs, "kb_lifecycle", "get", CTRL)) == "inactive\n"
     error(kb(procs, "kb_lifecycle", "set", CTRL, "deactivate"), f"/{CTRL} could not deactivate (state: inactive)")
+    assert ok(kb(procs, "kb_lifecycle", "set", CTRL, "shutdown")) == "Transitioning successful\n"  # from inactive
+    assert ok(kb(procs, "kb_lifecycle", "get", CTRL)) == "finalized\n"
     error(kb(procs, "kb_lifecycle", "get", "d2m2_plant", "--timeout", "1"), "does not answer",
           "the managed nodes are force_filter, adaptive_force_controller")
     bad = kb(procs, "kb_lifecycle", "set", CTRL, "explode")
     assert bad.returncode == 2 and "invalid choice: 'explode'" in bad.stderr
+    for tool, *args in (("kb_lifecycle", "get", CTRL), ("kb_param", "list", CTRL), ("kb_topic", "echo", "/clock")):
+        bad = kb(procs, tool, *args, "--timeout", "nan")
+        assert bad.returncode == 2 and "--timeout must be a positive number of seconds" in bad.stderr

@@ -175,14 +175,14 @@ def test_help_prints_the_usage_and_starts_nothing(procs, executable, says):
 
 @pytest.mark.parametrize("executable", ["adaptive_force_controller", "kb_composed"])
 def test_a_p_value_the_params_file_shadows_is_named_and_composed_takes_any_nodes_parameter(procs, executable):
-    """rcl applies a node's own section of a file over -p; kb_composed's -p reaches every node
+    """rcl can apply a node's own section of a file over -p; kb_composed's -p reaches every node
     that declares the name (duration: the plant only) instead of being refused by the others."""
     extra = ("-p", "duration:=30.0") if executable == "kb_composed" else ()
     proc = procs.node(executable, "--ros-args", "--params-file", CONFIG / "paper.yaml", "-p", "k:=0.7", *extra)
     lines = []
     wait_for(lambda: lines.append(proc.stderr.readline()) or "-p k:=0.7 is not used" in lines[-1]
              or proc.poll() is not None, 30, "the warning")
-    assert "paper.yaml sets k in this node's own section" in lines[-1], "".join(lines)
+    assert "the node runs with k = 0.5 from its parameter file" in lines[-1], "".join(lines)
     assert proc.poll() is None, "".join(lines) + proc.stderr.read()
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 0

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 import signal
 import sys
@@ -75,10 +76,17 @@ def service_tool(prog: str, parser, run, argv=None) -> int:
     """main() of a tool that calls a node's services (kb_param, kb_lifecycle): parse argv,
     refuse a --timeout <= 0 (exit 2), then run(args) through run_tool."""
     args = parser.parse_args(argv)
-    if args.timeout <= 0:
-        print(f"{prog}: error: --timeout must be positive", file=sys.stderr)
+    if timeout_refused(prog, args.timeout):
         return 2
     return run_tool(prog, lambda: run(args))
+
+
+def timeout_refused(prog: str, timeout: float) -> bool:
+    """Say so and return True unless --timeout is a positive finite number of seconds."""
+    if 0 < timeout < math.inf:
+        return False
+    print(f"{prog}: error: --timeout must be a positive number of seconds", file=sys.stderr)
+    return True
 
 
 def run_tool(prog: str, body) -> int:

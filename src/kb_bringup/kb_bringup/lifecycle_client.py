@@ -13,6 +13,8 @@ TRANSITIONS = {
     "cleanup": Transition.TRANSITION_CLEANUP,
     "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
 }
+SHUTDOWN_FROM = {"inactive": Transition.TRANSITION_INACTIVE_SHUTDOWN,  # else the unconfigured one
+                 "active": Transition.TRANSITION_ACTIVE_SHUTDOWN}
 
 
 class LifecycleClient(ParamClient):
@@ -22,7 +24,11 @@ class LifecycleClient(ParamClient):
         return self._call(target, GetState, "get_state", GetState.Request()).current_state.label
 
     def change(self, target: str, transition: str):
-        """Trigger a transition by name; raises ParamError when the node refuses or fails it."""
-        request = ChangeState.Request(transition=Transition(id=TRANSITIONS[transition]))
+        """Trigger a transition by name (shutdown: the one from the current state, as ros2
+        lifecycle does); raises ParamError when the node refuses or fails it."""
+        tid = TRANSITIONS[transition]
+        if transition == "shutdown":
+            tid = SHUTDOWN_FROM.get(self.state(target), tid)
+        request = ChangeState.Request(transition=Transition(id=tid))
         if not self._call(target, ChangeState, "change_state", request).success:
             raise ParamError(f"{node_path(target)} could not {transition} (state: {self.state(target)})")

@@ -9,7 +9,8 @@ parameter services of a running node.
 
 NODE works with or without the leading slash. Every command takes --timeout SECONDS (default 5):
 a node that does not answer within it is an error. Errors print one line
-`kb_param: error: ...` on stderr and exit 1; a refused set prints the node's reason.
+`kb_param: error: ...` on stderr and exit 1; a refused set prints the node's reason; bad
+arguments exit 2.
 """
 from __future__ import annotations
 

@@ -23,7 +23,7 @@ from importlib import import_module
 
 import yaml
 
-from kb_bringup.cli import CliError, run_tool, tool_node
+from kb_bringup.cli import CliError, run_tool, timeout_refused, tool_node
 
 PROG = "kb_topic"
 DISCOVERY_S = 2.0  # Fast DDS here: most participants within 0.3 s, some only at the next
@@ -278,8 +278,7 @@ def main(argv=None) -> int:
         if getattr(args, option, None) is not None and getattr(args, option) < 1:
             print(f"{PROG}: error: --{option} must be at least 1", file=sys.stderr)
             return 2
-    if getattr(args, "timeout", 1.0) <= 0:
-        print(f"{PROG}: error: --timeout must be positive", file=sys.stderr)
+    if timeout_refused(PROG, getattr(args, "timeout", 1.0)):
         return 2
     return run_tool(PROG, lambda: _run(args))
 

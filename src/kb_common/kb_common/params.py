@@ -10,12 +10,13 @@ from __future__ import annotations
 import sys
 from typing import Callable
 
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.parameter import Parameter
 
 from kb_common import param_file
-from kb_common.spec import ROS_OWN, ConfigError, Param
+from kb_common.spec import ROS_OWN, SEQUENCES, ConfigError, Param
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
@@ -58,7 +59,6 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
     """
     by_name = {p.name: p for p in specs}
     _refuse_unknown(node, by_name)
-    _warn_shadowed(node)
     values = {}
     for p in specs:
         try:
@@ -72,6 +72,7 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
     reason = check(values) if check else None
     if reason:
         raise ConfigError(reason + _where())
+    _warn_shadowed(node, values)
 
     live = LiveParams(values)
 
@@ -112,17 +113,30 @@ def _refuse_unknown(node, by_name):
     for path in params_files():
         _refuse(node, set(param_file.own_section(param_file.load(path), node.get_name())) - known,
                 f" (parameter file: {path})", by_name)
-    _refuse(node, set(param_file.cli_overrides(sys.argv)) - known - _PROCESS_NAMES, " (command line -p)", by_name)
+    unknown = set(param_file.cli_overrides(sys.argv)) - known - _PROCESS_NAMES
+    if unknown and _PROCESS_NAMES:
+        raise ConfigError(f"unknown parameter(s) {', '.join(sorted(unknown))} (command line -p): no node of this "
+                          "process declares it")
+    _refuse(node, unknown, " (command line -p)", by_name)
 
 
-def _warn_shadowed(node):
-    """rcl gives a node's own section of a parameter file precedence over -p (which is `/**`,
-    for every node): say so when a -p value is not the one the node gets."""
-    given = param_file.cli_overrides(sys.argv)
-    for path in params_files():
-        for name in sorted(set(given) & set(param_file.own_section(param_file.load(path), node.get_name()))):
-            node.get_logger().warning(f"-p {name}:={given[name]} is not used: {path} sets {name} in this node's own "
-                                      "section, which rcl applies over -p; give the value in a later --params-file")
+def _warn_shadowed(node, values: dict):
+    """A -p value the node does not run with (rcl's precedence can give a node's own section of
+    a parameter file the last word over -p, which is `/**`): say so, naming the value it got."""
+    for name, text in param_file.cli_overrides(sys.argv).items():
+        try:
+            given = yaml.safe_load(text)
+        except yaml.YAMLError:
+            continue
+        got = values.get(name)
+        if name in values and (list(got) if isinstance(got, SEQUENCES) else got) != given:
+            node.get_logger().warning(f"-p {name}:={text} is not used: the node runs with {name} = {given_text(got)} "
+                                      "from its parameter file, which rcl applied over -p; give the value in a "
+                                      "later --params-file")
+
+
+def given_text(value) -> str:
+    return repr(list(value)) if isinstance(value, SEQUENCES) else repr(value)
 
 
 def _refuse(node, unknown: set, where: str, by_name):
