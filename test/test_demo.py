@@ -10,6 +10,7 @@ def test_the_demo_writes_its_two_runs_and_report_where_it_is_told(procs, tmp_pat
         "fixed": ("fixed", "inprocess", 1.0), "adaptive": ("adaptive", "inprocess", 1.0)}
     assert (tmp_path / "demo_report" / "comparison.md").is_file()
     assert "The paper's results through the in-process engine:" in result.stdout
+    assert "kb_demo: note: runs of 1 s are shorter than the 10 s window" in result.stderr
 
 
 def test_an_option_the_demo_sets_itself_is_refused(procs, tmp_path):

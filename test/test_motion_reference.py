@@ -69,6 +69,8 @@ def test_replay_interpolates_and_holds_after_the_end(tmp_path):
     ("0,0,0,0\n1,0,0,0\n1,0,0,0\n2,0,0,0\n", "increase"),
     ("0,0,0,0\n1,nan,0,0\n2,0,0,0\n3,0,0,0\n", "non-finite"),
     ("0,0,0,0\nx,y\n", "cannot read"),
+    ("", "has no rows"),
+    ("t,x,y,z\n", "has no rows"),
 ])
 def test_bad_replay_files_are_refused(tmp_path, content, message):
     csv = tmp_path / "bad.csv"
@@ -80,3 +82,11 @@ def test_bad_replay_files_are_refused(tmp_path, content, message):
 def test_missing_replay_file_is_refused(tmp_path):
     with pytest.raises(ValueError, match="cannot read motion CSV"):
         ReplayedMotion.from_csv(str(tmp_path / "none.csv"))
+
+
+def test_a_header_line_and_a_byte_order_mark_are_skipped(tmp_path):
+    rows = "".join(f"{t},0,0,{0.001 * t}\n" for t in range(5))
+    for text in ("t,x,y,z\n" + rows, "\ufeff" + rows, "\ufeff# a comment\nt, x, y, z\n" + rows):
+        csv = tmp_path / "motion.csv"
+        csv.write_text(text, encoding="utf-8")
+        assert ReplayedMotion.from_csv(str(csv)).sample(2.0).position == pytest.approx([0.0, 0.0, 0.002])

@@ -75,6 +75,9 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     (("--param", "d2m2_plant.command_timeout", "0.1"), "the node pipeline's wall-clock watchdog"),
     (("--param", SEED, "1", "--duration", "0.0004"), "a run needs at least one period"),
     (("--param", SEED, "1", "--window", "0"), "--window must be > 0"),
+    (("--param", "tissue_sim.motion_csv", "/no/such.csv"),
+     "motion_csv: cannot read motion CSV /no/such.csv: [Errno 2] No such file or directory: '/no/such.csv' "
+     "(node tissue_sim, with the values given on the command line)"),
     (("--param", "d2m2_plant.initial_tip_position", "0.4"), "is a list: set it in a scenario file"),
     (("--param", K, "1.0", "--param", K, "2.0"), "given twice"),
     (("--param", K), "--param needs a name and at least one value"),

@@ -16,7 +16,7 @@ from pathlib import Path
 from kb_analysis.cli import main as analyze
 from kb_analysis.metrics import compute_metrics
 from kb_analysis.reading import read_bag
-from kb_bringup import run
+from kb_bringup import run, study
 from kb_bringup.run import BAGS_DIR
 
 RUNS = ("fixed", "adaptive")
@@ -56,6 +56,9 @@ def run_args(args) -> list[str]:
 
 def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    note = study.window_note("kb_demo", args.duration) if args.duration is not None else None
+    if note:
+        print(f"{note}; the targets below are the paper's, for its 45 s run", file=sys.stderr)
     bags = {c: args.out / f"demo_{c}" for c in RUNS}
     for controller, bag in bags.items():
         code = run.main(["--controller", controller, "--bag", str(bag), "--overwrite", *run_args(args)])

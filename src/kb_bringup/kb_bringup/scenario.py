@@ -85,7 +85,8 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         values = resolve(node.specs, {**file_values, **extra}, f" (node {node.name}, {path})")
         reason = node.check(values) if node.check else None
         if reason:
-            raise ConfigError(f"{reason} (node {node.name}, {path})")
+            given = "with the values given on the command line" if changes.get(node.name) else path
+            raise ConfigError(f"{reason} (node {node.name}, {given})")
         if node.name == "d2m2_plant" and round(values["duration"] * values["control_rate"]) < 1:
             raise ConfigError(f"a run needs at least one period: a duration >= 1/control_rate = "
                               f"{1.0 / values['control_rate']:g} s (--duration or d2m2_plant.duration)")

@@ -5,6 +5,7 @@ m/s², world frame), all zero-position at t = 0: the tissue is at rest position 
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -56,7 +57,7 @@ class PhysiologicalMotion:
 
 def _header_lines(path: str) -> int:
     """How many lines to skip: up to a first data line of four names (a header), else none."""
-    with open(path, encoding="utf-8") as f:
+    with open(path, encoding="utf-8-sig") as f:
         for n, line in enumerate(f, start=1):
             fields = [x.strip() for x in line.split("#")[0].split(",")]
             if fields == [""]:
@@ -99,9 +100,14 @@ class ReplayedMotion:
     def from_csv(cls, path: str) -> "ReplayedMotion":
         """Rows of t,x,y,z (s, m); `#` comments, and a header line of four names (t,x,y,z), are skipped."""
         try:
-            rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=_header_lines(path))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # numpy warns of an empty file; the check below says it
+                rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=_header_lines(path),
+                                  encoding="utf-8-sig")
         except (OSError, ValueError) as err:
             raise ValueError(f"cannot read motion CSV {path}: {err}") from None
+        if rows.size == 0:
+            raise ValueError(f"motion CSV {path} has no rows of t,x,y,z")
         if rows.shape[1] != 4:
             raise ValueError(f"motion CSV {path} must have 4 columns t,x,y,z, has {rows.shape[1]}")
         return cls(rows[:, 0], rows[:, 1:])
