@@ -11,6 +11,7 @@
   <exec_depend>kb_tissue_sim</exec_depend>
   <exec_depend>kb_force_control</exec_depend>
   <exec_depend>rosbags</exec_depend>
+  <exec_depend>mcap</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -25,6 +25,7 @@ setup(
             "kb_ablation = kb_bringup.ablation:main",
             "kb_sweep = kb_bringup.sweep:main",
             "kb_sweep_summary = kb_bringup.sweep_summary:main",
+            "kb_bag_recover = kb_bringup.bag_recover:main",
             "kb_composed = kb_bringup.composed:main",
         ],
     },
