@@ -180,7 +180,10 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
     try:
         for i in range(20):
             bad = (float("nan"), 0.0, float("inf")) if i % 2 else (0.0, float("-inf"), 1.0)
-            pub.publish(msgs.wrench((i + 1) * 1_000_000, "world", bad))  # also ahead of the loop
+            # every other period, ahead of the loop: delivered late (discovery on a busy machine), a run
+            # of consecutive stamps would be taken period after period, and six invalid readings in a
+            # row stop the filter (found in CI); one at a time, the filter coasts over each
+            pub.publish(msgs.wrench((2 * i + 2) * 1_000_000, "world", bad))
         pub.publish(msgs.wrench(2_000_000, "tool0", (0.0, 0.0, 1.0)))  # wrong frame
         pub.publish(msgs.wrench(3_000_000, "world", (0.0, 0.0, 1.0))[:30])  # truncated bytes
         pub.publish(b"\x00\x01\x00\x00not a WrenchStamped")  # not CDR of the type
