@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from rosbags.typesys import Stores, get_typestore
 
 from d2m2_description.model import JOINT_NAMES
