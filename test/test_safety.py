@@ -228,8 +228,10 @@ def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_pat
     import os
     import signal
     from test_run_faults import started_pids, wait_running
-    text = (CONFIG / "paper.yaml").read_text().replace(  # k slow enough at 200 Hz; a lagging loop is not stale
-        "    k: 0.5\n", "    k: 0.1\n    stale_periods: 100\n", 1)
+    # k slow enough at 200 Hz, a lagging loop is not stale; the force limit raised, since on a loaded
+    # machine the real-time start overshot past 8 N before the freeze (found in CI: 9.1 N at 0.475 s)
+    text = (CONFIG / "paper.yaml").read_text().replace(
+        "    k: 0.5\n", "    k: 0.1\n    stale_periods: 100\n    force_limit: 30.0\n", 1)
     scenario = tmp_path / "scenario.yaml"
     scenario.write_text(text)
     bag = tmp_path / "bag"
