@@ -442,6 +442,8 @@ def test_last_window_titles_say_the_window_actually_shown(bags, monkeypatch, tmp
     assert titles[-1][2] == "force error, zoom on the whole run (1.99 s: shorter than the 10 s window)"
     figures.fig6_7_force_tracking(read_bag(bags["adaptive"]), tmp_path / "g.png", 0.05, 10.0)
     assert titles[-1][2] == "force error, zoom on the last 10 s"
+    figures.write_figures(read_bag(bags["adaptive"]), tmp_path / "w", 0.05, 5.0)  # kb_bag_analyze --window 5
+    assert "force error, zoom on the last 5 s" in [t for fig in titles for t in fig]
 
 
 # ---------------------------------------------------------------- bad input

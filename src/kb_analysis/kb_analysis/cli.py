@@ -77,7 +77,7 @@ def analyse_one(data: BagData, out: Path, args: argparse.Namespace) -> tuple[dic
     metrics = compute_metrics(data, band=args.band, rate_override=args.rate, window_s=args.window)
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
-    figures = write_figures(data, out, args.band)
+    figures = write_figures(data, out, args.band, args.window)
     report = write_report(data, metrics, figures, out)
     return metrics, report
 

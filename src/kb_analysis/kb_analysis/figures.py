@@ -172,13 +172,13 @@ def fig9_control_input(data: BagData, path: Path) -> Path | None:
     return _save(fig, path)
 
 
-def write_figures(data: BagData, out: Path, band: float) -> dict[str, Path]:
-    """Write all figures the bag allows; returns name -> path."""
+def write_figures(data: BagData, out: Path, band: float, window_s: float = 10.0) -> dict[str, Path]:
+    """Write all figures the bag allows (Fig. 6/7 zoomed on the last window_s); returns name -> path."""
     out.mkdir(parents=True, exist_ok=True)
     made = {
         "fig4": fig4_tissue_motion(data, out / "fig4_tissue_motion.png"),
         "fig5": fig5_desired_force(data, out / "fig5_desired_force.png"),
-        "fig6_7": fig6_7_force_tracking(data, out / "fig6_7_force_tracking.png", band),
+        "fig6_7": fig6_7_force_tracking(data, out / "fig6_7_force_tracking.png", band, window_s),
         "fig8": fig8_parameter_estimates(data, out / "fig8_parameter_estimates.png"),
         "fig9": fig9_control_input(data, out / "fig9_control_input.png"),
     }
