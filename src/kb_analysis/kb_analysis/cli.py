@@ -47,17 +47,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _label_of(data: BagData) -> str:
-    return str((data.run or {}).get("controller") or data.name)
-
-
 def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "run"
 
 
 def unique_labels(runs: Sequence[BagData]) -> list[str]:
     """Controller names if they tell the runs apart, else bag names; made unique."""
-    labels = [_label_of(d) for d in runs]
+    labels = [d.controller_label for d in runs]
     if len(set(labels)) != len(labels):
         labels = [d.name for d in runs]
     out: list[str] = []

@@ -65,10 +65,6 @@ def _span_s(stamp_ns: np.ndarray) -> float:
     return float((stamp_ns[-1] - stamp_ns[0]) * 1e-9) if len(stamp_ns) else 0.0
 
 
-def _short_label(data: BagData) -> str:
-    return str((data.run or {}).get("controller") or data.name)
-
-
 def fig4_tissue_motion(data: BagData, path: Path) -> Path | None:
     """Tissue point displacement from its first position, X/Y/Z in mm."""
     s = data.series.get("tissue_pose")
@@ -191,7 +187,7 @@ def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: fl
     spans = []
     for i, data in enumerate(runs):
         fe = force_error(data)
-        spans.append((_short_label(data), _span_s(fe["stamp_ns"])))
+        spans.append((data.controller_label, _span_s(fe["stamp_ns"])))
         axes[0].plot(fe["t"], fe["e"], color=f"C{i}", lw=1.0, label=run_label(data))
         last = last_window_mask(fe["stamp_ns"], window_s)
         axes[1].plot(fe["t"][last], fe["e"][last], color=f"C{i}", lw=1.0, label=run_label(data))
@@ -206,7 +202,7 @@ def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: fl
     for ax in axes:
         ax.legend(loc="upper right")
     fig.suptitle("Force error compared (Fig. 6 vs Fig. 7): "
-                 + " vs ".join(_short_label(d) for d in runs),
+                 + " vs ".join(d.controller_label for d in runs),
                  fontsize=12)
     return _save(fig, path)
 

@@ -156,6 +156,11 @@ class BagData:
     def name(self) -> str:
         return self.path.name
 
+    @property
+    def controller_label(self) -> str:
+        """The run's controller (kb.run), else the bag's name."""
+        return str((self.run or {}).get("controller") or self.name)
+
     def t(self, role: str) -> np.ndarray:
         """Stamps of a role in seconds relative to the bag's time origin."""
         return (self.series[role].stamp_ns - self.t0_ns) * 1e-9

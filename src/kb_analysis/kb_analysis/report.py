@@ -134,10 +134,13 @@ def run_end_lines(metrics: dict[str, Any]) -> list[str]:
                   f"{fmt(stop['reason'])}.** In this report {cover}; the figures and the other "
                   f"metrics show the whole recording ({fmt(metrics.get('duration_s'))} s).", ""]
     if metrics.get("ended_early"):
-        lines += [f"**The run ended early: recorded {fmt(metrics.get('duration_s'))} s of the "
-                  f"planned {fmt(metrics.get('planned_duration_s'))} s** (`kb.run` duration; the "
+        lines += [f"**The run ended early: {recorded_of_planned(metrics)}** (`kb.run` duration; the "
                   "run was stopped before its end, e.g. by Ctrl-C or a failed node).", ""]
     return lines
+
+
+def recorded_of_planned(metrics: dict[str, Any]) -> str:
+    return f"recorded {fmt(metrics.get('duration_s'))} s of the planned {fmt(metrics.get('planned_duration_s'))} s"
 
 
 def _rel(path: Path, start: Path) -> str:
@@ -282,8 +285,7 @@ def write_comparison(runs: Sequence[BagData], metrics: Sequence[dict[str, Any]],
     for lab, m in zip(labels, metrics):
         lines += _short_run_note(lab, m)
         if m.get("ended_early"):
-            lines += ["", f"`{lab}` ended early: recorded {fmt(m.get('duration_s'))} s of the "
-                      f"planned {fmt(m.get('planned_duration_s'))} s."]
+            lines += ["", f"`{lab}` ended early: {recorded_of_planned(m)}."]
     lines += ["", "## Figures", ""]
     for name, path in figures.items():
         cap = FIGURE_CAPTIONS.get(name, name)

@@ -1,6 +1,7 @@
 """Node processes of a run: started with their arguments, watched, and ended by PID."""
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import signal
@@ -9,6 +10,19 @@ import sys
 from pathlib import Path
 
 PR_SET_PDEATHSIG = 1
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def stop_signals(on_stop):
+    """While inside: Ctrl-C and SIGTERM call on_stop(signum) instead of ending this process, so
+    that the caller stops cleanly; the previous handlers afterwards."""
+    previous = {s: signal.signal(s, lambda signum, _frame: on_stop(signum)) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def die_with_parent(signum: int = signal.SIGTERM):

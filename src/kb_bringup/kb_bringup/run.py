@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import signal
 import sys
 import threading
 import time
@@ -34,7 +33,7 @@ from kb_bringup.bag_dir import refuse_non_bag
 from kb_bringup.bag_process import BagError
 from kb_bringup.lifecycle_client import LifecycleClient
 from kb_bringup.param_client import ParamClient, ParamError
-from kb_bringup.processes import NodeProcess, executable
+from kb_bringup.processes import NodeProcess, executable, stop_signals
 from kb_bringup.recorder import Recorder
 from kb_bringup.scenario import CONFIG_DIR, Plan, make_plan
 from kb_bringup.suite import BY_NAME, CONTROLLER, NODES, loop_topics, publisher_of, recorded_topics
@@ -391,29 +390,28 @@ class Run:
 
 def execute(run: Run) -> int:
     """Start, watch, verify and stop a run (Ctrl-C and SIGTERM stop it cleanly); its exit status."""
-    def on_signal(signum, _frame):
+    def on_signal(signum):
         run.stop_signal = signum
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     code = 0
-    try:
-        run.start()
-        run.watch()
-        if run.stop_signal is None:
-            run.verify()
-            if run.safe_stop is not None:
-                print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}", file=sys.stderr)
-                code = EXIT_SAFE_STOP
-    except (RunFailed, BagError) as err:  # BagError: the recorder could not open the bag (or its writer start)
-        print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
-        code = 1
-    except (ConfigError, FileNotFoundError) as err:  # ConfigError: a composed node refused its parameters
-        print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        run.stop()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    with stop_signals(on_signal):
+        try:
+            run.start()
+            run.watch()
+            if run.stop_signal is None:
+                run.verify()
+                if run.safe_stop is not None:
+                    print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}",
+                          file=sys.stderr)
+                    code = EXIT_SAFE_STOP
+        except (RunFailed, BagError) as err:  # BagError: the recorder could not open the bag (or its writer start)
+            print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
+            code = 1
+        except (ConfigError, FileNotFoundError) as err:  # ConfigError: a composed node refused its parameters
+            print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
+            code = 2
+        finally:
+            run.stop()
     if run.bag_error is not None:
         print(f"kb_run: error: {run.bag_error}", file=sys.stderr, flush=True)
         code = code or 1
@@ -440,16 +438,13 @@ def execute_inprocess(plan: Plan, bag: Path) -> int:
     run_info = {"scenario": str(plan.scenario), "controller": plan.controller, "duration": plan.duration,
                 "rate": plan.rate, "seed": plan.values["tissue_sim"]["seed"], "engine": "inprocess"}
     stop = []
-    previous = {s: signal.signal(s, lambda signum, _: stop.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        trace = _run_inprocess(plan, bag, {"kb.parameters": yaml.safe_dump(plan.values, sort_keys=True),
-                                           "kb.run": yaml.safe_dump(run_info)}, until=lambda: bool(stop))
+        with stop_signals(stop.append):
+            trace = _run_inprocess(plan, bag, {"kb.parameters": yaml.safe_dump(plan.values, sort_keys=True),
+                                               "kb.run": yaml.safe_dump(run_info)}, until=lambda: bool(stop))
     except BagError as err:
         print(f"kb_run: error: {err}", file=sys.stderr)
         return 1
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
     if stop:
         print(f"kb_run: stopped by signal {stop[0]} at t = {trace.t[-1] if trace.t.size else 0.0:.3f} s; "
               f"bag {bag} closed", file=sys.stderr)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kb_bringup import engine
-from kb_bringup.processes import die_with_parent
+from kb_bringup.processes import STOP_SIGNALS, die_with_parent, stop_signals
 
 LAST_S = 10.0  # s, the default window of the error figures (the whole run if it is shorter)
 UNSTABLE_N = 100.0  # N, a contact force beyond this (or non-finite) marks the run unstable
@@ -68,7 +68,6 @@ def summarize_run(values: dict, duration: float, window: float = LAST_S) -> tupl
 
 
 POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class WorkerDied(Exception):
@@ -96,8 +95,7 @@ def spread(fn, tasks: dict, jobs: int):
     comes, even while the caller handles a result) starts no other run: those in progress finish
     and are yielded, then Stopped is raised if some runs never started. WorkerDied if a worker dies."""
     todo, stop = iter(tasks.items()), []
-    previous = {s: signal.signal(s, lambda signum, _: stop.append(signum)) for s in STOP_SIGNALS}
-    try:
+    with stop_signals(stop.append):
         with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init) as pool:
             running = {}
 
@@ -118,9 +116,6 @@ def spread(fn, tasks: dict, jobs: int):
                     if not stop:
                         start_next()
                     yield key, result
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
     if stop and next(todo, None) is not None:  # a run that never started
         raise Stopped(stop[0])
 

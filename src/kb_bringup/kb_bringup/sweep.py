@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import argparse
 import csv
-import re
 import itertools
 import math
 import os
+import re
 import sys
 import time
 
@@ -178,7 +178,7 @@ def main(argv=None) -> int:
         print(note, file=sys.stderr)
     fixed = [args.scenario, args.controller, repr(duration), repr(min(args.window, duration))]
     out = csv.writer(sys.stdout, lineterminator="\n")
-    counts, errors, t0 = {}, 0, time.monotonic()
+    counts, t0 = {}, time.monotonic()
     runs = study.spread(study.summarize_run, tasks, args.jobs)
     try:
         out.writerow(header(names))
@@ -188,7 +188,6 @@ def main(argv=None) -> int:
             sys.stdout.flush()  # each row as soon as its run ends: a stopped study keeps them
             counts[summary.outcome] = counts.get(summary.outcome, 0) + 1
             if summary.outcome == "error":
-                errors += 1
                 print(f"kb_sweep: error in run {i}: {summary.detail}", file=sys.stderr, flush=True)
             elif not args.quiet:
                 print(f"kb_sweep: run {i} done ({summary.outcome}), {sum(counts.values())} of {len(tasks)}",
@@ -205,7 +204,7 @@ def main(argv=None) -> int:
     tally = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
     print(f"kb_sweep: {len(tasks)} runs in {time.monotonic() - t0:.1f} s wall on {args.jobs} worker(s): {tally}",
           file=sys.stderr)
-    return 1 if errors else 0
+    return 1 if counts.get("error") else 0
 
 
 if __name__ == "__main__":

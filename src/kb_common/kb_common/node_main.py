@@ -65,7 +65,7 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
         print(HELP.format(name=name, doc=doc.strip()), end="")
         return 0
     try:
-        for path in params_files(sys.argv if args is None else args):
+        for path in params_files(argv):
             param_file.load(path)  # a clear error naming the file, before rcl's own parser
     except ConfigError as err:
         return _fail(name, str(err), EXIT_CONFIG)
@@ -73,7 +73,7 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
         rclpy.init(args=args)
     except Exception as err:  # rcl reports a malformed --params-file here  # noqa: BLE001
         return _fail(name, f"cannot start: {err}".replace("\n", " "), EXIT_CONFIG)
-    stray = remove_ros_args(sys.argv if args is None else args)[1:]
+    stray = remove_ros_args(argv)[1:]
     if stray:  # e.g. `--duration 5`: a node would otherwise run with the value it did not get
         _shutdown()
         return _fail(name, f"unexpected argument(s) {' '.join(stray)}: a node takes ROS arguments only "
