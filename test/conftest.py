@@ -15,7 +15,8 @@ import pytest
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
-_domains = itertools.count((os.getpid() * 7) % 60)
+# KB_TEST_DOMAIN_BASE: where this run's domains start (two test runs at once on one machine)
+_domains = itertools.count(int(os.environ.get("KB_TEST_DOMAIN_BASE", (os.getpid() * 7) % 60)))
 
 
 def next_domain() -> str:

@@ -1,0 +1,76 @@
+"""The suite's contract on the wire: every topic's name and type, written once (no rclpy import).
+
+Nodes, the runner, the recorder, the in-process engine's bag and the analysis import these names;
+a real robot driver or force sensor that replaces a node publishes the same names and types.
+Types are rosbags-style names ("package/msg/Type"); `kb_common.msgs.message_class` gives the
+rclpy class.
+"""
+from __future__ import annotations
+
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+POSE = "geometry_msgs/msg/PoseStamped"
+TWIST = "geometry_msgs/msg/TwistStamped"
+ACCEL = "geometry_msgs/msg/AccelStamped"
+JOINTS = "sensor_msgs/msg/JointState"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+ARRAY = "std_msgs/msg/Float64MultiArray"
+HEADER = "std_msgs/msg/Header"
+
+CONTROLLER = "adaptive_force_controller"  # the controller node's name (its ~/ topics below)
+
+# d2m2_plant: the robot, the sim-time master
+CLOCK = "/clock"
+EE_POSE = "/d2m2/ee_pose"
+EE_TWIST = "/d2m2/ee_twist"
+JOINT_STATES = "/d2m2/joint_states"
+# tissue_sim: the tissue point, the true contact force, the sensor
+TISSUE_POSE = "/tissue/pose"
+TISSUE_TWIST = "/tissue/twist"
+TISSUE_ACCEL = "/tissue/accel"
+CONTACT_WRENCH = "/tissue/contact_wrench"
+WRENCH_RAW = "/force_sensor/wrench_raw"
+# force_filter
+WRENCH_FILTERED = "/force_sensor/wrench_filtered"
+WRENCH_RATE = "/force_sensor/wrench_rate"
+# force_reference
+REFERENCE = "/force_reference"
+REFERENCE_RATE = "/force_reference/rate"
+REFERENCE_ACCEL = "/force_reference/accel"
+# adaptive_force_controller
+WRENCH_COMMAND = "/d2m2/wrench_command"
+CONTROL_INPUT = f"/{CONTROLLER}/control_input"
+PARAMETER_ESTIMATES = f"/{CONTROLLER}/parameter_estimates"
+# every node
+DIAGNOSTICS = "/diagnostics"
+PARAMETER_EVENTS = "/parameter_events"
+# the lock-step protocol (kb_common.lockstep): readiness at start, the recorder's progress
+READY = "/kb/ready"
+RECORDED = "/kb/recorded"
+
+# what each node publishes each period, in loop order: (topic, type)
+PUBLISHES = {
+    "d2m2_plant": ((CLOCK, CLOCK_TYPE), (EE_POSE, POSE), (EE_TWIST, TWIST), (JOINT_STATES, JOINTS)),
+    "tissue_sim": ((TISSUE_POSE, POSE), (TISSUE_TWIST, TWIST), (TISSUE_ACCEL, ACCEL), (CONTACT_WRENCH, WRENCH),
+                   (WRENCH_RAW, WRENCH)),
+    "force_filter": ((WRENCH_FILTERED, WRENCH), (WRENCH_RATE, WRENCH)),
+    "force_reference": ((REFERENCE, WRENCH), (REFERENCE_RATE, WRENCH), (REFERENCE_ACCEL, WRENCH)),
+    CONTROLLER: ((WRENCH_COMMAND, WRENCH), (CONTROL_INPUT, ACCEL), (PARAMETER_ESTIMATES, ARRAY)),
+}
+
+# recorded besides the loop topics: live parameter changes and every node's diagnostics
+EXTRA = ((PARAMETER_EVENTS, "rcl_interfaces/msg/ParameterEvent"),
+         (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray"))
+
+
+def loop_topics() -> tuple:
+    """Every loop topic with its type, in loop order."""
+    return tuple(t for topics in PUBLISHES.values() for t in topics)
+
+
+def publisher_of(topic: str) -> str:
+    """The node of the suite that publishes topic each period ('every node' for the extras)."""
+    return next((node for node, topics in PUBLISHES.items() for t, _ in topics if t == topic), "every node")
+
+
+def type_of(topic: str) -> str:
+    return dict(loop_topics() + EXTRA)[topic]
