@@ -9,6 +9,10 @@ their history and lost messages. Each message's
 log time is its sim-time header stamp (read from the CDR bytes); a message without a stamp gets
 the latest stamp seen. The bag's custom_data holds the parameters of every node and the run's
 options, so that a bag is complete on its own.
+
+In a run (`run_id` given) the recorder takes part in the lock-step (kb_common.lockstep): it
+announces itself ready on /kb/ready once each of its subscriptions is matched, and publishes its
+progress on /kb/recorded, which the plant waits for when the recorder falls behind.
 """
 from __future__ import annotations
 
@@ -23,7 +27,9 @@ from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
 
 from kb_bringup.bag_process import BagProcess, InlineBag
+from kb_common.lockstep import ProgressPublisher, Readiness, unmatched
 from kb_common.qos import LOOP_QOS
+from kb_common.topics import CLOCK, loop_topics
 
 # as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
 QOS = {"/parameter_events": qos_profile_parameter_events, "/diagnostics": QoSProfile(depth=100)}
@@ -43,7 +49,7 @@ class Recorder(Node):
     `period_ns` each stamped topic covers (so that a run can check lock-step: no gap)."""
 
     def __init__(self, path: str, topics, custom_data: dict, periods: int = 0, period_ns: int = 1,
-                 timing: bool = False, writer_process: bool = False):
+                 timing: bool = False, writer_process: bool = False, run_id: str | None = None):
         # the bag first (a writer process takes a moment to start): the plant starts the loop once
         # this node appears, and the subscriptions below follow at once
         self.bag = (BagProcess if writer_process else InlineBag)(path, topics, custom_data)
@@ -73,6 +79,20 @@ class Recorder(Node):
                                      raw=True)
         self.closed = False
         self._watchers = {}
+        loop = {t for t, _ in loop_topics()}
+        self._progress_topics = [t for t in self.covered if t in loop]
+        self.readiness = self.progress = None
+        if run_id is not None:
+            self.readiness = Readiness(self, run_id, lambda: not self.unmatched())
+            self.progress = ProgressPublisher(self, run_id)
+
+    def unmatched(self) -> list[str]:
+        """Recorded topics with no matched publisher yet."""
+        return unmatched(self, self.counts)
+
+    def newest_complete_ns(self) -> int:
+        """The newest period received on every stamped loop topic (-1: none yet)."""
+        return min((self.last_ns.get(t, -1) for t in self._progress_topics), default=-1)
 
     def watch(self, topic: str, msgtype: str, callback):
         """Also deliver topic's messages, deserialized, to callback (in the spin thread)."""
@@ -99,6 +119,10 @@ class Recorder(Node):
             self.counts[topic] += 1
             self.last_ns[topic] = ns
             self._cover(topic, ns, stamped)
+        if self.progress is not None:
+            self.progress.taken(self.newest_complete_ns)
+            if topic == CLOCK:
+                self.readiness.started()
 
     def _cover(self, topic: str, ns: int, stamped: bool):
         index, rest = divmod(ns, self.period_ns)

@@ -5,8 +5,9 @@
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
-controller latched its safe stop (the run goes on to its end, retracting and holding);
-130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
+controller latched its safe stop (the run goes on to its end, retracting and holding); 4
+--realtime: more than --late-limit of the periods were late (the loop did not keep the wall
+clock's pace); 130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import shutil
 import sys
 import threading
 import time
+import uuid
 from datetime import datetime
 from pathlib import Path
 
@@ -27,7 +29,9 @@ from rclpy.signals import SignalHandlerOptions
 from kb_common import lean
 from kb_common.qos import LOOP_DEPTH
 from kb_common.spec import ConfigError
+from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
 from kb_common.stamps import NS, period_ns
+from kb_common.topics import CLOCK, SUBSCRIBES
 from kb_bringup import composed, engine
 from kb_bringup.bag_dir import refuse_non_bag
 from kb_bringup.bag_process import BagError
@@ -39,8 +43,10 @@ from kb_bringup.scenario import CONFIG_DIR, Plan, make_plan
 from kb_bringup.suite import BY_NAME, CONTROLLER, NODES, loop_topics, publisher_of, recorded_topics
 
 BAGS_DIR = CONFIG_DIR.parent / "bags"
-STARTUP_TIMEOUT = 60.0  # s wall for every node to come up
+STARTUP_TIMEOUT = 60.0  # s wall for every node to come up, and then for the loop's first period
 EXIT_SAFE_STOP = 3
+EXIT_LATE = 4
+RECORD_WINDOW = 200  # periods the recorder may fall behind before the plant waits for it (< LOOP_DEPTH)
 REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done
 CATCH_UP_S = 5.0  # s wall the recorder may take at a stop to receive what was published (Run._catch_up)
 QUIET_S = 0.2  # s wall without a new message: the composed recorder has taken what was published
@@ -66,8 +72,13 @@ def parse_args(argv):
                         "in this process, no transport, the same topics in the bag")
     p.add_argument("--realtime", action="store_true",
                    help="pace the plant by the wall clock instead of lock-step; reports late commands")
+    p.add_argument("--late-limit", type=float, default=0.05, metavar="SHARE",
+                   help="--realtime: the share of late periods (0 to 1) above which the run fails with exit 4 "
+                        "(default 0.05)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     args = p.parse_args(argv)
+    if not 0.0 <= args.late_limit <= 1.0:  # also refuses nan
+        p.error(f"--late-limit {args.late_limit!r}: give a share of the periods, from 0 to 1")
     if args.realtime and args.engine == "inprocess":
         p.error("--realtime needs --engine nodes or composed (the in-process engine has no wall clock to keep)")
     return args
@@ -100,14 +111,16 @@ def bag_path(args, plan: Plan) -> Path:
     return path
 
 
-def write_overrides(plan: Plan, path: Path) -> Path:
-    """The runner's own settings as a parameter file read after the scenario's.
+def write_overrides(plan: Plan, path: Path, run_id: str) -> Path:
+    """The runner's own settings as a parameter file read after the scenario's: every node's run_id,
+    and the plant's start and flow control (kb_common.lockstep).
 
     (A node's own section in a file wins over `-p`, which rcl applies to every node as `/**`.)
     """
-    sections = {name: {"ros__parameters": dict(values)} for name, values in plan.overrides.items() if values}
-    sections["d2m2_plant"] = {"ros__parameters": {
-        **plan.overrides["d2m2_plant"], "wait_for_nodes": ",".join([n.name for n in NODES] + ["kb_recorder"])}}
+    sections = {n.name: {"ros__parameters": {**plan.overrides.get(n.name, {}), "run_id": run_id}} for n in NODES}
+    sections["d2m2_plant"]["ros__parameters"].update(
+        wait_for_nodes=",".join([n.name for n in NODES[1:]] + ["kb_recorder"]),
+        record_window=0 if plan.realtime else RECORD_WINDOW)
     path.write_text(yaml.safe_dump(sections, sort_keys=True), encoding="utf-8")
     return path
 
@@ -120,8 +133,10 @@ class Run:
     """One run: the nodes (processes, or composed here), the recorder in this process, the watch loop,
     the clean stop."""
 
-    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False, composed: bool = False):
+    def __init__(self, plan: Plan, bag: Path, env: dict, quiet: bool, timing: bool = False, composed: bool = False,
+                 late_limit: float = 1.0):
         self.plan, self.bag, self.env, self.quiet, self.timing = plan, bag, env, quiet, timing
+        self.late_limit, self.late_share = late_limit, 0.0  # --realtime: the share of late periods allowed, seen
         self.composed = composed  # every node in this process, spun with the recorder in one wait set
         self.logs = Path(str(bag) + ".logs")
         self.procs: list[NodeProcess] = []
@@ -133,13 +148,14 @@ class Run:
         self._spin_error = None
         self._stop_spin = threading.Event()
         self._plant_done = None
+        self.run_id = f"{os.getpid()}-{uuid.uuid4().hex[:12]}"  # nodes of another run never count (lockstep)
         n_periods = round(plan.duration * plan.rate)
         self.expected = n_periods
         self.final_ns = (n_periods - 1) * period_ns(plan.rate)
 
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
-        overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml")
+        overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml", self.run_id)
         args = None
         if self.composed:  # the nodes' parameter files; their log lines to their file in BAG/logs, not the console
             args = node_argv("kb_run", self.plan, overrides) + ["--disable-stdout-logs"]
@@ -159,14 +175,14 @@ class Run:
         self.executor.add_node(self.helper)
         params = self._fetch_parameters(ParamClient(self.helper, self.executor))
         self._activate_managed_nodes(LifecycleClient(self.helper, self.executor))
-        self._wait_for_publishers()
         run_info = {"scenario": str(self.plan.scenario), "controller": self.plan.controller,
                     "engine": "composed" if self.composed else "nodes",
                     "duration": self.plan.duration, "rate": self.plan.rate,
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
             "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)},
-            self.expected, period_ns(self.plan.rate), self.timing, writer_process=self.composed)
+            self.expected, period_ns(self.plan.rate), self.timing, writer_process=self.composed, run_id=self.run_id)
+        self.ready = ReadyNodes(self.recorder, self.run_id, [n.name for n in NODES[1:]])
         self.safe_stop = None
         self.plant_status = {}
         self.recorder.watch("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
@@ -240,22 +256,17 @@ class Run:
                         raise RunFailed(str(err)) from None
                 self._say(f"{node.name}: {client.state(node.name)}")
 
-    def _wait_for_publishers(self):
-        """Until this process has discovered a publisher of every recorded topic.
-
-        Only then the recorder node appears, and the plant, which waits for it, starts the loop:
-        nothing is published before the recorder can receive it.
-        """
-        deadline = time.monotonic() + STARTUP_TIMEOUT
-        while True:
-            missing = [t for t, _ in recorded_topics() if self.helper.count_publishers(t) == 0]
-            if not missing:
-                return
-            self._check_processes()
-            if time.monotonic() > deadline:
-                raise RunFailed(f"no publisher of {', '.join(missing)} discovered within {STARTUP_TIMEOUT:g} s "
-                                f"(nodes {', '.join(sorted({publisher_of(t) for t in missing}))})")
-            time.sleep(0.05)
+    def _not_started(self) -> str:
+        """Why the loop has not started: who has not announced itself ready (kb_common.lockstep)."""
+        missing = self.ready.missing()
+        unmatched = self.recorder.unmatched()
+        parts = [f"not ready: {', '.join(missing)} (a node is ready once it is active and each of its inputs "
+                 "is matched with a publisher)"] if missing else []
+        if unmatched:
+            parts.append(f"kb_recorder has no publisher of {', '.join(unmatched)} "
+                         f"(nodes {', '.join(sorted({publisher_of(t) for t in unmatched}))})")
+        return (f"the loop did not start within {STARTUP_TIMEOUT:g} s: " + "; ".join(parts or ["the plant did not "
+                "publish the first period"]))
 
     def _check_processes(self):
         err = self._spin_error
@@ -264,22 +275,29 @@ class Run:
         for proc in self.procs:
             code = proc.exit_code()
             if code is not None:
-                raise RunFailed(f"node {proc.name} (pid {proc.pid}) exited with status {code}: {proc.last_error()}")
+                error = proc.last_error()
+                if "the loop stopped" in error and self.recorder is not None:  # the plant's watchdog: who stalled
+                    error += f" ({self._diagnose_stall()})"
+                raise RunFailed(f"node {proc.name} (pid {proc.pid}) exited with status {code}: {error}")
 
     def watch(self):
         """Until every loop topic holds the final period, a node fails, or a signal comes."""
         t_wall0, last_progress, last_ns, last_print = time.monotonic(), time.monotonic(), -1, 0.0
-        # before the plant's own timeout, so that the error names the node that stopped answering
-        stall = 0.8 * self.plan.values["d2m2_plant"]["command_timeout"]
+        # before the plant's own timeouts, so that the error names the node that stopped answering
+        timeout = self.plan.values["d2m2_plant"]["command_timeout"]
         while self.stop_signal is None:
             time.sleep(0.05)
             self._check_processes()
             if self._complete():
                 return
+            started = self.recorder.counts[CLOCK] > 0
+            if not started and time.monotonic() - t_wall0 > STARTUP_TIMEOUT:
+                raise RunFailed(self._not_started())
             now_ns = self.recorder.latest_ns
             if now_ns != last_ns:
                 last_ns, last_progress = now_ns, time.monotonic()
-            elif now_ns > 0 and time.monotonic() - last_progress > stall:
+            stall = 0.8 * (timeout if now_ns > 0 else max(timeout, FIRST_PERIOD_TIMEOUT))
+            if started and time.monotonic() - last_progress > stall:
                 raise RunFailed(self._diagnose_stall())
             if time.monotonic() - last_print > 5.0:
                 last_print = time.monotonic()
@@ -319,11 +337,17 @@ class Run:
                     "loop stalled: DDS did not deliver them (it drops what a reader falls more than "
                     f"{LOOP_DEPTH} messages behind on, and delivers late on an overloaded machine); the bag is "
                     "incomplete")
-        last = self.recorder.last_ns
-        behind = [t for t, _ in loop_topics() if last.get(t, -1) < max(last.values(), default=0)]
-        first = behind[0] if behind else "/d2m2/wrench_command"
-        return (f"the loop stalled at t = {max(last.values(), default=0) / NS:.3f} s: "
-                f"node {publisher_of(first)} published no {first} for that period")
+        r, step = self.recorder, period_ns(self.plan.rate)
+        last = {t: r.last_ns.get(t, -1) for t, _ in loop_topics() if t in r.covered}
+        newest = max(last.values())
+        behind = [t for t in last if last[t] < newest]
+        topic, at = (behind[0], newest) if behind else (CLOCK, newest + step)  # all there: the plant's turn
+        node = publisher_of(topic)
+        wanted = at - step if node == "d2m2_plant" else at  # the plant steps on the previous period's inputs
+        missing = [t for t in SUBSCRIBES[node] if last.get(t, -1) < wanted]
+        inputs = (f"it waits for {', '.join(missing)}" if missing else
+                  f"its inputs for that period ({', '.join(SUBSCRIBES[node])}) were all published")
+        return f"the loop stalled at t = {at / NS:.3f} s: node {node} published no {topic} for that period; {inputs}"
 
     def stop(self):
         """End every node by PID, close the bag; safe to call more than once."""
@@ -370,17 +394,23 @@ class Run:
             self._say(f"warning: the bag ends early on {ends}: the recorder had not received their last "
                       f"periods within {CATCH_UP_S:g} s")
 
+    def _realtime_verdict(self, gaps: dict):
+        """The share of late periods, always printed (also with --quiet); kept in late_share."""
+        status = self.plant_status
+        late = status.get("late periods")
+        print(f"kb_run: real time: {late if late is not None else 'unknown (no plant diagnostics)'} of "
+              f"{self.expected} periods were late (no command yet, or the tick behind the wall clock), worst "
+              f"lateness {status.get('worst lateness (s)', '?')} s"
+              + (f"; periods recorded per topic: {gaps}" if gaps else ""), flush=True)
+        self.late_share = int(late) / self.expected if late is not None else 1.0
+
     def verify(self):
         """Lock-step check: every period on every loop topic; extra messages (another publisher
         on a suite topic) are reported, not hidden."""
         r = self.recorder
         gaps = {t: r.covered[t] for t, _ in loop_topics() if t in r.covered and r.covered[t] != self.expected}
         if self.plan.realtime:
-            late = self.plant_status
-            self._say(f"real time: {late.get('late periods', '?')} of {self.expected} periods were late "
-                      "(no command yet, or the tick behind the wall clock), "
-                      f"worst lateness {late.get('worst lateness (s)', '?')} s"
-                      + (f"; periods recorded per topic: {gaps}" if gaps else ""))
+            self._realtime_verdict(gaps)
         elif gaps:
             raise RunFailed(f"lock-step broken: expected {self.expected} periods per topic, recorded {gaps}")
         extra = {t: r.counts[t] - self.expected for t, _ in loop_topics() if r.counts[t] > self.expected}
@@ -404,6 +434,10 @@ def execute(run: Run) -> int:
                     print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}",
                           file=sys.stderr)
                     code = EXIT_SAFE_STOP
+                elif run.late_share > run.late_limit:
+                    print(f"kb_run: error: the loop did not keep the wall clock's pace: {run.late_share:.1%} of the "
+                          f"periods were late, more than --late-limit {run.late_limit:g}", file=sys.stderr)
+                    code = EXIT_LATE
         except (RunFailed, BagError) as err:  # BagError: the recorder could not open the bag (or its writer start)
             print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
             code = 1
@@ -475,7 +509,7 @@ def main(argv=None) -> int:
     if args.engine == "inprocess":
         code = execute_inprocess(plan, bag)
     else:
-        code = execute(Run(plan, bag, env, args.quiet, composed=args.engine == "composed"))
+        code = execute(Run(plan, bag, env, args.quiet, composed=args.engine == "composed", late_limit=args.late_limit))
     wall = time.monotonic() - t0
     rtf = f" (real-time factor {plan.duration / wall:.2f})" if code == 0 else ""  # a finished run's only
     print(f"kb_run: {'done' if code == 0 else 'ended'} in {wall:.1f} s wall{rtf}; bag: {bag}", flush=True)

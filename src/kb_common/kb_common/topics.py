@@ -57,6 +57,16 @@ PUBLISHES = {
     CONTROLLER: ((WRENCH_COMMAND, WRENCH), (CONTROL_INPUT, ACCEL), (PARAMETER_ESTIMATES, ARRAY)),
 }
 
+# what each node waits for each period, in the order the loop produces it
+SUBSCRIBES = {
+    "d2m2_plant": (WRENCH_COMMAND, CONTACT_WRENCH),
+    "tissue_sim": (EE_POSE, EE_TWIST),
+    "force_filter": (WRENCH_RAW,),
+    "force_reference": (CLOCK,),
+    CONTROLLER: (JOINT_STATES, TISSUE_POSE, TISSUE_TWIST, TISSUE_ACCEL, WRENCH_FILTERED, WRENCH_RATE, REFERENCE,
+                 REFERENCE_RATE, REFERENCE_ACCEL),
+}
+
 # recorded besides the loop topics: live parameter changes and every node's diagnostics
 EXTRA = ((PARAMETER_EVENTS, "rcl_interfaces/msg/ParameterEvent"),
          (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray"))

@@ -8,13 +8,13 @@ from __future__ import annotations
 import math
 
 from d2m2_description.model import load_model
+from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
 from kb_common.spec import Param
 from kb_force_control.cartesian import CartesianController, TrackingGains
 from kb_force_control.controller import REGRESSORS, AdaptiveForceLaw, ForceGains
 from kb_force_control.kalman import ForceFilter
 from kb_force_control.reference import ForceReference
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
-from kb_tissue_sim.config import CONTROL_RATE, FRAME_ID, REALTIME
 
 AUTOSTART = Param("autostart", True, "configure and activate this managed node at start (kb_run: false, it "
                   "drives the lifecycle itself)", read_only=True)
@@ -22,6 +22,7 @@ AUTOSTART = Param("autostart", True, "configure and activate this managed node a
 FILTER_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    RUN_ID,
     REALTIME,
     AUTOSTART,
     Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
@@ -31,6 +32,7 @@ FILTER_PARAMS = (
 
 REFERENCE_PARAMS = (
     FRAME_ID,
+    RUN_ID,
     Param("offset", 3.0, "constant part of Fd, N (eq. 26)", -100.0, 100.0),
     Param("amplitudes", [1.2, 0.5, 0.8], "amplitude of each sinusoid of Fd, N (eq. 26)", -100.0, 100.0),
     Param("frequencies", [1.5, 1.0, 2.0], "angular frequency of each sinusoid, rad/s (eq. 26)", 0.0, 1000.0),
@@ -40,6 +42,7 @@ REFERENCE_PARAMS = (
 CONTROLLER_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    RUN_ID,
     REALTIME,
     AUTOSTART,
     Param("k", 0.5, "gain on the sliding variable s in u (eq. 14), s", 0.0, 100.0),

@@ -26,24 +26,26 @@ from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import ERROR, OK, NodeDiagnostics
 from kb_common.inbox import Inbox
+from kb_common.lockstep import Readiness, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import period_ns, seconds
+from kb_common import topics
 from kb_force_control.cartesian import Measurement
 from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, force_gains, make_controller, safety_limits,
                                      tracking_gains)
 
 INPUTS = {
-    "joints": (JointState, "/d2m2/joint_states"),
-    "tissue_pose": (PoseStamped, "/tissue/pose"),
-    "tissue_twist": (TwistStamped, "/tissue/twist"),
-    "tissue_accel": (AccelStamped, "/tissue/accel"),
-    "force": (WrenchStamped, "/force_sensor/wrench_filtered"),
-    "force_rate": (WrenchStamped, "/force_sensor/wrench_rate"),
-    "fd": (WrenchStamped, "/force_reference"),
-    "fd_rate": (WrenchStamped, "/force_reference/rate"),
-    "fd_accel": (WrenchStamped, "/force_reference/accel"),
+    "joints": (JointState, topics.JOINT_STATES),
+    "tissue_pose": (PoseStamped, topics.TISSUE_POSE),
+    "tissue_twist": (TwistStamped, topics.TISSUE_TWIST),
+    "tissue_accel": (AccelStamped, topics.TISSUE_ACCEL),
+    "force": (WrenchStamped, topics.WRENCH_FILTERED),
+    "force_rate": (WrenchStamped, topics.WRENCH_RATE),
+    "fd": (WrenchStamped, topics.REFERENCE),
+    "fd_rate": (WrenchStamped, topics.REFERENCE_RATE),
+    "fd_accel": (WrenchStamped, topics.REFERENCE_ACCEL),
 }
 
 
@@ -69,9 +71,10 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._version = self.params.version
         self.period = 1.0 / self.params["control_rate"]
         self.frame_id = self.params["frame_id"]
-        self._pub_command = self.create_publisher(WrenchStamped, "/d2m2/wrench_command", LOOP_QOS)
-        self._pub_theta = self.create_publisher(Float64MultiArray, "~/parameter_estimates", LOOP_QOS)
-        self._pub_u = self.create_publisher(AccelStamped, "~/control_input", LOOP_QOS)
+        self._pub_command = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, LOOP_QOS)
+        self._pub_theta = self.create_publisher(Float64MultiArray, topics.PARAMETER_ESTIMATES, LOOP_QOS)
+        self._pub_u = self.create_publisher(AccelStamped, topics.CONTROL_INPUT, LOOP_QOS)
+        self._held = None  # (stamp, inputs) of a period that came before the activation
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, step_ns, {"joints": 10},
                            lockstep=not self.params["realtime"])
@@ -80,6 +83,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         for name, (msg_type, topic) in INPUTS.items():
             msgs.subscribe(self, msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS,
                            self.inbox.rejected)
+        self.readiness = Readiness(self, self.params["run_id"], lambda: self.commanding and not unmatched(self))
         self._last_complete_wall = None
         self._last_command_ns = -1
         self._reported_stop = False
@@ -114,6 +118,9 @@ class AdaptiveForceControllerNode(LifecycleNode):
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         self.commanding = True
+        held, self._held = self._held, None
+        if held is not None:  # the loop has waited for this period
+            self._on_inputs(*held)
         return super().on_activate(state)
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
@@ -148,8 +155,10 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self.controller.safety.limits = safety_limits(self.params.values)
 
     def _on_inputs(self, ns: int, m: dict):
-        if not self.commanding:
+        if not self.commanding:  # the inbox has moved on: keep the period for the activation
+            self._held = (ns, m)
             return
+        self.readiness.started()
         if self.params.version != self._version:
             self._apply_live_parameters()
         m = self._inputs(ns, m)

@@ -3,7 +3,7 @@
 /force_sensor/wrench_raw (stamp t) -> /force_sensor/wrench_filtered (F̂) and
 /force_sensor/wrench_rate (a WrenchStamped whose force holds dF̂/dt, N/s), both stamped t.
 Configure builds the filter from the parameters; only an active filter publishes (inactive, it
-pauses the lock-step loop). `autostart` (default true) configures and activates it at start;
+pauses the lock-step loop: the period that came meanwhile is filtered when it is activated). `autostart` (default true) configures and activates it at start;
 kb_run starts it with autostart false and drives the transitions itself.
 """
 from __future__ import annotations
@@ -16,10 +16,12 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, WARN, NodeDiagnostics
 from kb_common.inbox import Inbox
+from kb_common.lockstep import Readiness, unmatched
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.node_main import RuntimeFailure
 from kb_common.stamps import period_ns, seconds
+from kb_common.topics import WRENCH_FILTERED, WRENCH_RATE, WRENCH_RAW
 from kb_force_control.config import FILTER_PARAMS, make_filter
 from kb_force_control.kalman import SensorFault
 
@@ -34,13 +36,15 @@ class ForceFilterNode(LifecycleNode):
         self.active = False
         self._version = self.params.version
         self.frame_id = self.params["frame_id"]
-        self._pub_filtered = self.create_publisher(WrenchStamped, "/force_sensor/wrench_filtered", LOOP_QOS)
-        self._pub_rate = self.create_publisher(WrenchStamped, "/force_sensor/wrench_rate", LOOP_QOS)
+        self._pub_filtered = self.create_publisher(WrenchStamped, WRENCH_FILTERED, LOOP_QOS)
+        self._pub_rate = self.create_publisher(WrenchStamped, WRENCH_RATE, LOOP_QOS)
+        self._held = None  # (stamp, inputs) of a period that came while inactive
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox.rejected)
-        msgs.subscribe(self, WrenchStamped, "/force_sensor/wrench_raw", lambda m: self.inbox.offer("raw", m),
+        msgs.subscribe(self, WrenchStamped, WRENCH_RAW, lambda m: self.inbox.offer("raw", m),
                        LOOP_QOS, self.inbox.rejected)
+        self.readiness = Readiness(self, self.params["run_id"], lambda: self.active and not unmatched(self))
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()
@@ -52,6 +56,9 @@ class ForceFilterNode(LifecycleNode):
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         self.active = True
+        held, self._held = self._held, None
+        if held is not None:  # the loop has waited for this period
+            self._on_raw(*held)
         return super().on_activate(state)
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
@@ -71,8 +78,10 @@ class ForceFilterNode(LifecycleNode):
         return OK, "filtering", {"coasted periods": 0}
 
     def _on_raw(self, ns: int, m: dict):
-        if not self.active:
+        if not self.active:  # the inbox has moved on: keep the period for the activation
+            self._held = (ns, m)
             return
+        self.readiness.started()
         if self.params.version != self._version:  # live retune, from this period on
             self._version = self.params.version
             self.filter.retune(self.params["jerk_density"], self.params["measurement_std"])

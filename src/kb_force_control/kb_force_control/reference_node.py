@@ -16,8 +16,10 @@ from rosgraph_msgs.msg import Clock
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.params import declare
+from kb_common.lockstep import Readiness, unmatched
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import seconds, to_ns
+from kb_common.topics import CLOCK, REFERENCE, REFERENCE_ACCEL, REFERENCE_RATE
 from kb_force_control.config import REFERENCE_PARAMS, check_reference, make_reference
 
 
@@ -31,16 +33,18 @@ class ForceReferenceNode(Node):
         self._version = self.params.version
         self.frame_id = self.params["frame_id"]
         pub = lambda topic: self.create_publisher(WrenchStamped, topic, LOOP_QOS)  # noqa: E731
-        self._pubs = (pub("/force_reference"), pub("/force_reference/rate"), pub("/force_reference/accel"))
+        self._pubs = (pub(REFERENCE), pub(REFERENCE_RATE), pub(REFERENCE_ACCEL))
         rejected = Counter()
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "publishing Fd, Ḟd, F̈d", {}), rejected=rejected)
-        msgs.subscribe(self, Clock, "/clock", self._on_clock, LOOP_QOS, rejected)
+        msgs.subscribe(self, Clock, CLOCK, self._on_clock, LOOP_QOS, rejected)
+        self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
 
     def _on_clock(self, msg: Clock):
         if self.params.version != self._version:  # live change of Fd, from this period on
             self._version = self.params.version
             self.reference = make_reference(self.params.values)
         ns = to_ns(msg.clock)
+        self.readiness.started()
         self.diagnostics.tick(ns)
         for pub, value in zip(self._pubs, self.reference.sample(seconds(ns))):
             pub.publish(msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))

@@ -4,47 +4,38 @@ Shared by the ROS nodes and the in-process engine; defaults are the paper's scen
 """
 from __future__ import annotations
 
+from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
 from kb_common.spec import Param
-from kb_common.stamps import period_ns
 from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
 from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.tissue import TissueContact
 from kb_tissue_sim.tissue_model import KelvinBoltzmann
 
-def _whole_period(rate: float) -> str | None:
-    try:
-        period_ns(rate)
-    except ValueError as err:
-        return str(err)
-    return None
-
-
-CONTROL_RATE = Param("control_rate", 1000.0, "control rate, Hz (one lock-step period per command)",
-                     10.0, 20000.0, read_only=True, validate=_whole_period)
-FRAME_ID = Param("frame_id", "world", "frame of every pose, twist and wrench published", read_only=True)
-REALTIME = Param("realtime", False, "pace the loop by the wall clock (plant: the latest command each period; "
-                 "others: any newer period) instead of lock-step", read_only=True)
-
 PLANT_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    RUN_ID,
     REALTIME,
     Param("substeps", 1, "RK4 integration steps per control period (1 gives the contact force of 10: "
           "docs/BENCHMARKS.md)", 1, 1000, read_only=True),
     Param("initial_tip_position", [0.4, 0.0, 0.15],
           "tool-tip position at t = 0, the first contact with the tissue, m (world)", -1.0, 1.0, read_only=True),
-    Param("duration", 0.0, "sim time at which the plant stops stepping, s; 0: until stopped", 0.0, 1e6),
+    Param("duration", 0.0, "sim time at which the plant stops stepping, s; 0: until stopped (read-only: the "
+          "runner checks the run against it)", 0.0, 1e6, read_only=True),
     Param("command_timeout", 5.0,
           "wall-clock s without the current period's command and contact force before the plant "
           "ends the run with an error", 0.05, 600.0),
-    Param("wait_for_nodes", "", "comma-separated node names that must be up before the first period",
-          read_only=True),
+    Param("wait_for_nodes", "", "comma-separated node names that must announce themselves ready on /kb/ready "
+          "with this node's run_id before the first period", read_only=True),
+    Param("record_window", 0, "periods the recorder may be behind (/kb/recorded) before the plant waits for it, "
+          "in lock-step; 0: no recorder to wait for", 0, 100000, read_only=True),
 )
 
 _AXES = "per axis x, y, z"
 TISSUE_PARAMS = (
     CONTROL_RATE,
     FRAME_ID,
+    RUN_ID,
     REALTIME,
     Param("alpha", 0.0567, "Kelvin-Boltzmann α = b/(k1+k2), s (eq. 6, 27)", 1e-6, 100.0, read_only=True),
     Param("beta", 30.705, "Kelvin-Boltzmann β = b·k2/(k1+k2), N·s/m (eq. 6, 27)", 1e-6, 1e6, read_only=True),

@@ -23,16 +23,17 @@ from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, WARN, NodeDiagnostics
 from kb_common.inbox import Inbox
+from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes, RecorderProgress, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns, seconds
+from kb_common.topics import CLOCK, CONTACT_WRENCH, EE_POSE, EE_TWIST, JOINT_STATES, WRENCH_COMMAND
 from kb_tissue_sim.config import PLANT_PARAMS, make_plant
 from kb_tissue_sim.plant import tool_quaternion_xyzw
 
-STARTUP_TIMEOUT = 30.0  # s wall, for the first period's command
-INPUTS = {"command": "/d2m2/wrench_command", "contact": "/tissue/contact_wrench"}
+INPUTS = {"command": WRENCH_COMMAND, "contact": CONTACT_WRENCH}
 
 
 class D2M2PlantNode(Node):
@@ -51,10 +52,10 @@ class D2M2PlantNode(Node):
         self.t_ns = 0
         self.done = False
         self._started_wall = None
-        self._pub_clock = self.create_publisher(Clock, "/clock", LOOP_QOS)
-        self._pub_pose = self.create_publisher(PoseStamped, "/d2m2/ee_pose", LOOP_QOS)
-        self._pub_twist = self.create_publisher(TwistStamped, "/d2m2/ee_twist", LOOP_QOS)
-        self._pub_joints = self.create_publisher(JointState, "/d2m2/joint_states", LOOP_QOS)
+        self._pub_clock = self.create_publisher(Clock, CLOCK, LOOP_QOS)
+        self._pub_pose = self.create_publisher(PoseStamped, EE_POSE, LOOP_QOS)
+        self._pub_twist = self.create_publisher(TwistStamped, EE_TWIST, LOOP_QOS)
+        self._pub_joints = self.create_publisher(JointState, JOINT_STATES, LOOP_QOS)
         self._last_valid = {"command": np.zeros(6), "contact": np.zeros(3)}
         self._latest_ns = {"command": -1, "contact": -1}
         self.held = self.late = 0
@@ -73,21 +74,28 @@ class D2M2PlantNode(Node):
         self.diagnostics = NodeDiagnostics(self, self._status, self.period_ns, self.inbox.rejected)
         for name, topic in INPUTS.items():
             msgs.subscribe(self, WrenchStamped, topic, lambda m, n=name: offer(n, m), LOOP_QOS, self.inbox.rejected)
+        wanted = {n.strip() for n in v["wait_for_nodes"].split(",") if n.strip()}
+        self.ready_nodes = ReadyNodes(self, v["run_id"], wanted)
+        window = 0 if v["realtime"] else v["record_window"]  # a wall-clock robot cannot wait for its recorder
+        self.progress = RecorderProgress(self, v["run_id"], window, self.period_ns, self._release)
+        self._published_ns = None  # the period whose state was published last
         self._gate = self.create_timer(0.01, self._try_start)
         self.create_timer(0.1, self._watchdog)
 
     def _try_start(self):
-        wanted = {n.strip() for n in self.params["wait_for_nodes"].split(",") if n.strip()}
-        missing = wanted - set(self.get_node_names())
-        if missing or self.count_publishers(INPUTS["command"]) == 0:
+        """The loop starts once every node of wait_for_nodes has announced itself ready for this
+        run and both inputs are matched (kb_common.lockstep)."""
+        if self.ready_nodes.missing() or unmatched(self):
             return
         self._gate.cancel()
+        self._gate = None
         mode = "real time (wall clock)" if self.params["realtime"] else "lock-step"
         self.get_logger().info(f"all nodes up, starting the loop at {1e9 / self.period_ns:g} Hz, {mode}")
-        self._publish_state()  # in real time, the wall-clock ticks start with the first command (_on_latest)
+        self._release()  # in real time, the wall-clock ticks start with the first command (_on_latest)
 
     def _status(self):
-        state = "run complete" if self.done else ("stepping" if self._started_wall else "waiting for nodes")
+        state = "run complete" if self.done else ("stepping" if self._started_wall else
+                                                  f"waiting for nodes: {', '.join(self.ready_nodes.missing())}")
         extra = {"inputs held": self.held, "late periods": self.late, "torque-saturated periods": self.plant.saturated,
                  "worst lateness (s)": f"{seconds(self.worst_late_ns):.6f}"}
         if self.held:
@@ -147,6 +155,16 @@ class D2M2PlantNode(Node):
                                    f"worst lateness {seconds(self.worst_late_ns):.6f} s")
             self.diagnostics.publish()
             return
+        self._release()
+
+    def _release(self):
+        """Publish the current period's state, once the loop has started and the recorder is
+        within its window (lock-step back-pressure: kb_common.lockstep)."""
+        if self._gate is not None or self.done or self._published_ns == self.t_ns:
+            return
+        if not self.progress.allows(self.t_ns):
+            return  # the recorder's next /kb/recorded calls this again
+        self._published_ns = self.t_ns
         self._publish_state()
 
     def _publish_state(self):
@@ -166,7 +184,12 @@ class D2M2PlantNode(Node):
         waited = time.monotonic() - self._started_wall
         timeout = self.params["command_timeout"]
         if self.t_ns == 0:
-            timeout = max(timeout, STARTUP_TIMEOUT)  # the first period may wait for DDS discovery
+            timeout = max(timeout, FIRST_PERIOD_TIMEOUT)
+        if waited > timeout and self._published_ns != self.t_ns:
+            raise RuntimeFailure(
+                f"kb_recorder has recorded up to t = {seconds(self.progress.recorded_ns):.3f} s only, and the loop "
+                f"waits for it at t = {seconds(self.t_ns):.3f} s (record_window {self.params['record_window']} "
+                f"periods) since {waited:.1f} s (wall); the loop stopped")
         if waited > timeout:
             have = self.inbox.sync.pending(self.t_ns)
             missing = [INPUTS[n] for n in INPUTS if n not in have]

@@ -14,10 +14,12 @@ from rclpy.node import Node
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.inbox import Inbox
+from kb_common.lockstep import Readiness, unmatched
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
 from kb_common.stamps import period_ns, seconds
+from kb_common import topics
 from kb_tissue_sim.config import TISSUE_PARAMS, check_tissue, make_tissue
 
 
@@ -34,24 +36,26 @@ class TissueSimNode(Node):
         self._version = self.params.version
         self.frame_id = self.params["frame_id"]
         pub = lambda t, topic: self.create_publisher(t, topic, LOOP_QOS)  # noqa: E731
-        self._pub_pose = pub(PoseStamped, "/tissue/pose")
-        self._pub_twist = pub(TwistStamped, "/tissue/twist")
-        self._pub_accel = pub(AccelStamped, "/tissue/accel")
-        self._pub_contact = pub(WrenchStamped, "/tissue/contact_wrench")
-        self._pub_raw = pub(WrenchStamped, "/force_sensor/wrench_raw")
+        self._pub_pose = pub(PoseStamped, topics.TISSUE_POSE)
+        self._pub_twist = pub(TwistStamped, topics.TISSUE_TWIST)
+        self._pub_accel = pub(AccelStamped, topics.TISSUE_ACCEL)
+        self._pub_contact = pub(WrenchStamped, topics.CONTACT_WRENCH)
+        self._pub_raw = pub(WrenchStamped, topics.WRENCH_RAW)
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox.rejected)
-        for name, msg_class, topic in (("pose", PoseStamped, "/d2m2/ee_pose"), ("twist", TwistStamped, "/d2m2/ee_twist")):
+        for name, msg_class, topic in (("pose", PoseStamped, topics.EE_POSE), ("twist", TwistStamped, topics.EE_TWIST)):
             msgs.subscribe(self, msg_class, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS,
                            self.inbox.rejected)
+        self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
 
     def _on_tool(self, ns: int, m: dict):
         m = {name: msg if msg is not None else self._last_valid.get(name) for name, msg in m.items()}
         if None in m.values():
             return  # no valid tool state yet: nothing to compute this period
         self._last_valid.update(m)
+        self.readiness.started()
         self.diagnostics.tick(ns)
         if self.params.version != self._version:  # live change: noise level
             self._version = self.params.version
