@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kb_common import cdr
+from kb_common import cdr, cdr_decode
 from kb_common.cdr import CdrError
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -219,32 +219,32 @@ def test_bytes_match_rosbags(msgtype, args):
 def test_decode_ours_and_rclpys(msgtype, args):
     msg = rclpy_msg(msgtype, args)
     expected = bits(fields(msgtype, msg))
-    assert bits(fields(msgtype, cdr.decode(msgtype, ENCODE[msgtype](*args)))) == expected
-    assert bits(fields(msgtype, cdr.decoder(msgtype)(serialize_message(msg)))) == expected
+    assert bits(fields(msgtype, cdr_decode.decode(msgtype, ENCODE[msgtype](*args)))) == expected
+    assert bits(fields(msgtype, cdr_decode.decoder(msgtype)(serialize_message(msg)))) == expected
 
 
 def test_decoded_attributes_read_like_rclpy():
-    m = cdr.decode(WRENCH, cdr.wrench(3 * NS + 7, "tool", np.array([1.0, 2.0, 3.0]), (4.0, 5.0, 6.0)))
+    m = cdr_decode.decode(WRENCH, cdr.wrench(3 * NS + 7, "tool", np.array([1.0, 2.0, 3.0]), (4.0, 5.0, 6.0)))
     assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == (3, 7, "tool")
     assert (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) == (1.0, 2.0, 3.0)
     assert (m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z) == (4.0, 5.0, 6.0)
-    p = cdr.decode(POSE, cdr.pose(0, "w", (1, 2, 3)))
+    p = cdr_decode.decode(POSE, cdr.pose(0, "w", (1, 2, 3)))
     assert (p.pose.position.z, p.pose.orientation.x, p.pose.orientation.w) == (3.0, 0.0, 1.0)
-    j = cdr.decode(JOINTS, cdr.joint_state(NS, "", ["a", "bc"], (1.0, 2.0), np.array([3.0, 4.0])))
+    j = cdr_decode.decode(JOINTS, cdr.joint_state(NS, "", ["a", "bc"], (1.0, 2.0), np.array([3.0, 4.0])))
     assert (j.name, list(j.position), list(j.velocity), list(j.effort)) == (["a", "bc"], [1.0, 2.0], [3.0, 4.0], [])
-    c = cdr.decode(CLOCK, cdr.clock(2 * NS + 1))
+    c = cdr_decode.decode(CLOCK, cdr.clock(2 * NS + 1))
     assert (c.clock.sec, c.clock.nanosec) == (2, 1)
-    assert list(cdr.decode(ARRAY, cdr.float64_array(np.array([0.5, -1.0]))).data) == [0.5, -1.0]
+    assert list(cdr_decode.decode(ARRAY, cdr.float64_array(np.array([0.5, -1.0]))).data) == [0.5, -1.0]
     with pytest.raises(AttributeError):  # slotted objects
         m.header.bogus = 1
 
 
 def test_nan_and_inf_round_trip():
     nan, inf = float("nan"), float("inf")
-    m = cdr.decode(TWIST, cdr.twist(1, "x", (nan, inf, -inf), np.array([nan, 0.0, 1.0])))
+    m = cdr_decode.decode(TWIST, cdr.twist(1, "x", (nan, inf, -inf), np.array([nan, 0.0, 1.0])))
     assert math.isnan(m.twist.linear.x) and m.twist.linear.y == inf and m.twist.linear.z == -inf
     assert math.isnan(m.twist.angular.x) and isinstance(m.twist.angular.x, float)
-    j = cdr.decode(JOINTS, cdr.joint_state(0, "", ["a", "b"], [nan, inf], [-inf, nan]))
+    j = cdr_decode.decode(JOINTS, cdr.joint_state(0, "", ["a", "b"], [nan, inf], [-inf, nan]))
     assert math.isnan(j.position[0]) and j.position[1] == inf and j.velocity[0] == -inf and math.isnan(j.velocity[1])
     r = deserialize_message(cdr.float64_array([nan, -inf]), Float64MultiArray)
     assert math.isnan(r.data[0]) and r.data[1] == -inf
@@ -256,7 +256,7 @@ def test_multi_array_with_dims_from_rclpy():
     msg.layout.dim = [MultiArrayDimension(label="rows", size=2, stride=4), MultiArrayDimension(label="c", size=2,
                                                                                                 stride=2)]
     msg.layout.data_offset = 1
-    assert bits(fields(ARRAY, cdr.decode(ARRAY, serialize_message(msg)))) == bits(fields(ARRAY, msg))
+    assert bits(fields(ARRAY, cdr_decode.decode(ARRAY, serialize_message(msg)))) == bits(fields(ARRAY, msg))
 
 
 # ---- malformed input ----
@@ -267,7 +267,7 @@ JOINT_BYTES = cdr.joint_state(5 * NS + 3, "base", ["j1", "joint_2", "j3"], [0.1,
 
 @pytest.mark.parametrize("msgtype,data", [(WRENCH, WRENCH_BYTES), (JOINTS, JOINT_BYTES)], ids=["wrench", "joints"])
 def test_every_truncation_raises(msgtype, data):
-    decode = cdr.decoder(msgtype)
+    decode = cdr_decode.decoder(msgtype)
     decode(data)
     for n in range(len(data)):
         with pytest.raises(CdrError):
@@ -277,7 +277,7 @@ def test_every_truncation_raises(msgtype, data):
 @pytest.mark.parametrize("header", [b"\x00\x00\x00\x00", b"\x01\x00\x00\x00", b"\x00\x03\x00\x00", b"\x00\x01"])
 def test_bad_encapsulation_raises(header):
     with pytest.raises(CdrError, match="encapsulation"):
-        cdr.decode(WRENCH, header + WRENCH_BYTES[4:])
+        cdr_decode.decode(WRENCH, header + WRENCH_BYTES[4:])
 
 
 def _patch_u32(data, body_offset, value):
@@ -291,23 +291,23 @@ def test_length_fields_past_the_end_raise():
     assert struct.unpack_from("<I", JOINT_BYTES, 4 + position_count_at) == (3,)
     for value in (4 * 10**8, 2**32 - 1):
         with pytest.raises(CdrError, match="count"):
-            cdr.decode(JOINTS, _patch_u32(JOINT_BYTES, name_count_at, value))
+            cdr_decode.decode(JOINTS, _patch_u32(JOINT_BYTES, name_count_at, value))
     with pytest.raises(CdrError):
-        cdr.decode(JOINTS, _patch_u32(JOINT_BYTES, name_count_at, 4))  # a fourth name that is not there
+        cdr_decode.decode(JOINTS, _patch_u32(JOINT_BYTES, name_count_at, 4))  # a fourth name that is not there
     with pytest.raises(CdrError, match="count"):
-        cdr.decode(JOINTS, _patch_u32(JOINT_BYTES, position_count_at, 2**31))
+        cdr_decode.decode(JOINTS, _patch_u32(JOINT_BYTES, position_count_at, 2**31))
     for value in (0, 200, 2**32 - 1):
         with pytest.raises(CdrError, match="string"):
-            cdr.decode(WRENCH, _patch_u32(WRENCH_BYTES, frame_len_at, value))
+            cdr_decode.decode(WRENCH, _patch_u32(WRENCH_BYTES, frame_len_at, value))
     nul_at = 4 + 12 + len("tool_frame")
     with pytest.raises(CdrError, match="NUL"):
-        cdr.decode(WRENCH, WRENCH_BYTES[:nul_at] + b"x" + WRENCH_BYTES[nul_at + 1:])
+        cdr_decode.decode(WRENCH, WRENCH_BYTES[:nul_at] + b"x" + WRENCH_BYTES[nul_at + 1:])
 
 
 def test_bad_utf8_and_unknown_type_raise():
     i = 4 + 12
     with pytest.raises(CdrError):
-        cdr.decode(WRENCH, WRENCH_BYTES[:i] + b"\xff" + WRENCH_BYTES[i + 1:])
+        cdr_decode.decode(WRENCH, WRENCH_BYTES[:i] + b"\xff" + WRENCH_BYTES[i + 1:])
     with pytest.raises(CdrError, match="no CDR decoder"):
-        cdr.decoder("std_msgs/msg/String")
+        cdr_decode.decoder("std_msgs/msg/String")
     assert issubclass(CdrError, ValueError)

@@ -301,7 +301,7 @@ def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_p
 
 def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, tmp_path):
     bag = tmp_path / "bag"
-    result = procs.run("kb_run", "--realtime", "--rate", "200", "--duration", "1", "--bag", bag)
+    result = procs.run("kb_run", "--realtime", "--rate", "200", "--duration", "1", "--bag", bag, "--late-limit", "1")
     assert result.returncode in (0, 3), result.stderr  # 3: the safe stop (a slow loop may destabilise)
     match = re.search(LATE.format(200), result.stdout)
     assert match, result.stdout
@@ -313,15 +313,25 @@ def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, 
     assert len(commands) > 0 and np.isfinite(commands).all()
 
 
-def test_a_composed_real_time_loop_that_cannot_keep_pace_reports_late_periods(procs, tmp_path):
+def test_realtime_reports_its_late_periods_and_fails_above_the_limit(procs, tmp_path):
     # 10 kHz: no Python loop of 17 messages per period keeps a 0.1 ms pace; in one process the
-    # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are
+    # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are.
+    # The verdict is printed even with --quiet; more than --late-limit late is a failure (exit 4).
     result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.2",
-                       "--bag", tmp_path / "bag")
-    assert result.returncode in (0, 3), result.stderr
+                       "--bag", tmp_path / "bag", "--quiet", "--late-limit", "0.01")
+    assert result.returncode == 4, result.stderr
     match = re.search(LATE.format(2000), result.stdout)
     assert match, result.stdout
-    assert int(match.group(1)) > 0 and float(match.group(2)) > 0.0001
+    late = int(match.group(1))
+    assert late > 20 and float(match.group(2)) > 0.0001
+    assert f"{late / 2000:.1%} of the periods were late, more than --late-limit 0.01" in result.stderr
+
+
+@pytest.mark.parametrize("share", ["-0.1", "1.5", "nan"])
+def test_a_late_limit_that_is_not_a_share_is_refused(procs, tmp_path, share):
+    result = procs.run("kb_run", "--realtime", "--late-limit", share, "--bag", tmp_path / "bag")
+    assert result.returncode == 2 and "give a share of the periods, from 0 to 1" in result.stderr
+    assert not (tmp_path / "bag").exists()
 
 
 class ReceivedSoFar:

@@ -45,7 +45,8 @@ NOT_SWEPT = {"duration": "the run length is --duration", "realtime": "the engine
              "stale_periods": "it acts in real time only, and the engine runs in lock-step",
              "autostart": "the engine has no lifecycle", "frame_id": "it names the messages' frame only",
              "command_timeout": "it is the node pipeline's wall-clock watchdog",
-             "wait_for_nodes": "it is the node pipeline's start-up"}
+             "wait_for_nodes": "it is the node pipeline's start-up", "run_id": "it is the node pipeline's start-up",
+             "record_window": "it is the node pipeline's flow control"}
 NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$", re.IGNORECASE)  # -1, -0.5, -1e-3: values, not options
 
 

@@ -12,7 +12,8 @@ from collections import Counter
 
 import numpy as np
 
-from kb_common.cdr import CdrError, accel, clock, decoder, float64_array, joint_state, pose, twist, wrench  # noqa: F401
+from kb_common.cdr import CdrError, accel, clock, float64_array, joint_state, pose, twist, wrench  # noqa: F401
+from kb_common.cdr_decode import decoder
 
 
 def vec(v) -> np.ndarray:
