@@ -237,8 +237,9 @@ def test_ctrl_c_or_sigterm_stops_an_in_process_run_and_closes_the_bag(procs, tmp
     bag = tmp_path / "bag"
     proc = procs.node("kb_run", "--engine", "inprocess", "--duration", "600", "--bag", bag)
     assert "inprocess engine" in proc.stdout.readline()
-    wait_for(lambda: any(bag.glob("*.mcap")) or proc.poll() is not None, 60, "the bag")
-    time.sleep(1.0)  # some periods written
+    # periods written (a chunk of the MCAP on disk), however slowly a loaded machine runs the engine
+    wait_for(lambda: sum(f.stat().st_size for f in bag.glob("*.mcap")) > 100_000 or proc.poll() is not None, 120,
+             "the bag's first chunk")
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signum, err
