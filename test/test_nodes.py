@@ -65,6 +65,16 @@ def test_the_paper_file_is_accepted_and_a_set_is_validated(procs, client):
         client.get("adaptive_force_controller", ["k_typo"])
 
 
+def test_the_plants_duration_cannot_change_during_a_run(procs, client):
+    """kb_run checks the run against its planned duration: a live change made the plant stop early
+    and the runner blame the controller (found by a new user)."""
+    proc = procs.node("ros2run", "kb_tissue_sim", "d2m2_plant", "--ros-args", "-p", "duration:=2.0")
+    assert dump_when_up(client, "d2m2_plant", proc)["duration"] == 2.0
+    with pytest.raises(ParamError, match="read-only|read only"):
+        client.set("d2m2_plant", "duration", 0.5)
+    assert client.get("d2m2_plant", ["duration"]) == {"duration": 2.0}
+
+
 @pytest.mark.parametrize("text, message", [
     ("adaptive_force_controller:\n  ros__parameters:\n    k_typo: 1.0\n", "unknown parameter(s) for node "
      "adaptive_force_controller: k_typo (parameter file: {path})"),

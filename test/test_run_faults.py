@@ -317,10 +317,10 @@ def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, 
 def test_realtime_reports_its_late_periods_and_fails_above_the_limit(procs, tmp_path):
     # 10 kHz: no Python loop of 17 messages per period keeps a 0.1 ms pace; in one process the
     # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are.
-    # The verdict is printed even with --quiet; more than --late-limit late is a failure (exit 4).
+    # The verdict is printed even with --quiet; more than --late-limit late is a failure (exit 5).
     result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.2",
                        "--bag", tmp_path / "bag", "--quiet", "--late-limit", "0.01")
-    assert result.returncode == 4, result.stderr
+    assert result.returncode == 5, result.stderr
     match = re.search(LATE.format(2000), result.stdout)
     assert match, result.stdout
     late = int(match.group(1))

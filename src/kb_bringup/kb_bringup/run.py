@@ -5,7 +5,7 @@
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
-controller latched its safe stop (the run goes on to its end, retracting and holding); 4
+controller latched its safe stop (the run goes on to its end, retracting and holding); 5
 --realtime: more than --late-limit of the periods were late (the loop did not keep the wall
 clock's pace); 130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
 """
@@ -45,7 +45,7 @@ from kb_bringup.suite import BY_NAME, CONTROLLER, NODES, loop_topics, publisher_
 BAGS_DIR = CONFIG_DIR.parent / "bags"
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up, and then for the loop's first period
 EXIT_SAFE_STOP = 3
-EXIT_LATE = 4
+EXIT_LATE = 5
 RECORD_WINDOW = 200  # periods the recorder may fall behind before the plant waits for it (< LOOP_DEPTH)
 REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done
 CATCH_UP_S = 5.0  # s wall the recorder may take at a stop to receive what was published (Run._catch_up)
@@ -73,7 +73,7 @@ def parse_args(argv):
     p.add_argument("--realtime", action="store_true",
                    help="pace the plant by the wall clock instead of lock-step; reports late commands")
     p.add_argument("--late-limit", type=float, default=0.05, metavar="SHARE",
-                   help="--realtime: the share of late periods (0 to 1) above which the run fails with exit 4 "
+                   help="--realtime: the share of late periods (0 to 1) above which the run fails with exit 5 "
                         "(default 0.05)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     args = p.parse_args(argv)
