@@ -70,14 +70,11 @@ def test_close_twice_is_harmless(ros, tmp_path):
 
 
 def test_messages_the_recorder_lost_are_named_not_blamed_on_a_node(ros, ros_env, tmp_path):
-    from kb_bringup import run
-    from kb_bringup.scenario import make_plan
+    from kb_bringup import run_watch
     from kb_bringup.suite import recorded_topics
-    plan = make_plan("paper", "adaptive", duration=0.01)
-    r = run.Run(plan, tmp_path / "bag", dict(ros_env), quiet=True)
-    r.recorder = Recorder(str(tmp_path / "bag"), recorded_topics(), {}, 10, 1_000_000)
+    recorder = Recorder(str(tmp_path / "bag"), recorded_topics(), {}, 10, 1_000_000)
     stop = threading.Event()
-    spinner = threading.Thread(target=lean.spin, args=(r.recorder, stop.is_set))
+    spinner = threading.Thread(target=lean.spin, args=(recorder, stop.is_set))
     spinner.start()
     talker = rclpy.create_node("talker")
     pub_c = talker.create_publisher(WrenchStamped, "/d2m2/wrench_command", LOOP_QOS)
@@ -88,17 +85,17 @@ def test_messages_the_recorder_lost_are_named_not_blamed_on_a_node(ros, ros_env,
             pub_c.publish(msgs.wrench(i * 1_000_000, "world", (0.0, 0.0, 1.0)))
         for _ in range(7):
             pub_t.publish(msgs.float64_array((0.04, 0.5, 50.0)))
-        counts = r.recorder.counts
+        counts = recorder.counts
         wait_for(lambda: counts["/d2m2/wrench_command"] == 9 and counts["/adaptive_force_controller/parameter_estimates"] == 7,
                  20.0, "9 commands and 7 estimates")
-        message = r._diagnose_stall()
+        message = run_watch.stall_message(recorder, 1_000_000)
     finally:
         stop.set()
         spinner.join(10)
-        r.recorder.close()
+        recorder.close()
         talker.destroy_node()
-        r.recorder.destroy_node()
-    assert r.lost() == {"/d2m2/wrench_command": 1, "/adaptive_force_controller/parameter_estimates": 2}
+        recorder.destroy_node()
+    assert run_watch.lost(recorder, 1_000_000) == {"/d2m2/wrench_command": 1, "/adaptive_force_controller/parameter_estimates": 2}
     assert message.startswith("the recorder lost 1 message(s) of /d2m2/wrench_command, 2 message(s) of "
                               "/adaptive_force_controller/parameter_estimates")
     assert "bag is incomplete" in message

@@ -346,24 +346,23 @@ class ReceivedSoFar:
 @pytest.mark.parametrize("arrives", [True, False])
 def test_at_a_stop_the_runner_waits_for_a_topic_the_recorder_received_late(tmp_path, capsys, monkeypatch,
                                                                             arrives):
-    from kb_bringup import run
-    from kb_bringup.scenario import make_plan
+    from kb_bringup import run_watch
     from kb_bringup.suite import loop_topics
-    monkeypatch.setattr(run, "CATCH_UP_S", 10.0 if arrives else 0.5)
-    r = run.Run(make_plan("paper", "adaptive", duration=1.0), tmp_path / "bag", {}, quiet=False)
+    monkeypatch.setattr(run_watch, "CATCH_UP_S", 10.0 if arrives else 0.5)
+    step = 1_000_000
     topics = [t for t, _ in loop_topics() if t != "/adaptive_force_controller/parameter_estimates"]
-    r.recorder = ReceivedSoFar({t: 500_000_000 for t in topics})
-    r.recorder.last_ns["/tissue/pose"] = 128_000_000  # reliable DDS repairing a gap
+    recorder = ReceivedSoFar({t: 500_000_000 for t in topics})
+    recorder.last_ns["/tissue/pose"] = 128_000_000  # reliable DDS repairing a gap
     if arrives:
-        threading.Timer(0.3, lambda: r.recorder.last_ns.update({"/tissue/pose": 500_000_000})).start()
+        threading.Timer(0.3, lambda: recorder.last_ns.update({"/tissue/pose": 500_000_000})).start()
     t0 = time.monotonic()
-    r._catch_up()
+    run_watch.catch_up(recorder, step, lambda text: print(f"kb_run: {text}"))
     waited = time.monotonic() - t0
     out = capsys.readouterr().out
     if arrives:  # waited for it, not for the whole CATCH_UP_S
-        assert 0.3 <= waited < 10.0 and r.lagging() == [] and "ends early" not in out
+        assert 0.3 <= waited < 10.0 and run_watch.lagging(recorder, step) == [] and "ends early" not in out
     else:
-        assert waited >= 0.5 and r.lagging() == ["/tissue/pose"]
+        assert waited >= 0.5 and run_watch.lagging(recorder, step) == ["/tissue/pose"]
         assert "warning: the bag ends early on /tissue/pose (t = 0.128 s)" in out
 
 
@@ -372,7 +371,7 @@ def test_a_bag_that_appears_before_the_run_opens_it_is_left_untouched(ros_env, t
     """kb_run checks the bag path, then opens the bag once the nodes are up: another run started in
     the same second (the default bag name is to the second) may have made it meanwhile. The run
     must end with a clear error (exit 1, every node ended) and never write into the other's bag."""
-    from kb_bringup import run
+    from kb_bringup import node_run, run
     from kb_bringup.scenario import make_plan
     plan = make_plan("paper", "adaptive", duration=0.2)
     bag = tmp_path / "bag"
@@ -381,7 +380,7 @@ def test_a_bag_that_appears_before_the_run_opens_it_is_left_untouched(ros_env, t
     if engine == "inprocess":
         code = run.execute_inprocess(plan, bag)
     else:
-        r = run.Run(plan, bag, dict(ros_env), quiet=True, composed=engine == "composed")
+        r = (node_run.ComposedRun if engine == "composed" else node_run.Run)(plan, bag, dict(ros_env), quiet=True)
         code = run.execute(r)
         assert [p.exit_code() is not None for p in r.procs] == [True] * len(r.procs)
     err = capsys.readouterr().err

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kb_bringup import run
+from kb_bringup import node_run, run, run_setup
 from kb_bringup.scenario import make_plan
 from kb_common.stamps import period_ns
 from kb_common.topics import CLOCK, CONTACT_WRENCH, EE_POSE, WRENCH_COMMAND, WRENCH_FILTERED, WRENCH_RAW
@@ -32,12 +32,12 @@ class CpuSampler(threading.Thread):
     writer process (composed), at the loop's first period and as late as possible before each
     process ends."""
 
-    def __init__(self, r: run.Run):
+    def __init__(self, r: node_run.Run):
         super().__init__(daemon=True)
         self.r, self.first, self.last, self.done = r, {}, {}, threading.Event()
 
     def sample(self) -> dict:
-        own = "kb_run process (recorder and the five nodes)" if self.r.composed else "kb_recorder (kb_run process)"
+        own = "kb_run process (recorder and the five nodes)" if self.r.engine == "composed" else "kb_recorder (kb_run process)"
         values = {own: sum(os.times()[:2])}
         for proc in self.r.procs:
             if proc.exit_code() is None:
@@ -89,13 +89,14 @@ def own_domain() -> dict:
     this process must not see each other's endpoints)."""
     own_domain.runs = getattr(own_domain, "runs", 0) + 1
     os.environ["ROS_DOMAIN_ID"] = str(10 + (os.getpid() + own_domain.runs) % 90)
-    return run.ros_environment()
+    return run_setup.ros_environment()
 
 
 def pipeline_once(duration: float, composed: bool) -> dict:
     plan = make_plan("paper", "adaptive", duration=duration)
     with tempfile.TemporaryDirectory() as tmp:
-        r = run.Run(plan, Path(tmp) / "bag", own_domain(), quiet=True, timing=True, composed=composed)
+        run_class = node_run.ComposedRun if composed else node_run.Run
+        r = run_class(plan, Path(tmp) / "bag", own_domain(), quiet=True, timing=True)
         sampler = CpuSampler(r)
         sampler.start()
         t0 = time.monotonic()

@@ -17,7 +17,7 @@ from kb_analysis.cli import main as analyze
 from kb_analysis.metrics import compute_metrics
 from kb_analysis.reading import read_bag
 from kb_bringup import run, study
-from kb_bringup.run import BAGS_DIR
+from kb_bringup.run_setup import BAGS_DIR
 
 RUNS = ("fixed", "adaptive")
 
