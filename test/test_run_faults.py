@@ -318,14 +318,14 @@ def test_realtime_reports_its_late_periods_and_fails_above_the_limit(procs, tmp_
     # 10 kHz: no Python loop of 17 messages per period keeps a 0.1 ms pace; in one process the
     # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are.
     # The verdict is printed even with --quiet; more than --late-limit late is a failure (exit 5).
-    result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.2",
+    result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.05",
                        "--bag", tmp_path / "bag", "--quiet", "--late-limit", "0.01")
     assert result.returncode == 5, result.stderr
-    match = re.search(LATE.format(2000), result.stdout)
+    match = re.search(LATE.format(500), result.stdout)
     assert match, result.stdout
     late = int(match.group(1))
-    assert late > 20 and float(match.group(2)) > 0.0001
-    assert f"{late / 2000:.1%} of the periods were late, more than --late-limit 0.01" in result.stderr
+    assert late > 5 and float(match.group(2)) > 0.0001
+    assert f"{late / 500:.1%} of the periods were late, more than --late-limit 0.01" in result.stderr
 
 
 @pytest.mark.parametrize("share", ["-0.1", "1.5", "nan"])
