@@ -63,6 +63,39 @@ def test_malformed_param_files_name_the_file(tmp_path, text, message):
     assert path in str(err.value)
 
 
+def _nested(levels: int) -> str:
+    """A wildcard section whose one parameter is nested `levels` mappings deep (block style)."""
+    return "/**:\n  ros__parameters:\n" + "".join("  " * (i + 2) + f"n{i}:\n" for i in range(levels - 1)) \
+        + "  " * (levels + 1) + "x: 1\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("ctrl:\n  ros__parameters:\n    k: 0.5\n    a: 1.0\n    k: 99.0\n",
+     "line 5: duplicate key 'k' (first at line 3)"),
+    ("ctrl:\n  ros__parameters:\n    k: 0.5\nother:\n  ros__parameters: {}\nctrl:\n  ros__parameters:\n    a: 1.0\n",
+     "line 6: duplicate key 'ctrl' (first at line 1)"),
+    ("ctrl:\n  ros__parameters:\n    gains: {k: 1, k: 2}\n", "line 3: duplicate key 'k' (first at line 3)"),
+    (_nested(40), "nested deeper than 32 levels"),
+    ("/**:\n  ros__parameters:\n    x: " + "[" * 5000 + "]" * 5000 + "\n", "line 3: nested deeper than 32 levels"),
+    ("/**:\n  ros__parameters:\n    x: 1\n" + "# padding\n" * 110_000, "is larger than 1024 KiB"),
+])
+def test_duplicate_keys_deep_nesting_and_huge_files_are_refused(tmp_path, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError) as err:
+        param_file.load(path)
+    assert message in str(err.value) and path in str(err.value)
+
+
+def test_nesting_up_to_the_limit_and_merge_keys_are_read(tmp_path):
+    # every node counts: the document's mapping, the section, ros__parameters, each level, the value
+    assert param_file.load(write(tmp_path, _nested(param_file.MAX_DEPTH - 3)))["/**"]
+    with pytest.raises(ConfigError, match="nested deeper"):
+        param_file.load(write(tmp_path, _nested(param_file.MAX_DEPTH - 2)))
+    text = "ctrl:\n  ros__parameters:\n    gains: &g {k: 1.0, a: 2.0}\n    more:\n      <<: *g\n      k: 3.0\n"
+    assert param_file.load(write(tmp_path, text))["ctrl"] == {"gains.k": 1.0, "gains.a": 2.0, "more.k": 3.0,
+                                                              "more.a": 2.0}  # YAML's own override
+
+
 def test_missing_param_file(tmp_path):
     with pytest.raises(ConfigError, match="cannot read parameter file"):
         param_file.load(str(tmp_path / "nope.yaml"))

@@ -100,6 +100,29 @@ def test_bad_scenario_files_are_refused_naming_the_problem(procs, tmp_path, edit
     assert "Traceback" not in result.stderr
 
 
+PADDING = "# padding to past the 1 MiB a parameter file may hold\n" * 20_000
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("    k: 0.5\n", "    k: 0.5\n    k: 99.0\n"), "duplicate key 'k'"),  # yaml's SafeLoader took the last
+    (("tissue_sim:", "adaptive_force_controller:\n  ros__parameters:\n    k: 2.0\n\ntissue_sim:"),
+     "duplicate key 'adaptive_force_controller'"),  # the later section replaced the first whole
+    (("    k: 0.5\n", "    k: 0.5\n    nest: " + "[" * 3000 + "]" * 3000 + "\n"), "nested deeper than 32 levels"),
+    (("    k: 0.5\n", "    k: 0.5\n" + PADDING), "is larger than 1024 KiB"),
+])
+def test_duplicate_keys_deep_nesting_and_huge_scenarios_are_refused_with_exit_2(procs, tmp_path, edit, message):
+    text = (CONFIG / "paper.yaml").read_text()
+    assert edit[0] in text
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace(edit[0], edit[1], 1))
+    result = procs.run("kb_run", "--scenario", bad, "--engine", "inprocess", "--duration", "0.01",
+                       "--bag", tmp_path / "b")
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith(f"kb_run: error: parameter file {bad} line ") or "larger" in message
+    assert message in result.stderr and str(bad) in result.stderr and result.stderr.count("\n") == 1
+    assert not (tmp_path / "b").exists()
+
+
 @pytest.mark.parametrize("tool", ["kb_run nodes", "kb_run inprocess", "kb_sweep"])
 @pytest.mark.parametrize("content, message", [
     (None, "No such file"), ("t,x,y,z\n0,0,0,0\n", "at least 4 rows"), ("0,0\n1,1\n", "4 columns")])
