@@ -59,10 +59,28 @@ def test_a_nodes_run_killed_with_sigkill_is_recovered_and_analysed(procs, tmp_pa
     assert (tmp_path / "out" / "report.md").is_file()
 
 
+def test_a_closed_bag_whose_mcap_was_cut_to_half_is_recovered_and_analysed(procs, tmp_path):
+    bag = tmp_path / "run"
+    assert procs.run("kb_run", "--engine", "inprocess", "--duration", "4", "--bag", bag).returncode == 0
+    mcap = bag / "run.mcap"
+    full = read_topics(bag, {"/tissue/contact_wrench"})["/tissue/contact_wrench"]
+    mcap.write_bytes(mcap.read_bytes()[:mcap.stat().st_size // 2])  # metadata.yaml kept: a closed bag, cut
+    refused = procs.run("kb_bag_analyze", bag, "--out", tmp_path / "o")
+    assert refused.returncode != 0 and f"`kb_bag_recover {bag}`" in refused.stderr
+    result = procs.run("kb_bag_recover", bag)
+    assert result.returncode == 0, result.stderr
+    assert "cut short" in result.stdout and f"into {tmp_path / 'run_recovered'}" in result.stdout
+    kept = read_topics(tmp_path / "run_recovered", {"/tissue/contact_wrench"})["/tissue/contact_wrench"]
+    assert 1000 < len(kept) < len(full)
+    analysed = procs.run("kb_bag_analyze", tmp_path / "run_recovered", "--out", tmp_path / "out")
+    assert analysed.returncode == 0, analysed.stderr
+    assert "inprocess" in (tmp_path / "out" / "report.md").read_text()  # kb.run carried over from metadata.yaml
+
+
 @pytest.mark.parametrize("make, message", [
     (lambda p: None, "no bag at"),
     (lambda p: p.mkdir(), "holds 0 .mcap files"),
-    (lambda p: (p.mkdir(), (p / "metadata.yaml").write_text("x")), "has its metadata.yaml: it was closed"),
+    (lambda p: (p.mkdir(), (p / "metadata.yaml").write_text("x")), "holds 0 .mcap files"),
     (lambda p: (p.mkdir(), (p / "b.mcap").write_bytes(b"not an mcap at all")), "is not an MCAP file"),
     (lambda p: (p.mkdir(), (p / "b.mcap").write_bytes(b"")), "is not an MCAP file"),
 ])
@@ -82,3 +100,9 @@ def test_an_existing_output_is_never_overwritten(capsys, closed_bag, tmp_path):
     (tmp_path / "mine").mkdir()
     assert bag_recover.main([str(cut), "--out", str(tmp_path / "mine")]) == 2
     assert "exists: give another --out" in capsys.readouterr().err and not any((tmp_path / "mine").iterdir())
+
+
+def test_a_closed_bag_whose_mcap_is_whole_is_left_as_it_is(capsys, closed_bag, tmp_path):
+    assert bag_recover.main([str(closed_bag), "--out", str(tmp_path / "r")]) == 2
+    assert "was closed and its MCAP is whole: kb_bag_analyze reads it as it is" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

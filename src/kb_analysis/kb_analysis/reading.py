@@ -166,6 +166,13 @@ class BagData:
         return (self.series[role].stamp_ns - self.t0_ns) * 1e-9
 
 
+def _recover_hint(bag: Path) -> str:
+    """For a bag with an MCAP: kb_bag_recover rebuilds a closed bag from its whole messages."""
+    if not any(bag.glob("*.mcap")):
+        return ""
+    return f"; `kb_bag_recover {bag}` writes its whole messages as a readable bag, {bag}_recovered"
+
+
 def resolve_bag_path(path: str | Path) -> Path:
     """Return the bag directory for `path` (a bag directory, its metadata.yaml or a storage file).
 
@@ -185,7 +192,7 @@ def resolve_bag_path(path: str | Path) -> Path:
         storage = sorted(x.name for x in p.iterdir() if x.suffix in (".mcap", ".db3"))
         if storage:
             raise BagError(f"{p}: metadata.yaml is missing (truncated or incomplete bag; "
-                           f"storage files present: {', '.join(storage)})")
+                           f"storage files present: {', '.join(storage)}){_recover_hint(p)}")
         raise BagError(f"{p}: not a rosbag2 bag (no metadata.yaml)")
     return p
 
@@ -282,7 +289,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
         reader.open()
     except (AnyReaderError, FileNotFoundError) as exc:
-        raise BagError(f"{bag}: cannot open bag (truncated or corrupt?): {_oneline(exc)}") from None
+        raise BagError(f"{bag}: cannot open bag (truncated or corrupt?): {_oneline(exc)}{_recover_hint(bag)}") from None
     except Exception as exc:  # noqa: BLE001 - corrupt input can fail anywhere in the parser
         raise BagError(f"{bag}: cannot open bag (corrupt or truncated?): {_oneline(exc)}") from None
 

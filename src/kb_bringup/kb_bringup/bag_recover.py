@@ -1,17 +1,20 @@
-"""kb_bag_recover: a readable bag from one whose MCAP was never closed (`ros2 bag reindex`'s job).
+"""kb_bag_recover: a readable bag from one whose MCAP was never closed or was cut short
+(`ros2 bag reindex`'s job).
 
     kb_bag_recover BAG [--out DIR]
 
-A run whose recorder was killed (kb_run --engine nodes killed with SIGKILL, a power cut) leaves
-BAG/NAME.mcap without its summary and no metadata.yaml: rosbags and kb_bag_analyze cannot open it.
-This reads the file record by record (the mcap library's stream reader), keeps every message
-that was written whole, up to the first record cut short, and writes them as a new, closed bag
-at DIR (default BAG_recovered), with the same topics and types; its custom_data
-`kb.recovered` says from where. The run's own custom_data (kb.parameters, kb.run) is written only
-when a bag closes, so it is not there; BAG.logs/run_overrides.yaml has the runner's settings.
+A run whose recorder was killed (kb_run --engine nodes killed with SIGKILL, a power cut) or whose
+disk filled leaves BAG/NAME.mcap without its summary and no metadata.yaml; a closed bag whose
+.mcap was truncated later (a copy cut short) keeps its metadata.yaml but has lost its summary:
+rosbags and kb_bag_analyze cannot open either. This reads the file record by record (the mcap
+library's stream reader), keeps every message that was written whole, up to the first record
+cut short, and writes them as a new, closed bag at DIR (default BAG_recovered), with the same
+topics and types; its custom_data `kb.recovered` says from where. A closed bag's own custom_data
+(kb.parameters, kb.run) is carried over from its metadata.yaml; an unclosed one has none (it is
+written at the close): BAG.logs/run_overrides.yaml has the runner's settings.
 
-Errors (no such bag, no MCAP in it, not an MCAP file, a bag that is already closed, DIR exists)
-print one line `kb_bag_recover: error: ...` on stderr and exit 2; BAG is never changed.
+Errors (no such bag, no MCAP in it, not an MCAP file, a closed bag whose MCAP is whole, DIR
+exists) print one line `kb_bag_recover: error: ...` on stderr and exit 2; BAG is never changed.
 """
 from __future__ import annotations
 
@@ -22,12 +25,14 @@ from pathlib import Path
 
 import yaml
 from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from kb_bringup.bag_process import BagError, open_bag
+from kb_bringup.bag_writer import BagError, open_bag
 
 PROG = "kb_bag_recover"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 class RecoverError(Exception):
@@ -40,12 +45,37 @@ def storage_of(bag: Path) -> Path:
         return bag
     if not bag.is_dir():
         raise RecoverError(f"no bag at {bag}")
-    if (bag / "metadata.yaml").exists():
-        raise RecoverError(f"{bag} has its metadata.yaml: it was closed, and kb_bag_analyze reads it as it is")
     files = sorted(bag.glob("*.mcap"))
     if len(files) != 1:
         raise RecoverError(f"{bag} holds {len(files)} .mcap files; give the one to recover")
+    if (bag / "metadata.yaml").exists() and _whole(files[0]):
+        raise RecoverError(f"{bag} was closed and its MCAP is whole: kb_bag_analyze reads it as it is")
     return files[0]
+
+
+def _whole(path: Path) -> bool:
+    """True if the MCAP ends with its closing magic and its summary reads (closed, not cut)."""
+    try:
+        with path.open("rb") as f:
+            if path.stat().st_size < 2 * len(MCAP_MAGIC):
+                return False
+            f.seek(-len(MCAP_MAGIC), 2)
+            if f.read() != MCAP_MAGIC:
+                return False
+            f.seek(0)
+            return make_reader(f).get_summary() is not None
+    except (McapError, EOFError, struct.error, ValueError, OSError):
+        return False
+
+
+def closed_custom_data(bag: Path) -> dict:
+    """The custom_data of a closed bag's metadata.yaml (kb.parameters, kb.run); {} if none."""
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        custom = info.get("custom_data") or {}
+    except (OSError, yaml.YAMLError, TypeError, KeyError, AttributeError, UnicodeDecodeError):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
 def read_whole(path: Path) -> tuple[dict, list, str]:
@@ -77,7 +107,8 @@ def recover(bag: Path, out: Path) -> str:
     if out.exists():
         raise RecoverError(f"{out} exists: give another --out")
     channels, messages, ended = read_whole(path)
-    custom = {"kb.recovered": yaml.safe_dump({"from": str(path), "messages": len(messages), "ended": ended})}
+    custom = {**closed_custom_data(path.parent),
+              "kb.recovered": yaml.safe_dump({"from": str(path), "messages": len(messages), "ended": ended})}
     try:
         writer, conns = open_bag(str(out), sorted(set(channels.values())), custom)
     except BagError as err:
