@@ -23,16 +23,11 @@ import time
 from multiprocessing.connection import Connection
 from typing import NamedTuple
 
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from kb_bringup.bag_writer import BagError, InlineBag  # BagError: what BagProcess raises too
 
 BATCH = 4096  # messages per hand-over to the child
 FLUSH_S = 0.1  # s wall: at most this much is held here, lost if this process is killed
 START_TIMEOUT = 60.0  # s for the child to start and open the bag
-
-
-class BagError(RuntimeError):
-    """The bag could not be opened or written; the message says why."""
 
 
 class Raw(NamedTuple):
@@ -42,41 +37,13 @@ class Raw(NamedTuple):
     data: bytes
 
 
-def open_bag(path: str, topics, custom_data: dict):
-    """A rosbag2 (MCAP) writer at path with custom_data, and its connection per (topic, msgtype);
-    BagError if the bag cannot be made (e.g. the path exists: rosbags never writes into one)."""
-    try:
-        writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
-    except Exception as err:  # noqa: BLE001 - rosbags' WriterError, or the OSError beneath it
-        raise BagError(f"cannot open the bag {path}: {err}") from None
-    for key, value in custom_data.items():
-        writer.set_custom_data(key, value)
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    return writer, {topic: writer.add_connection(topic, msgtype, typestore=typestore) for topic, msgtype in topics}
-
-
-class InlineBag:
-    """write(topic, ns, data) / close() on a bag written in the caller's thread (BagProcess's
-    interface)."""
-
-    def __init__(self, path: str, topics, custom_data: dict):
-        self._writer, self._conns = open_bag(path, topics, custom_data)
-
-    def write(self, topic: str, ns: int, data: bytes):
-        self._writer.write(self._conns[topic], ns, data)
-
-    def close(self):
-        self._writer.close()
-
-
 def _serve(conn):
     """The child: open the bag, write every batch received, close the bag at the end (None) or
     when the parent is gone (EOF)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     path, topics, custom_data, expand, args = conn.recv()
     try:
-        writer, conns = open_bag(path, topics, custom_data)
+        writer = InlineBag(path, topics, custom_data)
         expanded = _function(expand) if expand else None  # item -> its (topic, ns, data) messages
     except Exception as err:  # noqa: BLE001 (reported to the parent, which raises it)
         conn.send(str(err) if isinstance(err, BagError) else f"cannot open the bag {path}: {err}")
@@ -87,13 +54,17 @@ def _serve(conn):
         while (batch := conn.recv()) is not None:
             for item in batch:
                 for topic, ns, data in expanded(*item, *args) if expanded and not isinstance(item, Raw) else (item,):
-                    writer.write(conns[topic], ns, data)
+                    writer.write(topic, ns, data)
     except EOFError:
         pass  # the parent died: keep what it handed over
+    except BagError as err:  # a full disk: the bag is already closed, or cut at a whole chunk
+        error = str(err)
     except Exception as err:  # noqa: BLE001
         error = f"writing the bag {path} failed: {err}"
-    finally:
-        writer.close()
+    try:
+        writer.close()  # nothing more after a BagError
+    except BagError as err:
+        error = error or str(err)
     try:
         conn.send(error)
     except OSError:

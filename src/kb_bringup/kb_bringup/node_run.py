@@ -142,6 +142,8 @@ class Run:
 
     def _check_processes(self):
         err = self._spin_error
+        if isinstance(err, BagError):  # the recorder's bag (e.g. a full disk): its message says all
+            raise RunFailed(str(err))
         if err is not None:
             raise RunFailed(f"node {getattr(err, 'node_name', 'kb_recorder')} failed: {err}")
         for proc in self.procs:
@@ -188,7 +190,7 @@ class Run:
         return all(r.covered.get(t, r.counts[t]) >= self.expected for t, _ in loop_topics())
 
     def _stop_nodes(self):
-        if self.recorder is not None and not self.plan.realtime:
+        if self.recorder is not None and not self.plan.realtime and self._spin_error is None:
             run_watch.catch_up(self.recorder, self.step, self._say)
         for proc in self.procs:
             proc.stop()
@@ -254,7 +256,8 @@ class ComposedRun(Run):
         self._stop_spin.set()
         if self._spin_thread is not None:
             self._spin_thread.join(timeout=5.0)
-        failed_node = self._spin_error is not None and getattr(self._spin_error, "node_name", "") != "kb_recorder"
+        failed_node = self._spin_error is not None and not isinstance(self._spin_error, BagError) and getattr(
+            self._spin_error, "node_name", "") != "kb_recorder"
         if self.recorder is not None and failed_node:
             self._drain_recorder()
 

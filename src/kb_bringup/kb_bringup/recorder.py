@@ -26,7 +26,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
 
-from kb_bringup.bag_process import BagProcess, InlineBag
+from kb_bringup.bag_process import BagProcess
+from kb_bringup.bag_writer import InlineBag
 from kb_common.lockstep import ProgressPublisher, Readiness, unmatched
 from kb_common.qos import LOOP_QOS
 from kb_common.topics import CLOCK, loop_topics
