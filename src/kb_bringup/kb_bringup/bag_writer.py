@@ -18,6 +18,7 @@ import os
 from collections import defaultdict
 from io import BytesIO
 from pathlib import Path
+from typing import NamedTuple
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import PendingChunk
@@ -119,7 +120,6 @@ class InlineBag:
                 self._close_chunk()
             self._writer.close()
         except OSError as err:
-            self._failed = False
             self._fail(err)
 
     def _close_chunk(self):
@@ -127,37 +127,55 @@ class InlineBag:
         self._mark()
 
     def _mark(self):
-        """The file ends at a whole chunk now: what a full disk cuts it back to."""
+        """The file ends at a whole chunk now: what a full disk cuts it back to, with the counts
+        and times of the messages in it (rosbags counts a message when it is queued)."""
         w, m = self._writer, self._mcap
-        self._whole = (m.bio.tell(), len(m.chunks), dict(w.counts), w.min_timestamp, w.max_timestamp,
-                       dict(m.channel_stats), m.message_start_time, m.message_end_time)
+        self._whole = _Whole(m.bio.tell(), len(m.chunks), dict(w.counts), dict(m.channel_stats),
+                             (w.min_timestamp, w.max_timestamp, m.message_start_time, m.message_end_time))
 
-    def _fail(self, err: OSError):
-        """Cut the file back to its last whole chunk, drop what came after, close if there is room."""
-        self._failed = True
-        w, m = self._writer, self._mcap
-        end, chunks, counts, w.min_timestamp, w.max_timestamp, stats, m.message_start_time, m.message_end_time = \
-            self._whole
-        w.counts.update(counts)
-        m.channel_stats.update(stats)
-        del m.chunks[chunks:]
+    def _cut_back(self):
+        """The file and the writer as they were at the last whole chunk; what came after is dropped."""
+        w, m, whole = self._writer, self._mcap, self._whole
+        w.counts.update(whole.counts)
+        m.channel_stats.update(whole.channel_stats)
+        w.min_timestamp, w.max_timestamp, m.message_start_time, m.message_end_time = whole.times
+        del m.chunks[whole.chunks:]
         m.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
-        os.truncate(m.path, end)
-        upto = f"every message up to log time {w.max_timestamp / 1e9:.3f} s" if sum(counts.values()) else "no message"
+        os.truncate(m.path, whole.end)
+
+    def _close_in_room(self) -> str:
+        """Close the cut-back bag if the room left holds its summary and metadata.yaml, else cut
+        it back again (kb_bag_recover reads it); what the bag is now."""
+        w, m = self._writer, self._mcap
+        upto = f"every message up to log time {w.max_timestamp / 1e9:.3f} s" if sum(w.counts.values()) else "no message"
         try:
-            if w.storage is None:  # its summary was written, then metadata.yaml failed: cut above
-                raise OSError(err.errno, "metadata.yaml")
-            m.bio.raw.seek(end)
+            if w.storage is None:  # its summary was written, then metadata.yaml failed
+                raise OSError(errno.ENOSPC, "metadata.yaml")
+            m.bio.raw.seek(self._whole.end)
             w.close()
-            held = f"the bag is closed with {upto}"
+            return f"the bag is closed with {upto}"
         except OSError:
-            os.truncate(m.path, end)
+            os.truncate(m.path, self._whole.end)
             with contextlib.suppress(OSError, ValueError):
                 m.bio.close()
             with contextlib.suppress(OSError):
                 w.metapath.with_suffix(".yaml.tmp").unlink(missing_ok=True)
-            held = (f"the bag is not closed: its MCAP holds {upto}; `kb_bag_recover {self.path} --out DIR` "
+            return (f"the bag is not closed: its MCAP holds {upto}; `kb_bag_recover {self.path} --out DIR` "
                     "with DIR on a disk with room makes it readable")
+
+    def _fail(self, err: OSError):
+        """Cut the file back to its last whole chunk, close the bag if there is room; BagError."""
+        self._failed = True
+        self._cut_back()
+        held = self._close_in_room()
         if err.errno not in _FULL:
             raise BagError(f"writing the bag {self.path} failed: {err.strerror or err}; {held}") from None
         raise DiskFull(f"no space left on {device_of(self.path)} writing {self.path}; {held}") from None
+
+
+class _Whole(NamedTuple):
+    end: int  # bytes of the file
+    chunks: int  # chunks in it
+    counts: dict  # rosbags' message count per connection (metadata.yaml)
+    channel_stats: dict  # the MCAP summary's message count per channel
+    times: tuple  # first and last log times, ns: the writer's, then the MCAP's
