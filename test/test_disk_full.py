@@ -7,7 +7,7 @@ import pytest
 from bag_io import read_raw, read_topics, topic_types
 from kb_bringup import bag_recover
 from kb_bringup.bag_writer import CHUNK_BYTES, DiskFull, InlineBag
-from kb_bringup.suite import loop_topics
+from kb_common.topics import loop_topics
 
 SIZE = 3 * 1024 * 1024  # bytes of the tmpfs: a 4 s run writes about 8 MB
 # bytes an MCAP message adds to its data: its record (opcode, length, channel, sequence, times), 31,
