@@ -20,6 +20,7 @@ import struct
 import threading
 import time
 from array import array
+from collections import Counter, deque
 from importlib import import_module
 
 from rclpy.node import Node
@@ -80,6 +81,8 @@ class Recorder(Node):
                                      raw=True)
         self.closed = False
         self._watchers = {}
+        self._recent = {}  # topic -> its last (stamp, bytes), to drop re-sent copies
+        self.copies = Counter()
         loop = {t for t, _ in loop_topics()}
         self._progress_topics = [t for t in self.covered if t in loop]
         self.readiness = self.progress = None
@@ -108,6 +111,8 @@ class Recorder(Node):
         if stamped:
             sec, nanosec = _STAMP.unpack_from(data, 4)  # after the 4-byte CDR encapsulation header
             ns = sec * 1_000_000_000 + nanosec
+            if self._copy(topic, ns, data):
+                return
             self.latest_ns = max(self.latest_ns, ns)
             if self.arrivals is not None:
                 self.arrivals.setdefault(topic, array("q")).extend((ns, time.monotonic_ns()))
@@ -124,6 +129,17 @@ class Recorder(Node):
             self.progress.taken(self.newest_complete_ns)
             if topic == CLOCK:
                 self.readiness.started()
+
+    def _copy(self, topic: str, ns: int, data: bytes) -> bool:
+        """Whether data is a copy of one of the topic's last messages (a re-send after a lost
+        message, kb_common.lockstep): counted in `copies`, not written twice. A different message
+        of the same stamp (another publisher) is written: the bag keeps what was on the wire."""
+        recent = self._recent.setdefault(topic, deque(maxlen=4))
+        if (ns, data) in recent:
+            self.copies[topic] += 1
+            return True
+        recent.append((ns, data))
+        return False
 
     def _cover(self, topic: str, ns: int, stamped: bool):
         index, rest = divmod(ns, self.period_ns)

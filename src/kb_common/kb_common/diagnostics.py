@@ -39,6 +39,14 @@ class NodeDiagnostics:
         self.last_ns = ns
         self.periods += 1
 
+    def _recovery(self) -> dict:
+        """The lock-step recovery's counts (kb_common.lockstep), once there are any: re-send
+        requests the node made, periods it published again, copies its inbox dropped."""
+        resender, inbox = getattr(self.node, "resender", None), getattr(self.node, "inbox", None)
+        counts = {"re-send requests": getattr(resender, "requested", 0), "periods re-sent": getattr(resender, "resent", 0),
+                  "copies dropped": getattr(inbox, "duplicates", 0)}
+        return counts if any(counts.values()) else {}
+
     def publish(self):
         now = time.monotonic()
         t0, n0 = self._window
@@ -53,6 +61,7 @@ class NodeDiagnostics:
             values.update({f"rejected {k}": n for k, n in sorted(self.rejected.items())})
             if total and level == OK:
                 level, message = WARN, f"{message}; {total} message(s) rejected"
+        values.update(self._recovery())
         values.update(extra)
         status = DiagnosticStatus(level=level, name=self.node.get_name(), message=message,
                                   hardware_id="kb_force_control_suite",

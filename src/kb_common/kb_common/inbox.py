@@ -5,7 +5,9 @@ period of the lock-step loop (older, or ahead) is dropped: its envelope is bad, 
 period the loop is at. The loop starts at stamp 0 (`first_ns`). A message
 with NaN or Inf values is rejected but still marks its period, as None, so that the node can
 coast (filter), hold (plant) or stop safely (controller) instead of stalling. Every rejection is
-counted by reason, for /diagnostics.
+counted by reason, for /diagnostics. A second message of a stamp the inbox holds or has just
+handled is a copy (a re-send after a lost message, kb_common.lockstep): dropped, and counted in
+`duplicates`, not as rejected.
 """
 from __future__ import annotations
 
@@ -49,9 +51,13 @@ class Inbox:
         self.lockstep = lockstep
         self.expected_sizes = expected_sizes or {}
         self.rejected = Counter() if rejected is None else rejected
+        self.duplicates = 0
 
     def offer(self, name: str, msg):
         ns = to_ns(msg.header.stamp)
+        if self._copy(name, ns):
+            self.duplicates += 1
+            return
         reason = self._envelope_problem(msg, ns)
         if reason:
             self.rejected[f"{name}: {reason}"] += 1
@@ -63,6 +69,17 @@ class Inbox:
             msg = None
         if not self.sync.add(name, msg, ns):
             self.rejected[f"{name}: duplicate or stale stamp"] += 1
+
+    def _copy(self, name: str, ns: int) -> bool:
+        """Whether a message of name's stamp ns is held or was handled in the last two periods."""
+        last = self.sync.last_ns
+        return last - 2 * self.period_ns < ns <= last or self.sync.holds(name, ns)
+
+    def waiting_for(self) -> int | None:
+        """The stamp of the period the inbox waits for, once the loop has reached this node (a
+        period handled or one in part held); None before."""
+        started = self.sync.last_ns >= 0 or self.sync.newest_pending()[0] is not None
+        return self.sync.last_ns + self.period_ns if started else None
 
     def _envelope_problem(self, msg, ns: int) -> str | None:
         if msg.header.frame_id != self.frame_id:

@@ -10,6 +10,14 @@ an earlier run in the same domain never counts, and nothing is published before 
 subscription can receive it (the loop's QoS is transient-local, so a message published after a
 reader matched but before the writer saw it is still delivered).
 
+Recovery. Reliable DDS repairs a lost sample only at its writer's next heartbeat (seconds on a
+loaded machine: a stall seen by kb_run). A node of the loop that has waited RESEND_S for the
+inputs of the period it is at asks for them again on /kb/resend (std_msgs/Header: stamp = that
+period, frame_id = the node); every node whose last published period is that one publishes its
+outputs for it again, the same bytes. Receivers take the first message of a stamp and drop the
+copies (Inbox: counted as duplicates, not as rejected; the recorder: an identical copy is not
+written twice).
+
 Flow. The recorder publishes on /kb/recorded (std_msgs/Header: stamp = the newest period it has
 received on every stamped loop topic, frame_id = run_id). With `record_window` W > 0 the plant
 does not publish period t before the recorder has reached t - W periods: a slow recorder slows
@@ -18,6 +26,7 @@ KEEP_LAST DDS would drop what it had not taken.
 """
 from __future__ import annotations
 
+import time
 from typing import Callable
 
 from diagnostic_msgs.msg import KeyValue
@@ -25,9 +34,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
 from kb_common.stamps import set_stamp, to_ns
-from kb_common.topics import READY, RECORDED, loop_topics
+from kb_common.topics import READY, RECORDED, RESEND, loop_topics
 
 ANNOUNCE_S = 0.1  # s wall between two announcements of a ready node
+RESEND_S = 0.5  # s wall a node waits for its period's inputs before it asks for them again
 FIRST_PERIOD_TIMEOUT = 30.0  # s wall the plant waits for the first period's inputs (a starved machine)
 CONTROL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 _LOOP = frozenset(t for t, _ in loop_topics())
@@ -115,3 +125,46 @@ class ProgressPublisher:
             msg = Header(frame_id=self._run_id)
             set_stamp(msg.stamp, ns)
             self._pub.publish(msg)
+
+
+class Resender:
+    """A node's side of the recovery: `publish(ns, outputs)` publishes a period's outputs and keeps
+    them; a request for that period publishes them again. `done()` once per period handled;
+    `waiting_for()` gives the stamp the node waits for (None: nothing to ask for)."""
+
+    def __init__(self, node, waiting_for: Callable[[], int | None], enabled: bool = True):
+        self._node, self._waiting_for = node, waiting_for
+        self._last = (None, ())  # (stamp, ((publisher, bytes), ...)) of the last period published
+        self._progress = time.monotonic()
+        self.requested = self.resent = 0  # for /diagnostics
+        if enabled:  # in real time periods are skipped, never waited for
+            self._pub = node.create_publisher(Header, RESEND, CONTROL_QOS)
+            node.create_subscription(Header, RESEND, lambda msg: self._resend(to_ns(msg.stamp)), CONTROL_QOS)
+            node.create_timer(RESEND_S, self._check)
+
+    def publish(self, ns: int, outputs):
+        outputs = tuple(outputs)
+        for pub, data in outputs:
+            pub.publish(data)
+        self._last = (ns, outputs)
+
+    def done(self):
+        self._progress = time.monotonic()
+
+    def _check(self):
+        ns = self._waiting_for()
+        if ns is None or time.monotonic() - self._progress < RESEND_S:
+            return
+        msg = Header(frame_id=self._node.get_name())
+        set_stamp(msg.stamp, ns)
+        self._pub.publish(msg)
+        self.requested += 1
+        self._resend(ns)  # its own outputs too: what the others wait for may be lost on the way out
+        self._progress = time.monotonic()
+
+    def _resend(self, ns: int):
+        last_ns, outputs = self._last
+        if ns == last_ns:
+            for pub, data in outputs:
+                pub.publish(data)
+            self.resent += 1

@@ -48,6 +48,10 @@ class StampSync:
     def pending_messages(self, ns: int) -> dict:
         return dict(self._pending.get(ns, {}))
 
+    def holds(self, name: str, ns: int) -> bool:
+        """Whether a message of `name` is held for stamp ns."""
+        return name in self._pending.get(ns, ())
+
     def pending(self, ns: int) -> set:
         """Names of the inputs already held for stamp ns."""
         return set(self._pending.get(ns, {}))

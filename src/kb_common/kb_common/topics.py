@@ -43,9 +43,10 @@ PARAMETER_ESTIMATES = f"/{CONTROLLER}/parameter_estimates"
 # every node
 DIAGNOSTICS = "/diagnostics"
 PARAMETER_EVENTS = "/parameter_events"
-# the lock-step protocol (kb_common.lockstep): readiness at start, the recorder's progress
+# the lock-step protocol (kb_common.lockstep): readiness at start, the recorder's progress, re-send requests
 READY = "/kb/ready"
 RECORDED = "/kb/recorded"
+RESEND = "/kb/resend"
 
 # what each node publishes each period, in loop order: (topic, type)
 PUBLISHES = {

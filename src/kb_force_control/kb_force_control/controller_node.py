@@ -26,7 +26,7 @@ from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import ERROR, OK, NodeDiagnostics
 from kb_common.inbox import Inbox
-from kb_common.lockstep import Readiness, unmatched
+from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
@@ -84,6 +84,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
             msgs.subscribe(self, msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS,
                            self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: self.commanding and not unmatched(self))
+        self.resender = Resender(self, lambda: self.inbox.waiting_for() if self.commanding else None,
+                                 enabled=not self.params["realtime"])
         self._last_complete_wall = None
         self._last_command_ns = -1
         self._reported_stop = False
@@ -159,6 +161,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
             self._held = (ns, m)
             return
         self.readiness.started()
+        self.resender.done()
         if self.params.version != self._version:
             self._apply_live_parameters()
         m = self._inputs(ns, m)
@@ -180,9 +183,10 @@ class AdaptiveForceControllerNode(LifecycleNode):
             self.diagnostics.publish()  # now, not at the next 1 s tick
         self._last_command_ns = ns
         frame = self.frame_id
-        self._pub_command.publish(msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))
+        self.resender.publish(ns, (  # θ̂ has no stamp: not re-sent, only the recorder takes it
+            (self._pub_command, msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:])),
+            (self._pub_u, msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0)))))
         self._pub_theta.publish(msgs.float64_array(cmd.theta_hat))
-        self._pub_u.publish(msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0)))
 
 
 def main(args=None):

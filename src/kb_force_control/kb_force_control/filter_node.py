@@ -16,7 +16,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, WARN, NodeDiagnostics
 from kb_common.inbox import Inbox
-from kb_common.lockstep import Readiness, unmatched
+from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.node_main import RuntimeFailure
@@ -45,6 +45,8 @@ class ForceFilterNode(LifecycleNode):
         msgs.subscribe(self, WrenchStamped, WRENCH_RAW, lambda m: self.inbox.offer("raw", m),
                        LOOP_QOS, self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: self.active and not unmatched(self))
+        self.resender = Resender(self, lambda: self.inbox.waiting_for() if self.active else None,
+                                 enabled=not self.params["realtime"])
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()
@@ -82,6 +84,7 @@ class ForceFilterNode(LifecycleNode):
             self._held = (ns, m)
             return
         self.readiness.started()
+        self.resender.done()
         if self.params.version != self._version:  # live retune, from this period on
             self._version = self.params.version
             self.filter.retune(self.params["jerk_density"], self.params["measurement_std"])
@@ -92,8 +95,8 @@ class ForceFilterNode(LifecycleNode):
             self.diagnostics.publish()
             raise RuntimeFailure(f"at t = {seconds(ns):.3f} s: {err}") from None
         self.diagnostics.tick(ns)
-        self._pub_filtered.publish(msgs.wrench(ns, self.frame_id, f_hat))
-        self._pub_rate.publish(msgs.wrench(ns, self.frame_id, f_hat_dot))
+        self.resender.publish(ns, ((self._pub_filtered, msgs.wrench(ns, self.frame_id, f_hat)),
+                                   (self._pub_rate, msgs.wrench(ns, self.frame_id, f_hat_dot))))
 
 
 def main(args=None):

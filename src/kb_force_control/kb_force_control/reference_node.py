@@ -16,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.params import declare
-from kb_common.lockstep import Readiness, unmatched
+from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import seconds, to_ns
 from kb_common.topics import CLOCK, REFERENCE, REFERENCE_ACCEL, REFERENCE_RATE
@@ -38,16 +38,24 @@ class ForceReferenceNode(Node):
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "publishing Fd, Ḟd, F̈d", {}), rejected=rejected)
         msgs.subscribe(self, Clock, CLOCK, self._on_clock, LOOP_QOS, rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
+        self._last_ns = None  # the last /clock stamp handled
+        # it answers re-send requests; it never asks: whoever waits for Fd(t) asks for period t, and
+        # the plant then sends /clock for t again
+        self.resender = Resender(self, lambda: None)
 
     def _on_clock(self, msg: Clock):
         if self.params.version != self._version:  # live change of Fd, from this period on
             self._version = self.params.version
             self.reference = make_reference(self.params.values)
         ns = to_ns(msg.clock)
+        if ns == self._last_ns:  # a re-sent /clock (kb_common.lockstep)
+            return
+        self._last_ns = ns
         self.readiness.started()
+        self.resender.done()
         self.diagnostics.tick(ns)
-        for pub, value in zip(self._pubs, self.reference.sample(seconds(ns))):
-            pub.publish(msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))
+        self.resender.publish(ns, ((pub, msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))
+                                   for pub, value in zip(self._pubs, self.reference.sample(seconds(ns)))))
 
 
 def main(args=None):

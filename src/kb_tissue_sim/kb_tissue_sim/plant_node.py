@@ -23,7 +23,7 @@ from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, WARN, NodeDiagnostics
 from kb_common.inbox import Inbox
-from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes, RecorderProgress, unmatched
+from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes, RecorderProgress, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
@@ -79,6 +79,7 @@ class D2M2PlantNode(Node):
         window = 0 if v["realtime"] else v["record_window"]  # a wall-clock robot cannot wait for its recorder
         self.progress = RecorderProgress(self, v["run_id"], window, self.period_ns, self._release)
         self._published_ns = None  # the period whose state was published last
+        self.resender = Resender(self, self._waiting_for, enabled=not v["realtime"])
         self._gate = self.create_timer(0.01, self._try_start)
         self.create_timer(0.1, self._watchdog)
 
@@ -171,12 +172,18 @@ class D2M2PlantNode(Node):
         ns, frame = self.t_ns, self.frame_id
         tool, state = self.plant.tool, self.plant.state
         # the critical path first: tissue_sim waits for the pose and twist, the rest can follow
-        self._pub_pose.publish(msgs.pose(ns, frame, tool.p, tool_quaternion_xyzw(tool.R)))
-        self._pub_twist.publish(msgs.twist(ns, frame, tool.v_lin, tool.omega))
-        self._pub_clock.publish(msgs.clock(ns))
-        self._pub_joints.publish(msgs.joint_state(ns, frame, JOINT_NAMES, state.q, state.v))
+        self.resender.publish(ns, (
+            (self._pub_pose, msgs.pose(ns, frame, tool.p, tool_quaternion_xyzw(tool.R))),
+            (self._pub_twist, msgs.twist(ns, frame, tool.v_lin, tool.omega)),
+            (self._pub_clock, msgs.clock(ns)),
+            (self._pub_joints, msgs.joint_state(ns, frame, JOINT_NAMES, state.q, state.v))))
+        self.resender.done()
         if self._started_wall is None:
             self._started_wall = time.monotonic()
+
+    def _waiting_for(self) -> int | None:
+        """Lock-step: the period whose command and contact force the plant waits for."""
+        return None if self.done or self._published_ns != self.t_ns else self.t_ns
 
     def _watchdog(self):
         if self._started_wall is None or self.done:

@@ -14,7 +14,7 @@ from rclpy.node import Node
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.inbox import Inbox
-from kb_common.lockstep import Readiness, unmatched
+from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
@@ -49,6 +49,7 @@ class TissueSimNode(Node):
             msgs.subscribe(self, msg_class, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS,
                            self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
+        self.resender = Resender(self, self.inbox.waiting_for, enabled=not self.params["realtime"])
 
     def _on_tool(self, ns: int, m: dict):
         m = {name: msg if msg is not None else self._last_valid.get(name) for name, msg in m.items()}
@@ -56,17 +57,19 @@ class TissueSimNode(Node):
             return  # no valid tool state yet: nothing to compute this period
         self._last_valid.update(m)
         self.readiness.started()
+        self.resender.done()
         self.diagnostics.tick(ns)
         if self.params.version != self._version:  # live change: noise level
             self._version = self.params.version
             self.contact.noise_amplitude = self.params["noise_amplitude"]
         c = self.contact.update(seconds(ns), msgs.vec(m["pose"].pose.position), msgs.vec(m["twist"].twist.linear))
         frame = self.frame_id
-        self._pub_raw.publish(msgs.wrench(ns, frame, c.measured))  # force_filter, on the critical path, first
-        self._pub_contact.publish(msgs.wrench(ns, frame, c.force))
-        self._pub_pose.publish(msgs.pose(ns, frame, c.tissue.position))
-        self._pub_twist.publish(msgs.twist(ns, frame, c.tissue.velocity))
-        self._pub_accel.publish(msgs.accel(ns, frame, c.tissue.acceleration))
+        self.resender.publish(ns, (
+            (self._pub_raw, msgs.wrench(ns, frame, c.measured)),  # force_filter, on the critical path, first
+            (self._pub_contact, msgs.wrench(ns, frame, c.force)),
+            (self._pub_pose, msgs.pose(ns, frame, c.tissue.position)),
+            (self._pub_twist, msgs.twist(ns, frame, c.tissue.velocity)),
+            (self._pub_accel, msgs.accel(ns, frame, c.tissue.acceleration))))
 
 
 def main(args=None):

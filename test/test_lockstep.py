@@ -1,0 +1,68 @@
+"""The lock-step protocol with a real node process: a period whose input was lost is asked for
+again on /kb/resend, a request is answered with the same bytes, and copies are dropped
+(kb_common.lockstep). The test process stands in for the rest of the loop."""
+from __future__ import annotations
+
+import threading
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from std_msgs.msg import Header
+
+from conftest import wait_for
+from kb_common import msgs
+from kb_common.lockstep import CONTROL_QOS
+from kb_common.qos import LOOP_QOS
+from kb_common.stamps import set_stamp, to_ns
+from kb_common.topics import EE_POSE, EE_TWIST, RESEND, TISSUE_POSE
+
+
+@pytest.fixture
+def loop_stand_in(ros_env):
+    """A node of the test process, spun in a thread: it records /kb/resend and the tissue pose."""
+    rclpy.init()
+    node = rclpy.create_node("loop_stand_in")
+    seen = {"requests": [], "poses": []}
+    node.create_subscription(Header, RESEND, lambda m: seen["requests"].append((m.frame_id, to_ns(m.stamp))),
+                             CONTROL_QOS)
+    node.create_subscription(PoseStamped, TISSUE_POSE, seen["poses"].append, LOOP_QOS, raw=True)
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    yield node, seen
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown()
+    thread.join(5)
+
+
+def test_a_lost_input_is_asked_for_again_and_a_request_is_answered_with_the_same_bytes(procs, loop_stand_in):
+    node, seen = loop_stand_in
+    tissue = procs.node("ros2run", "kb_tissue_sim", "tissue_sim")
+    pose = node.create_publisher(PoseStamped, EE_POSE, LOOP_QOS)
+    twist = node.create_publisher(TwistStamped, EE_TWIST, LOOP_QOS)
+    wait_for(lambda: pose.get_subscription_count() and twist.get_subscription_count() or tissue.poll() is not None,
+             60.0, "tissue_sim to subscribe")
+    assert tissue.poll() is None, tissue.communicate()[1]
+
+    # period 0's pose arrives, its twist is "lost": tissue_sim asks for period 0 again
+    pose.publish(msgs.pose(0, "world", (0.4, 0.0, 0.15)))
+    wait_for(lambda: ("tissue_sim", 0) in seen["requests"], 30.0, "a re-send request for period 0")
+    assert seen["poses"] == []
+
+    # the twist comes (as a re-send would bring it), then the pose again: one period, computed once
+    twist.publish(msgs.twist(0, "world", (0.0, 0.0, 0.0)))
+    pose.publish(msgs.pose(0, "world", (0.4, 0.0, 0.15)))
+    wait_for(lambda: len(seen["poses"]) == 1, 30.0, "tissue_sim's period 0")
+
+    # someone downstream lost it: a request for period 0 gets the same bytes again
+    request = node.create_publisher(Header, RESEND, CONTROL_QOS)
+    msg = Header(frame_id="a_node_downstream")
+    set_stamp(msg.stamp, 0)
+    wait_for(lambda: request.get_subscription_count() > 0, 30.0, "tissue_sim to take requests")
+    request.publish(msg)
+    wait_for(lambda: len(seen["poses"]) == 2, 30.0, "period 0 published again")
+    assert seen["poses"][0] == seen["poses"][1]
+    assert tissue.poll() is None
