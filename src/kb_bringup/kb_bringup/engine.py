@@ -132,21 +132,24 @@ class BagWriter:
     written by a child process (BagProcess) while the loop runs on: this process hands over one
     row of numbers per period and the child encodes the messages; BagError if the bag cannot be
     written. /diagnostics gets the controller's status once a simulated second and when the
-    safe stop latches (the node publishes it once a wall second, and at the latch)."""
+    safe stop latches or the oscillation guard steps (the node publishes it once a wall second, and
+    at either)."""
 
     def __init__(self, path: str, values: dict, custom_data: dict, loop: Loop):
         frame = values["d2m2_plant"]["frame_id"]
         self.bag = BagProcess(path, (*loop_topics(), ("/diagnostics", DIAGNOSTICS)), custom_data,
                               expand="kb_bringup.period_bag:period_messages", expand_args=(frame, JOINT_NAMES))
         self.controller = loop.controller
-        self.periods, self._second, self._stopped = 0, -1, False
+        self.periods, self._second, self._stopped, self._steps = 0, -1, False, 0
 
     def __call__(self, ns: int, result):
         self.bag.write(ns, period_row(result).tobytes())
         self.periods += 1
         latched = self.controller.safety.stopped and not self._stopped
-        if latched or ns // NS != self._second:
+        stepped = self.controller.guard.steps_taken != self._steps  # an oscillation guard's gain step
+        if latched or stepped or ns // NS != self._second:
             self._second, self._stopped = ns // NS, self.controller.safety.stopped
+            self._steps = self.controller.guard.steps_taken
             self.bag.write_raw("/diagnostics", ns, controller_status(ns, self.controller, self.periods))
 
     def close(self):

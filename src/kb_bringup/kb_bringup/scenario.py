@@ -6,6 +6,7 @@ from pathlib import Path
 
 from kb_common import param_file
 from kb_common.spec import ConfigError, resolve
+from kb_force_control.laws import TRUE_TISSUE
 from kb_bringup.suite import CONTROLLER, NODES
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / "config"
@@ -27,6 +28,7 @@ class Plan:
     controller: str  # fixed | adaptive
     overrides: dict = field(default_factory=dict)  # node -> {param: value} set by the runner
     values: dict = field(default_factory=dict)  # node -> every parameter as the node will run
+    given: dict = field(default_factory=dict)  # node -> names the file or the runner set
 
     @property
     def duration(self) -> float:
@@ -92,4 +94,17 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
                               f"{1.0 / values['control_rate']:g} s (--duration or d2m2_plant.duration)")
         plan.overrides[node.name] = extra
         plan.values[node.name] = values
+        plan.given[node.name] = set(file_values) | set(extra)
+    _true_tissue_from_world(plan)
     return plan
+
+
+def _true_tissue_from_world(plan: Plan):
+    """Law kb_true: the tissue parameters it is not given are the simulated tissue's (tissue_sim's
+    alpha, beta, gamma), so the ideal law follows a study that varies the tissue."""
+    values = plan.values[CONTROLLER]
+    if values["law"] != "kb_true":
+        return
+    for name in TRUE_TISSUE:
+        if name not in plan.given[CONTROLLER]:
+            values[name] = plan.overrides[CONTROLLER][name] = plan.values["tissue_sim"][name.removeprefix("tissue_")]

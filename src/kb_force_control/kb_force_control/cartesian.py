@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from d2m2_description.model import TASK_ROWS, TOOL_DOWN, dynamics_terms, operational_space, tool_kinematics
-from kb_force_control.controller import AdaptiveForceLaw, ForceInputs, ForceOutput
+from kb_force_control.force_law import ForceInputs, ForceOutput
+from kb_force_control.oscillation_guard import OscillationGuard
 from kb_force_control.safety import SafetySupervisor
 
 
@@ -48,8 +49,9 @@ class CartesianController:
     """update(t, measurement, period) -> Command; the force law is `self.law` (configure/reset),
     the safety supervisor `self.safety` (force limit, latched safe stop, saturation)."""
 
-    def __init__(self, model, law: AdaptiveForceLaw, tracking: TrackingGains, safety: SafetySupervisor):
+    def __init__(self, model, law, tracking: TrackingGains, safety: SafetySupervisor, guard: OscillationGuard):
         self.model = model
+        self.guard = guard
         self.data = model.createData()
         self.law = law
         self.tracking = tracking
@@ -59,17 +61,27 @@ class CartesianController:
     def status(self) -> tuple[bool, str, dict]:
         """(safe stop latched, the state in one line, its mode and θ̂): the controller's /diagnostics."""
         return self.safety.stopped, self.safety.summary(), {
-            "mode": self.safety.mode.value, "theta_hat": [round(float(x), 6) for x in self.law.theta_hat]}
+            "mode": self.safety.mode.value, "theta_hat": [round(float(x), 6) for x in self.law.theta_hat],
+            "oscillation guard": self.guard.summary()}
 
     def update(self, t: float, m: Measurement, period: float) -> Command:
         M, h = dynamics_terms(self.model, self.data, m.q, m.v)
         tool = tool_kinematics(self.model, self.data, m.q, m.v)
         self.safety.check_force(t, m.force[2])
+        if not self.safety.stopped:
+            self._guard(t, m.force[2], period)
         command = self._command(M, h, tool, m, period)
         if not np.isfinite(command.wrench).all():  # never send it: stop safely instead
             self.safety.trigger(t, "the force law gave a non-finite command")
             command = self._command(M, h, tool, m, period)
         return command
+
+    def _guard(self, t: float, f_e: float, period: float):
+        action = self.guard.observe(t, f_e, period)
+        if action == "soften":
+            self.law.soften(self.guard.settings.factor)
+        elif action == "stop":
+            self.safety.trigger(t, self.guard.stop_reason)
 
     def _command(self, M, h, tool, m: Measurement, period: float) -> Command:
         force = None
@@ -80,7 +92,8 @@ class CartesianController:
             f_d, f_d_dot, f_d_ddot = m.reference
             force = self.law.update(ForceInputs(
                 f_e=m.force[2], f_e_dot=m.force_rate[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
-                x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2]), period)
+                x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2],
+                x_c=m.tissue_p[2] - tool.p[2]), period)
             u_task = self._task_acceleration(tool, m, force.u)
         u_task = self.safety.saturate_acceleration(u_task)
         rows = self._rows

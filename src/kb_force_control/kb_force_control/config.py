@@ -11,8 +11,10 @@ from d2m2_description.model import load_model
 from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
 from kb_common.spec import Param
 from kb_force_control.cartesian import CartesianController, TrackingGains
-from kb_force_control.controller import REGRESSORS, AdaptiveForceLaw, ForceGains
+from kb_force_control.kb_adaptive import REGRESSORS
 from kb_force_control.kalman import ForceFilter
+from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
+from kb_force_control.laws import LAW_PARAMS, check_laws, law_gains, make_law
 from kb_force_control.reference import ForceReference
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
 
@@ -69,6 +71,15 @@ CONTROLLER_PARAMS = (
     Param("theta_max", [1.0, 10.0, 200.0], "projection box of θ̂: upper bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
+    *LAW_PARAMS,
+    Param("guard_enabled", True, "oscillation guard: lower the gain, then stop, on a growing force oscillation"),
+    Param("guard_window", 0.01, "oscillation guard: window of the energy of the force's second difference, s",
+          1e-4, 10.0),
+    Param("guard_threshold", 0.02, "oscillation guard: rms of the force's second difference that counts as an "
+          "oscillation, N", 1e-6, 100.0),
+    Param("guard_factor", 0.5, "oscillation guard: the gain's multiplier at each step", 0.01, 0.99),
+    Param("guard_steps", 4, "oscillation guard: gain steps before the safe stop", 0, 100),
+    Param("guard_hold", 0.1, "oscillation guard: time after a step before the next judgement, s", 0.0, 100.0),
 )
 
 
@@ -80,7 +91,7 @@ def check_controller(v: dict) -> str | None:
         return "theta_min must be below theta_max, element by element"
     if not v["release_force"] < v["force_limit"]:
         return "release_force must be below force_limit"
-    return None
+    return check_laws(v)
 
 
 def check_reference(v: dict) -> str | None:
@@ -97,11 +108,6 @@ def make_reference(v: dict) -> ForceReference:
     return ForceReference(v["offset"], tuple(v["amplitudes"]), tuple(v["frequencies"]), tuple(v["phases"]))
 
 
-def force_gains(v: dict) -> ForceGains:
-    return ForceGains(k=v["k"], a=v["a"], L=(v["L1"], v["L2"], v["L3"]), regressor=v["regressor"],
-                      theta_min=tuple(v["theta_min"]), theta_max=tuple(v["theta_max"]))
-
-
 def safety_limits(v: dict) -> SafetyLimits:
     return SafetyLimits(v["force_limit"], v["release_force"], v["retract_speed"], v["u_limit"], v["wrench_limit"],
                         v["clearance"])
@@ -111,7 +117,11 @@ def tracking_gains(v: dict) -> TrackingGains:
     return TrackingGains(v["tracking_kp"], v["tracking_kd"], v["axis_kp"], v["axis_kd"])
 
 
+def guard_settings(v: dict) -> GuardSettings:
+    return GuardSettings(v["guard_enabled"], v["guard_window"], v["guard_threshold"], v["guard_factor"],
+                         v["guard_steps"], v["guard_hold"])
+
+
 def make_controller(v: dict) -> CartesianController:
-    law = AdaptiveForceLaw(force_gains(v), v["theta_hat_0"])
-    return CartesianController(load_model(mass_scale=v["model_mass_scale"]), law, tracking_gains(v),
-                               SafetySupervisor(safety_limits(v)))
+    return CartesianController(load_model(mass_scale=v["model_mass_scale"]), make_law(v), tracking_gains(v),
+                               SafetySupervisor(safety_limits(v)), OscillationGuard(guard_settings(v)))

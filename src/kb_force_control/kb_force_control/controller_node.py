@@ -33,8 +33,8 @@ from kb_common.qos import LOOP_QOS
 from kb_common.stamps import period_ns, seconds
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
-from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, force_gains, make_controller, safety_limits,
-                                     tracking_gains)
+from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_settings, law_gains, make_controller,
+                                     safety_limits, tracking_gains)
 
 INPUTS = {
     "joints": (JointState, topics.JOINT_STATES),
@@ -88,7 +88,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
                                  enabled=not self.params["realtime"])
         self._last_complete_wall = None
         self._last_command_ns = -1
-        self._reported_stop = False
+        self._reported_stop, self._reported_steps = False, 0
         if self.params["realtime"]:
             self.create_timer(self.period, self._watchdog)
         if self.params["autostart"]:
@@ -132,7 +132,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self.controller, self.commanding, self._reported_stop = None, False, False
+        self.controller, self.commanding, self._reported_stop, self._reported_steps = None, False, False, 0
         return TransitionCallbackReturn.SUCCESS
 
     def _status(self):
@@ -152,9 +152,10 @@ class AdaptiveForceControllerNode(LifecycleNode):
 
     def _apply_live_parameters(self):
         self._version = self.params.version
-        self.controller.law.configure(force_gains(self.params.values))
+        self.controller.law.configure(law_gains(self.params.values))
         self.controller.tracking = tracking_gains(self.params.values)
         self.controller.safety.limits = safety_limits(self.params.values)
+        self.controller.guard.settings = guard_settings(self.params.values)
 
     def _on_inputs(self, ns: int, m: dict):
         if not self.commanding:  # the inbox has moved on: keep the period for the activation
@@ -181,6 +182,11 @@ class AdaptiveForceControllerNode(LifecycleNode):
             self._reported_stop = True
             self.get_logger().error(f"safe stop: {safety.reason}")
             self.diagnostics.publish()  # now, not at the next 1 s tick
+        guard = self.controller.guard
+        if guard.steps_taken != self._reported_steps:  # each gain step on /diagnostics when it happens
+            self._reported_steps = guard.steps_taken
+            self.get_logger().warning(f"oscillation guard: {guard.summary()}")
+            self.diagnostics.publish()
         self._last_command_ns = ns
         frame = self.frame_id
         self.resender.publish(ns, (  # θ̂ has no stamp: not re-sent, only the recorder takes it

@@ -1,0 +1,64 @@
+"""Law impedance: position-based impedance (admittance) force control with motion feed-forward.
+
+As ros2_controllers' admittance_controller: the force error drives a virtual mass-spring-damper
+whose position offsets the tool's reference, and a position loop tracks that reference; here the
+reference follows the tissue (motion feed-forward) plus the admittance's compression xa:
+
+    m_a·ẍa + d_a·ẋa + k_a·xa = Fd − Fe                 (admittance, xa = desired compression, m)
+    u = ẍa − ẍt + kd·(ẋa − ẋc) + kp·(xa − xc)          (x_ref = xa − xt tracked by PD, ẍ = u)
+
+With k_a = 0 the admittance integrates the force error (no steady-state error on a constant Fd).
+The admittance state is advanced by semi-implicit Euler each period. It has no tissue model:
+theta_hat is zeros.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_nonnegative
+
+NO_MODEL = np.zeros(3)
+
+
+@dataclass(frozen=True)
+class AdmittanceGains:
+    mass: float  # kg, m_a
+    damping: float  # N·s/m, d_a
+    stiffness: float  # N/m, k_a
+    kp: float  # 1/s², position loop
+    kd: float  # 1/s
+
+    def __post_init__(self):
+        check_finite_nonnegative("the admittance and position gains", self.damping, self.stiffness, self.kp, self.kd)
+        if not (np.isfinite(self.mass) and self.mass > 0):
+            raise ValueError("the admittance mass must be finite and > 0")
+
+
+class AdmittanceLaw:
+    def __init__(self, gains: AdmittanceGains):
+        self.gains = gains
+        self.reset()
+
+    theta_hat = property(lambda self: NO_MODEL.copy())
+
+    def configure(self, gains: AdmittanceGains):
+        self.gains = gains
+
+    def reset(self):
+        self.x_a, self.x_a_dot, self.scale = 0.0, 0.0, 1.0
+
+    def soften(self, factor: float):
+        """A heavier admittance: the force loop's crossover falls with 1/m_a."""
+        self.scale *= factor
+
+    def update(self, m: ForceInputs, period: float) -> ForceOutput:
+        g = self.gains
+        delta_f = m.f_e - m.f_d
+        x_a_ddot = (-delta_f - g.damping * self.x_a_dot - g.stiffness * self.x_a) * self.scale / g.mass
+        x_c_dot = m.x_dot + m.x_t_dot
+        u = x_a_ddot - m.x_t_ddot + g.kd * (self.x_a_dot - x_c_dot) + g.kp * (self.x_a - m.x_c)
+        self.x_a_dot += period * x_a_ddot
+        self.x_a += period * self.x_a_dot
+        return ForceOutput(u=u, s=m.f_e_dot - m.f_d_dot, delta_f=delta_f, theta_hat=NO_MODEL.copy())
