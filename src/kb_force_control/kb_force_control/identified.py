@@ -1,13 +1,15 @@
 """Law kb_identified: eq. 14 with α, β, γ identified online and k scheduled on the force-rate pole.
 
 Identification: eq. 6, Fe = γ·xc + β·ẋc − α·Ḟe, holds for any linear filter H applied to every
-signal. With H(s) = 1/(τs + 1) (a state-variable filter), H·ẋc = (xc − H·xc)/τ and
-H·Ḟe = (Fe − H·Fe)/τ need no derivative of the noisy force, and recursive least squares with
+signal. With H(s) = 1/(τs + 1) (a state-variable filter), H·ẋc and H·Ḟe are the rates of the
+filtered signals: no derivative of the noisy force is needed, and recursive least squares with
 exponential forgetting (time constant T_f) fits
 
     H·Fe = [H·xc, H·ẋc, −H·Ḟe] · (γ, β, α)
 
-whenever Fe > id_min_force (the contact is unilateral: eq. 6 does not hold off the tissue).
+whenever Fe has been above id_min_force for 5·τ (the contact is unilateral: eq. 6 does not hold
+off the tissue, and the filter holds that for a few τ). The filter starts at 0: Fe = xc = 0 at the
+first contact.
 (α̂, β̂, γ̂) is projected onto [id_min, id_max] (> 0, a physical tissue), so θ̂ = (α̂/β̂, 1/β̂,
 γ̂/β̂) (eq. 9) stays positive.
 
@@ -30,6 +32,8 @@ from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_no
 from kb_force_control.kb_adaptive import true_theta
 
 P_SPREAD = 100.0  # initial covariance: (10 × the initial guess)² per parameter
+SETTLE = 5.0  # filter time constants after a contact starts before the fit uses it (the filter's
+# state carries the off-contact periods, where eq. 6 does not hold, for a few τ)
 P_TRACE_MAX = 1e4  # bound of trace(D⁻¹·P): forgetting stops there (no wind-up without excitation)
 
 
@@ -81,7 +85,8 @@ class IdentifiedForceLaw:
         self.p = p0
         self._scale = p0 * p0
         self.P = np.diag(P_SPREAD * self._scale)
-        self._filtered = None  # H·(Fe, xc)
+        self._filtered = np.zeros(2)  # H·(Fe, xc): 0 at first contact, as Fe and xc
+        self._contact_time = 0.0  # s in contact (Fe > id_min_force) without a break
 
     def soften(self, factor: float):
         self.k_scale *= factor
@@ -107,16 +112,18 @@ class IdentifiedForceLaw:
         return out
 
     def _identify(self, f_e: float, x_c: float, period: float):
+        """One step of the state-variable filter and, in contact, of the fit. Over the step the
+        filtered eq. 6 is integrated: α·ΔH·Fe + T·mean(H·Fe) = γ·T·mean(H·xc) + β·ΔH·xc, divided
+        by T (the rates as differences, the values as the step's mean: second-order accurate)."""
         g = self.gains
         z = np.array((f_e, x_c))
-        if self._filtered is None:
-            self._filtered = z.copy()
         zf = self._filtered
-        rates = (z - zf) / g.filter_time  # H·Ḟe, H·ẋc
-        if f_e > g.min_force:
-            self._rls(zf[0], np.array((zf[1], rates[1], -rates[0])), math.exp(-period / g.forgetting_time))
         decay = math.exp(-period / g.filter_time)
         self._filtered = decay * zf + (1.0 - decay) * z
+        rates, means = (self._filtered - zf) / period, 0.5 * (self._filtered + zf)  # H·(Ḟe, ẋc), H·(Fe, xc)
+        self._contact_time = self._contact_time + period if f_e > g.min_force else 0.0
+        if self._contact_time > SETTLE * g.filter_time:
+            self._rls(means[0], np.array((means[1], rates[1], -rates[0])), math.exp(-period / g.forgetting_time))
 
     def _rls(self, y: float, phi: np.ndarray, forget: float):
         P = self.P
