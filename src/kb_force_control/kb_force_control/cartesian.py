@@ -68,16 +68,16 @@ class CartesianController:
         M, h = dynamics_terms(self.model, self.data, m.q, m.v)
         tool = tool_kinematics(self.model, self.data, m.q, m.v)
         self.safety.check_force(t, m.force[2])
-        if not self.safety.stopped:
-            self._guard(t, m.force[2], period)
         command = self._command(M, h, tool, m, period)
+        if command.force is not None:  # tracking: the guard judges the law's command (from the next period)
+            self._guard(t, command.force.u, period)
         if not np.isfinite(command.wrench).all():  # never send it: stop safely instead
             self.safety.trigger(t, "the force law gave a non-finite command")
             command = self._command(M, h, tool, m, period)
         return command
 
-    def _guard(self, t: float, f_e: float, period: float):
-        action = self.guard.observe(t, f_e, period)
+    def _guard(self, t: float, u: float, period: float):
+        action = self.guard.observe(t, u, period)
         if action == "soften":
             self.law.soften(self.guard.settings.factor)
         elif action == "stop":

@@ -73,13 +73,13 @@ CONTROLLER_PARAMS = (
           0.1, 10.0, read_only=True),
     *LAW_PARAMS,
     Param("guard_enabled", True, "oscillation guard: lower the gain, then stop, on a growing force oscillation"),
-    Param("guard_window", 0.01, "oscillation guard: window of the energy of the force's second difference, s",
+    Param("guard_window", 0.01, "oscillation guard: window of the energy of the command's second difference, s",
           1e-4, 10.0),
-    Param("guard_threshold", 0.02, "oscillation guard: rms of the force's second difference that counts as an "
-          "oscillation, N", 1e-6, 100.0),
+    Param("guard_threshold", 8.0, "oscillation guard: rms of the second difference of the law's u that counts "
+          "as an oscillation, m/s²", 1e-6, 1e6),
     Param("guard_factor", 0.5, "oscillation guard: the gain's multiplier at each step", 0.01, 0.99),
     Param("guard_steps", 4, "oscillation guard: gain steps before the safe stop", 0, 100),
-    Param("guard_hold", 0.1, "oscillation guard: time after a step before the next judgement, s", 0.0, 100.0),
+    Param("guard_hold", 0.05, "oscillation guard: time after a step before the next judgement, s", 0.0, 100.0),
 )
 
 

@@ -1,16 +1,21 @@
-"""Oscillation guard: a growing force oscillation lowers the law's gain in steps, then stops.
+"""Oscillation guard: a growing oscillation of the force loop lowers the law's gain in steps, then stops.
 
 An unstable force-rate loop at 1 kHz oscillates near the Nyquist frequency (500 Hz), period to
-period, with a growing amplitude (docs/DEPARTURES.md). The guard watches the second difference of
-the filtered force, d2[n] = Fe[n] − 2·Fe[n−1] + Fe[n−2] (N; its gain is 4 at Nyquist and
-(ω·T)² ≈ 1e-4 at the 2 rad/s of the reference), through its energy over a short window:
+period, with a growing amplitude that the saturation of u then bounds (docs/DEPARTURES.md). The
+guard watches the second difference of the law's own command (before saturation),
+d2[n] = u[n] − 2·u[n−1] + u[n−2] (m/s²; its gain is 4 at Nyquist and (ω·T)² ≈ 4e-6 at the
+2 rad/s of the reference), through its energy over a short window:
 
     E[n] = E[n−1] + (d2[n]² − E[n−1])·T/T_w,      rms = √E       (T the period, T_w the window)
 
-When rms passes `threshold` the guard multiplies the law's loop gain by `factor` (law.soften: k
-of eq. 14 for the sliding laws) and waits `hold` s for the loop to settle; after `steps` such
-steps, the next detection latches the safe stop, which retracts well before the force limit.
-Every step is in the controller's status (/diagnostics, and the bag).
+Measured in the in-process engine (docs/CONTROL.md): about 3-4 m/s² in the paper scenario with
+±0.03 N noise, above 35 m/s² from the first 50 ms with the printed k = 3, and about 9.5 m/s²
+there once k is 8 times lower (θ̂1 at its bound 1 with the printed regressor: a·θ̂1 = 0.5 s adds
+to k). When rms passes
+`threshold` the guard multiplies the law's loop gain by `factor` (law.soften: k of eq. 14 for
+the sliding laws) and waits `hold` s for the loop to settle; after `steps` such steps, the next
+detection latches the safe stop, which retracts well before the force limit. Every step is in
+the controller's status (/diagnostics, and the bag).
 """
 from __future__ import annotations
 
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 class GuardSettings:
     enabled: bool
     window: float  # s, T_w
-    threshold: float  # N, rms of d2 that counts as an oscillation
+    threshold: float  # m/s², rms of d2 that counts as an oscillation
     factor: float  # the gain's multiplier per step, in (0, 1)
     steps: int  # gain steps before the safe stop
     hold: float  # s, after a step, before the next judgement
@@ -34,7 +39,7 @@ class GuardSettings:
 
 
 class OscillationGuard:
-    """observe(t, f_e, period) once per tracking period -> None, 'soften' or 'stop'."""
+    """observe(t, u, period) once per tracking period -> None, 'soften' or 'stop'."""
 
     def __init__(self, settings: GuardSettings):
         self.settings = settings
@@ -42,7 +47,7 @@ class OscillationGuard:
 
     def reset(self):
         self.energy, self.steps_taken, self.last_step_at = 0.0, 0, None
-        self._last = []  # the two previous forces, N
+        self._last = []  # the two previous commands, m/s²
         self.stop_reason = ""
 
     @property
@@ -55,22 +60,22 @@ class OscillationGuard:
         gain = self.settings.factor ** self.steps_taken
         return f"{self.steps_taken} gain step(s), gain × {gain:g}, last at t = {self.last_step_at:.3f} s"
 
-    def observe(self, t: float, f_e: float, period: float) -> str | None:
+    def observe(self, t: float, u: float, period: float) -> str | None:
         g = self.settings
         if len(self._last) == 2:
-            d2 = f_e - 2.0 * self._last[1] + self._last[0]
+            d2 = u - 2.0 * self._last[1] + self._last[0]
             self.energy += (d2 * d2 - self.energy) * min(period / g.window, 1.0)
             self._last[0] = self._last[1]
-            self._last[1] = f_e
+            self._last[1] = u
         else:
-            self._last.append(f_e)
+            self._last.append(u)
         if not g.enabled or self.rms <= g.threshold:
             return None
         if self.last_step_at is not None and t - self.last_step_at < g.hold:
             return None
         if self.steps_taken >= g.steps:
-            self.stop_reason = (f"force oscillation (rms of the force's second difference {self.rms:.3f} N above "
-                                f"{g.threshold:g} N) after {self.steps_taken} gain step(s)")
+            self.stop_reason = (f"force oscillation (rms of the command's second difference {self.rms:.1f} m/s² "
+                                f"above {g.threshold:g} m/s²) after {self.steps_taken} gain step(s)")
             return "stop"
         self.steps_taken += 1
         self.last_step_at = t
