@@ -24,19 +24,20 @@ def values(**changes):
     return resolve(CONTROLLER_PARAMS, changes)
 
 
-def closed_loop(rule, seconds=20.0, dt=1e-3, tissue=PAPER_TISSUE, noise=0.0, reference=None, seed=0):
+def closed_loop(rule, seconds=20.0, dt=1e-3, tissue=PAPER_TISSUE, noise=0.0, reference=None, seed=0, on_step=None):
     """1-D loop: ẍ = u on a Kelvin-Boltzmann tissue moving by xt = 2 mm·sin(7.5 t) (a heartbeat),
     Ḟe from eq. 6, Fe and Ḟe read with uniform noise ±noise and ±noise·300/s; returns |Fe − Fd|."""
     rng = np.random.default_rng(seed)
     reference = reference or (lambda t: (3 + math.sin(t), math.cos(t), -math.sin(t)))
     x = x_dot = f_e = drive_prev = 0.0
     errors = np.empty(int(seconds / dt))
+    noises = rng.uniform(-noise, noise, (errors.size, 2)) if noise else np.zeros((errors.size, 2))
     for i in range(errors.size):
         t = i * dt
         xt, xt_dot, xt_ddot = 0.002 * math.sin(7.5 * t), 0.015 * math.cos(7.5 * t), -0.1125 * math.sin(7.5 * t)
         f_d, f_d_dot, f_d_ddot = reference(t)
         f_e_dot = tissue.force_rate(f_e, x + xt, x_dot + xt_dot)
-        w = rng.uniform(-noise, noise, 2) if noise else (0.0, 0.0)
+        w = noises[i]
         out = rule.update(ForceInputs(f_e + w[0], f_e_dot + 300.0 * w[1], f_d, f_d_dot, f_d_ddot, x_dot, xt_dot,
                                       xt_ddot, x + xt), dt)
         x += x_dot * dt + 0.5 * out.u * dt * dt
@@ -45,6 +46,8 @@ def closed_loop(rule, seconds=20.0, dt=1e-3, tissue=PAPER_TISSUE, noise=0.0, ref
         f_e = tissue.step(f_e, drive_prev, drive, dt)
         drive_prev = drive
         errors[i] = f_e - f_d
+        if on_step is not None:
+            on_step(out)
         if not math.isfinite(f_e):
             break
     return np.abs(errors)
@@ -150,3 +153,25 @@ def test_live_gains_keep_the_laws_state():
     c = rule.c_hat
     rule.configure(law_gains({**v, "k": 2.0}))
     assert rule.c_hat == c and rule.gains.k == 2.0
+
+
+def test_the_physical_projection_keeps_theta_hat_positive_and_bounded_over_600_s():
+    """Eq. 15-17 with the projection, ±0.01 N noise on Fe (±3 N/s on Ḟe), a non-periodic Fd
+    (incommensurate frequencies), 600 s: θ̂ never leaves its box, the loop never diverges."""
+    v = values(projection="physical")  # the paper's L, the reference regressor
+    rule = make_law(v)
+    seen = []
+
+    def reference(t):
+        w, amp = (1.5, math.sqrt(2.0), math.e / 1.4), (1.2, 0.5, 0.8)
+        return (3 + sum(a * math.sin(o * t) for a, o in zip(amp, w)),
+                sum(a * o * math.cos(o * t) for a, o in zip(amp, w)),
+                -sum(a * o * o * math.sin(o * t) for a, o in zip(amp, w)))
+
+    err = closed_loop(rule, seconds=600.0, dt=2e-3, noise=0.01, reference=reference,
+                      on_step=lambda out: seen.append(out.theta_hat))
+    seen = np.array(seen)
+    lo, hi = rule.gains.box
+    assert np.all(np.isfinite(err)) and np.all(np.isfinite(seen))
+    assert np.all(seen >= lo) and np.all(seen <= hi) and np.all(lo > 0)
+    assert err[-50000:].max() < 0.5  # the last 100 s: still tracking
