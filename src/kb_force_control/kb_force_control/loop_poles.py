@@ -68,6 +68,13 @@ def radius(tissue, k: float, a: float = 0.5, period: float = 1e-3, jerk_density:
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(tissue, k, a, period, jerk_density, std, theta_hat)))))
 
 
+def exit_frequency(tissue, k: float, period: float = 1e-3, **kw) -> float:
+    """Frequency (Hz) of the loop's largest eigenvalue at k: where it leaves the unit circle at k_max."""
+    eig = np.linalg.eigvals(loop_matrix(tissue, k, kw.get("a", 0.5), period, kw.get("jerk_density", 1e8),
+                                        kw.get("std", 0.01 / math.sqrt(3.0)), kw.get("theta_hat")))
+    return float(abs(np.angle(eig[np.argmax(np.abs(eig))])) / (2 * math.pi * period))
+
+
 def largest_stable_k(tissue, k_hi: float = 100.0, **kw) -> float:
     """Bisection on k of radius = 1 (the loop is stable at k = 0 for the paper's filter)."""
     lo, hi = 0.0, k_hi
@@ -79,7 +86,7 @@ def largest_stable_k(tissue, k_hi: float = 100.0, **kw) -> float:
 
 def main(argv=None) -> int:
     paper = (0.0567, 30.705, 100.65)
-    print("alpha_s beta_Ns/m gamma_N/m k_max pole_at_k_max_rad/s radius_at_k=0.5 radius_at_pole_150")
+    print("alpha_s beta_Ns/m gamma_N/m k_max pole_at_k_max_rad/s exit_Hz radius_at_k=0.5 radius_at_pole_150")
     for fa, fb, fg in ((1, 1, 1), (0.5, 1, 1), (1.5, 1, 1), (1, 0.5, 1), (1, 1.5, 1), (0.5, 1.5, 1),
                        (1.5, 0.5, 1), (1, 1, 0.5), (1, 1, 1.5)):
         tissue = (paper[0] * fa, paper[1] * fb, paper[2] * fg)
@@ -87,6 +94,7 @@ def main(argv=None) -> int:
         k_c = largest_stable_k(tissue)
         k_150 = max(150.0 * th1 - th2, 0.0)
         print(f"{tissue[0]:.4f} {tissue[1]:.2f} {tissue[2]:.2f} {k_c:.3f} {(th2 + k_c) / th1:.0f} "
+              f"{exit_frequency(tissue, k_c * 1.001):.0f} "
               f"{radius(tissue, 0.5):.4f} {radius(tissue, k_150):.4f}")
     return 0
 

@@ -1,10 +1,12 @@
 """Oscillation guard: a growing oscillation of the force loop lowers the law's gain in steps, then stops.
 
-An unstable force-rate loop at 1 kHz oscillates near the Nyquist frequency (500 Hz), period to
-period, with a growing amplitude that the saturation of u then bounds (docs/DEPARTURES.md). The
-guard watches the second difference of the law's own command (before saturation),
-d2[n] = u[n] − 2·u[n−1] + u[n−2] (m/s²; its gain is 4 at Nyquist and (ω·T)² ≈ 4e-6 at the
-2 rad/s of the reference), through its energy over a short window:
+An unstable force-rate loop at 1 kHz oscillates far above the reference's few rad/s: its pair of
+eigenvalues leaves the unit circle at about 70 Hz (loop_poles.py), and past that the noise of
+k·s, amplified, fills the band up to Nyquist, with a growing amplitude that the saturation of u
+then bounds (docs/DEPARTURES.md). The guard watches the second difference of the law's own
+command (before saturation), d2[n] = u[n] − 2·u[n−1] + u[n−2] (m/s²; its gain (2·sin(πfT))² is
+4 at Nyquist, 0.19 at 70 Hz and 4e-6 at the 2 rad/s of the reference), through its energy over
+a short window:
 
     E[n] = E[n−1] + (d2[n]² − E[n−1])·T/T_w,      rms = √E       (T the period, T_w the window)
 

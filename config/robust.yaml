@@ -1,0 +1,61 @@
+# The paper's scenario (config/paper.yaml) with the stability-aware law kb_identified (docs/CONTROL.md):
+# α, β, γ identified online, k scheduled so that the force-rate pole (θ̂2 + k)/θ̂1 is 150 rad/s.
+# Everything else as in paper.yaml, whose comments follow.
+# The paper's simulation scenario (Liu, Moreira, Poignet 2012, section V), run at 1 kHz.
+# Eq. 26 reference, eq. 27 tissue, θ̂(0) = (0.04, 0.5, 50), ±0.01 N sensor noise, 45 s,
+# with the departures that make a 1 kHz discrete loop with a filtered Ḟe work
+# (docs/DEPARTURES.md): k = 0.5 instead of 3, a fast Kalman filter, the reference regressor.
+# kb_run --controller fixed sets L1 = L2 = L3 = 0 (the paper's fixed-parameter run).
+/**:
+  ros__parameters:
+    control_rate: 1000.0
+    frame_id: world
+
+d2m2_plant:
+  ros__parameters:
+    substeps: 1
+    initial_tip_position: [0.4, 0.0, 0.15]
+    duration: 45.0
+    command_timeout: 5.0
+
+tissue_sim:
+  ros__parameters:
+    alpha: 0.0567
+    beta: 30.705
+    gamma: 100.65
+    respiration_frequency: 0.25
+    respiration_amplitude: [0.003, 0.001, 0.003]
+    respiration_phase: [0.0, 1.0, 0.5]
+    heart_frequency: 1.2
+    heart_amplitude: [0.002, 0.0007, 0.002]
+    heart_phase: [0.0, 0.6, 0.3]
+    heart_harmonics: [1.0, 0.4, 0.2]
+    noise_amplitude: 0.01
+    seed: 1
+
+force_filter:
+  ros__parameters:
+    jerk_density: 1.0e+8
+    measurement_std: 0.005773502691896258
+
+force_reference:
+  ros__parameters:
+    offset: 3.0
+    amplitudes: [1.2, 0.5, 0.8]
+    frequencies: [1.5, 1.0, 2.0]
+    phases: [0.0, 0.0, 0.0]
+
+adaptive_force_controller:
+  ros__parameters:
+    k: 0.5
+    a: 0.5
+    L1: 0.2
+    L2: 0.2
+    L3: 1.5
+    theta_hat_0: [0.04, 0.5, 50.0]
+    regressor: reference
+    law: kb_identified
+    tracking_kp: 400.0
+    tracking_kd: 40.0
+    axis_kp: 400.0
+    axis_kd: 40.0
