@@ -19,7 +19,9 @@ Control: eq. 14 with that θ̂ (certainty equivalence, no eq. 15-17) and
 
 The closed loop's fast mode is θ1·ṡ + (θ2 + k)·s = 0 (eq. 20): its pole (θ2 + k)/θ1 must stay
 well inside what a 1 kHz loop closed through the force filter holds (docs/CONTROL.md). For the
-first id_warmup s, while the fit has too little data, θ̂ = theta_hat_0 and k = k_start.
+first id_warmup s, while the fit has too little data, θ̂ = theta_hat_0, k = k_start and a =
+a_start (the paper's a): the loop's gain on Ḟe is k + a·θ̂1 (eq. 14 through F̈s), and θ̂1(0) is
+20 times the paper's θ1, so a large a would make the start unstable.
 """
 from __future__ import annotations
 
@@ -40,6 +42,7 @@ P_TRACE_MAX = 1e4  # bound of trace(D⁻¹·P): forgetting stops there (no wind-
 @dataclass(frozen=True)
 class IdentifiedGains:
     a: float  # 1/s
+    a_start: float  # 1/s, during the warm-up
     pole: float  # rad/s, p*
     k_max: float  # s
     k_start: float  # s, during the warm-up
@@ -51,8 +54,8 @@ class IdentifiedGains:
     bounds_max: tuple
 
     def __post_init__(self):
-        check_finite_nonnegative("a, k_max, k_start, id_warmup, id_min_force", self.a, self.k_max, self.k_start,
-                                 self.warmup, self.min_force)
+        check_finite_nonnegative("a, k_max, k_start, id_warmup, id_min_force", self.a, self.a_start, self.k_max,
+                                 self.k_start, self.warmup, self.min_force)
         if not all(v > 0 and math.isfinite(v) for v in (self.pole, self.filter_time, self.forgetting_time)):
             raise ValueError("pole_target, id_filter_time and id_forgetting_time must be finite and > 0")
         if not all(0 < lo < hi for lo, hi in zip(self.bounds_min, self.bounds_max)):
@@ -100,7 +103,7 @@ class IdentifiedForceLaw:
         return min(max(g.pole * th1 - th2, 0.0), g.k_max) * self.k_scale
 
     def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        q = sliding(m, self.gains.a)
+        q = sliding(m, self.gains.a if self.t >= self.gains.warmup else self.gains.a_start)
         th1, th2, th3 = self.theta_hat
         u = -m.x_t_ddot - th3 * (m.x_dot + m.x_t_dot) + th1 * q.f_s_ddot + th2 * q.f_s_dot - self.k * q.s  # eq. 14
         out = ForceOutput(u=u, s=q.s, delta_f=q.delta_f, theta_hat=self.theta_hat.copy())

@@ -37,7 +37,8 @@ LAW_PARAMS = (
     Param("tissue_alpha", 0.0567, "kb_true: the tissue's α, s (eq. 6; kb_run fills it from tissue_sim)", 1e-6, 100.0),
     Param("tissue_beta", 30.705, "kb_true: the tissue's β, N·s/m", 1e-6, 1e6),
     Param("tissue_gamma", 100.65, "kb_true: the tissue's γ, N/m", 1e-6, 1e7),
-    Param("id_a", 3.0, "kb_identified: force-error gain a of Ḟs = Ḟd − a·ΔF (eq. 11), 1/s", 0.0, 1000.0),
+    Param("id_a", 10.0, "kb_identified: force-error gain a of Ḟs = Ḟd − a·ΔF (eq. 11) after the warm-up "
+          "(during it: a), 1/s", 0.0, 1000.0),
     Param("pole_target", 150.0, "kb_identified: target force-rate pole (θ̂2 + k)/θ̂1, rad/s", 1.0, 1e5),
     Param("k_max", 5.0, "kb_identified: largest scheduled k, s", 0.0, 100.0),
     Param("k_start", 0.05, "kb_identified: k during the warm-up, s", 0.0, 100.0),
@@ -92,7 +93,8 @@ def law_gains(v: dict):
     if law in PAPER_LAWS:
         return _paper_gains(v)
     if law == "kb_identified":
-        return IdentifiedGains(a=v["id_a"], pole=v["pole_target"], k_max=v["k_max"], k_start=v["k_start"],
+        return IdentifiedGains(a=v["id_a"], a_start=v["a"], pole=v["pole_target"], k_max=v["k_max"],
+                               k_start=v["k_start"],
                                warmup=v["id_warmup"], filter_time=v["id_filter_time"],
                                forgetting_time=v["id_forgetting_time"], min_force=v["id_min_force"],
                                bounds_min=tuple(v["id_min"]), bounds_max=tuple(v["id_max"]))
