@@ -66,3 +66,17 @@ def test_the_paper_scenario_never_trips_the_guard():
     loop = engine.Loop(plan.values)
     engine.run(plan.values, 1.5, loop=loop)
     assert loop.controller.guard.steps_taken == 0 and loop.controller.guard.rms < 8.0 / 2
+
+
+@pytest.mark.parametrize("engine", ["nodes", "inprocess"])
+def test_each_gain_step_is_on_diagnostics_and_in_the_bag(procs, tmp_path, engine):
+    from bag_io import read_topics
+    bag = tmp_path / "printed"
+    result = procs.run("kb_run", "--scenario", "paper_printed", "--duration", "0.4", "--engine", engine,
+                       "--bag", bag, "--quiet")
+    assert result.returncode == 0, result.stderr  # no safe stop: the guard caught the oscillation
+    guard = [kv.value for _, m in read_topics(bag, {"/diagnostics"})["/diagnostics"] for s in m.status
+             if s.name == "adaptive_force_controller" for kv in s.values if kv.key == "oscillation guard"]
+    steps = sorted({int(v.split()[0]) for v in guard if v[0].isdigit()})
+    assert steps == [1, 2, 3, 4], guard  # one status per step, each as it happened
+    assert any("gain × 0.0625" in v for v in guard)
