@@ -37,7 +37,7 @@ class ForceInputs:
 @dataclass(frozen=True)
 class ForceOutput:
     u: float  # m/s², commanded acceleration along the normal (eq. 14)
-    s: float  # N/s, sliding variable (eq. 12-13)
+    s: float  # N/s, sliding variable (eq. 12-13); ΔḞ for the laws without one (impedance, pi)
     delta_f: float  # N, ΔF = Fe − Fd
     theta_hat: np.ndarray  # θ̂ used for u (before this period's update)
 
