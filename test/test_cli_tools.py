@@ -16,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 
 from bag_io import custom_data
 from conftest import BIN, next_domain, wait_for
-from kb_bringup import param_cli
+from kb_ros2cli.verb import param as param_cli
 from kb_common.qos import LOOP_QOS
 
 CTRL = "adaptive_force_controller"
@@ -235,7 +235,7 @@ def test_ctrl_c_ends_the_topic_tools_quietly(procs, clock, inherited):
 def test_echo_prints_a_single_byte_field_as_its_number():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-    from kb_bringup.topic_cli import message_text
+    from kb_ros2cli.api.messages import message_text
     msg = DiagnosticArray(status=[DiagnosticStatus(level=DiagnosticStatus.ERROR, name="n", message="m")])
     status = yaml.safe_load(message_text(msg))["status"][0]
     assert status["level"] == 2 and status["name"] == "n"

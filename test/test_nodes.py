@@ -7,7 +7,7 @@ import pytest
 import rclpy
 
 from conftest import CONFIG, wait_for
-from kb_bringup.param_client import ParamClient, ParamError
+from kb_ros2cli.api.param_client import ParamClient, ParamError
 from kb_bringup.suite import NODES
 
 rclpy_ready = pytest.mark.usefixtures("ros_env")
@@ -117,7 +117,7 @@ def test_ros2run_lists_and_refuses(procs):
 
 @pytest.mark.parametrize("executable", ["force_filter", "adaptive_force_controller"])
 def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
-    from kb_bringup.lifecycle_client import LifecycleClient
+    from kb_ros2cli.api.lifecycle_client import LifecycleClient
     proc = procs.node("ros2run", "kb_force_control", executable, "--ros-args", "-p", "autostart:=false")
     dump_when_up(client, executable, proc)
     lifecycle = LifecycleClient(client.node, client.executor)
@@ -134,7 +134,7 @@ def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
 
 
 def test_autostart_activates_a_node_started_alone(procs, client):
-    from kb_bringup.lifecycle_client import LifecycleClient
+    from kb_ros2cli.api.lifecycle_client import LifecycleClient
     proc = procs.node("ros2run", "kb_force_control", "force_filter")
     dump_when_up(client, "force_filter", proc)
     assert LifecycleClient(client.node, client.executor).state("force_filter") == "active"

@@ -11,8 +11,8 @@ import rclpy
 
 from bag_io import read_topics
 from conftest import CONFIG, wait_for
-from kb_bringup.lifecycle_client import LifecycleClient
-from kb_bringup.param_client import ParamClient
+from kb_ros2cli.api.lifecycle_client import LifecycleClient
+from kb_ros2cli.api.param_client import ParamClient
 from kb_bringup.suite import NODES
 
 LATE = r"real time: (\d+) of {} periods were late \(no command yet, or the tick behind the wall clock\), worst lateness ([\d.]+) s"

@@ -3,13 +3,14 @@
 <package format="3">
   <name>kb_bringup</name>
   <version>0.1.0</version>
-  <description>Runner (kb_run), ros2run, recorder and command-line tools of the suite.</description>
+  <description>Runner (kb_run), ros2run, recorder and the study tools of the suite.</description>
   <maintainer email="maintainers@kb-force-control.invalid">kb_force_control maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>kb_common</exec_depend>
   <exec_depend>kb_tissue_sim</exec_depend>
   <exec_depend>kb_force_control</exec_depend>
+  <exec_depend>kb_ros2cli</exec_depend>
   <exec_depend>rosbags</exec_depend>
   <exec_depend>mcap</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -26,8 +26,8 @@ from kb_common import lean
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
 from kb_common.stamps import NS, period_ns
 from kb_common.topics import CLOCK, CONTROLLER, DIAGNOSTICS
-from kb_bringup.lifecycle_client import LifecycleClient
-from kb_bringup.param_client import ParamClient, ParamError
+from kb_ros2cli.api.lifecycle_client import LifecycleClient
+from kb_ros2cli.api.param_client import ParamClient, ParamError
 
 STARTUP_TIMEOUT = 60.0  # s wall for every node to come up, and then for the loop's first period
 REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-time plant is done

@@ -1,10 +1,11 @@
-"""Client of the lifecycle services of a managed node (/NODE/change_state, /NODE/get_state)."""
+"""Client of the lifecycle services of a managed node (/NODE/change_state, get_state,
+get_available_transitions)."""
 from __future__ import annotations
 
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 
-from kb_bringup.param_client import ParamClient, ParamError, node_path
+from kb_ros2cli.api.param_client import ParamClient, ParamError, node_path
 
 TRANSITIONS = {
     "configure": Transition.TRANSITION_CONFIGURE,
@@ -32,3 +33,9 @@ class LifecycleClient(ParamClient):
         request = ChangeState.Request(transition=Transition(id=tid))
         if not self._call(target, ChangeState, "change_state", request).success:
             raise ParamError(f"{node_path(target)} could not {transition} (state: {self.state(target)})")
+
+    def transitions(self, target: str) -> list:
+        """The transitions the node can take from its current state (TransitionDescription)."""
+        request = GetAvailableTransitions.Request()
+        return list(self._call(target, GetAvailableTransitions, "get_available_transitions", request)
+                    .available_transitions)

@@ -1,6 +1,8 @@
-"""What kb_param and kb_topic share: a throwaway node of their own, clean stdout, one-line errors."""
+"""What every verb shares: a throwaway node of its own, clean stdout, one-line errors, and the
+command's main (one subcommand per verb module, as ros2cli's verb extensions)."""
 from __future__ import annotations
 
+import argparse
 import contextlib
 import io
 import math
@@ -72,13 +74,30 @@ def tool_node(prefix: str):
         rclpy.try_shutdown(context=context)
 
 
-def service_tool(prog: str, parser, run, argv=None) -> int:
-    """main() of a tool that calls a node's services (kb_param, kb_lifecycle): parse argv,
-    refuse a --timeout <= 0 (exit 2), then run(args) through run_tool."""
+def command_main(prog: str, doc: str, verbs: dict, argv=None) -> int:
+    """main() of a command (kb_topic, kb_param, ...), doc its module's docstring: verbs maps each verb's name to its module,
+    which has HELP, add_arguments(parser) and run(args) -> exit status. argv is parsed, a
+    --timeout <= 0 or a check(args) message refused (exit 2), then run(args) goes through run_tool."""
+    parser = argparse.ArgumentParser(prog=prog, description=doc.split("\n\n")[0], epilog=doc.split("\n\n", 1)[1],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
+    for name, module in verbs.items():
+        module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
     args = parser.parse_args(argv)
-    if timeout_refused(prog, args.timeout):
+    args.prog = prog
+    verb = verbs[args.verb]
+    if timeout_refused(prog, getattr(args, "timeout", 1.0)):
         return 2
-    return run_tool(prog, lambda: run(args))
+    problem = getattr(verb, "check", lambda _: None)(args)
+    if problem:
+        print(f"{prog}: error: {problem}", file=sys.stderr)
+        return 2
+    return run_tool(prog, lambda: verb.run(args))
+
+
+def add_timeout(parser, what: str, default: float = 5.0):
+    parser.add_argument("--timeout", type=float, default=default, metavar="SECONDS",
+                        help=f"how long to wait for {what} (default {default:g})")
 
 
 def timeout_refused(prog: str, timeout: float) -> bool:

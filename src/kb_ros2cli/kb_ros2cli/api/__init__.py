@@ -1,0 +1,1 @@
+"""What the verbs share: tool plumbing, graph queries, service clients, messages as text."""

@@ -1,0 +1,37 @@
+"""Calls of the kb_ros2cli tools from tests: side by side, and their results checked."""
+from __future__ import annotations
+
+import re
+import subprocess
+
+from conftest import BIN
+
+TOOLS = ("kb_node", "kb_topic", "kb_service", "kb_param", "kb_lifecycle", "kb_bag")
+
+
+def parallel(procs, *argvs, timeout=90.0):
+    """Run several tool calls at once (each argv starts with the tool); their CompletedProcess in
+    order. Each call's cost is mostly discovery, not CPU."""
+    started = [procs.start([BIN / argv[0], *argv[1:]]) for argv in argvs]
+    results = []
+    for proc in started:
+        out, err = proc.communicate(timeout=timeout)
+        results.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    return results
+
+
+def ok(result) -> str:
+    assert result.returncode == 0, (result.args, result.stdout, result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    return result.stdout
+
+
+def error(result, *fragments) -> str:
+    """Exit 1 with one line `TOOL: error: ...` (DDS may add its own log lines on stderr)."""
+    assert result.returncode == 1, (result.args, result.stdout, result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    ours = [line for line in result.stderr.splitlines() if line.startswith(tuple(t + ":" for t in TOOLS))]
+    assert len(ours) == 1 and re.match(r"kb_\w+: error: ", ours[0]), result.stderr
+    for fragment in fragments:
+        assert fragment in ours[0], result.stderr
+    return ours[0]
