@@ -41,8 +41,8 @@ class BagRecorder:
 
     def __init__(self, node, path: str, wanted):
         self.node, self.wanted = node, wanted  # wanted: a set of names, or None for all
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         try:
+            self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
             self.writer.open()
         except Exception as err:  # noqa: BLE001 - rosbags' WriterError (e.g. the path exists)
             raise CliError(f"cannot open the bag {path}: {err}") from None
