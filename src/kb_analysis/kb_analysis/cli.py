@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="control rate for the loop-timing metrics (default: d2m2_plant."
                         "control_rate recorded in the bag, else the stamps' median spacing)")
     p.add_argument("--window", type=float, default=10.0, metavar="S",
-                   help="length of the final window of the *_last10s metrics (default 10)")
+                   help="length of the final window of the *_last<S>s metrics, in s (default 10: *_last10s)")
     p.add_argument("--topic", action="append", default=[], metavar="NAME=/topic",
                    help="read a role from another topic (repeatable)")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         runs = [read_bag(b, overrides) for b in bags]
         labels = unique_labels(runs)
         from .figures import compare_error, compare_estimates
-        from .report import write_comparison
+        from .comparison import write_comparison
 
         all_metrics, reports = [], []
         for data, lab in zip(runs, labels):
@@ -127,11 +127,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _summary(label: str, m: dict[str, Any]) -> None:
+    from .metrics import LAST_WINDOW_S, window_key
+    w = m.get("last_window_s", LAST_WINDOW_S)
+
     def f(k: str) -> str:
         v = m.get(k)
         return "n/a" if v is None else f"{v:.4g}"
     print(f"{label}: RMS error {f('force_error_rms_N')} N, last {m.get('last_window_s'):g} s "
-          f"RMS {f('force_error_rms_last10s_N')} N / peak {f('force_error_peak_last10s_N')} N, "
+          f"RMS {f(window_key('force_error_rms_last10s_N', w))} N / peak {f(window_key('force_error_peak_last10s_N', w))} N, "
           + (f"within ±{m.get('force_error_band_N'):g} N after {f('force_error_band_time_s')} s"
              if m.get("force_error_band_time_s") is not None
              else f"not settled within ±{m.get('force_error_band_N'):g} N")

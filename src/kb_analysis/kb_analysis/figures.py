@@ -12,11 +12,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .metrics import force_error, last_window_mask, true_theta  # noqa: E402
+from .panels import legend_outside, theta_panel, u_panels  # noqa: E402
 from .reading import BagData  # noqa: E402
 
 DPI = 110
-THETA_LABELS = (r"$\hat\theta_1$ (m/N)", r"$\hat\theta_2$ (m/(N·s))", r"$\hat\theta_3$ (1/s)")
-THETA_NAMES = (r"$\theta_1=\alpha/\beta$", r"$\theta_2=1/\beta$", r"$\theta_3=\gamma/\beta$")
+THETA_SYMBOLS = (r"$\hat\theta_1$", r"$\hat\theta_2$", r"$\hat\theta_3$")
+THETA_UNITS = ("m/N", "m/(N·s)", "1/s")
+WIDTH = 10.5  # in: the plot and, right of it, its legend
 
 plt.rcParams.update({
     "axes.grid": True, "grid.alpha": 0.3, "font.size": 10, "axes.titlesize": 11,
@@ -71,12 +73,12 @@ def fig4_tissue_motion(data: BagData, path: Path) -> Path | None:
     if s is None:
         return None
     t = data.t("tissue_pose")
-    fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(WIDTH, 6.5), sharex=True)
     for ax, name, col, color in zip(axes, "XYZ", ("px", "py", "pz"), ("C0", "C1", "C2")):
         d = (s.col(col) - s.col(col)[0]) * 1e3
         ax.plot(t, d, color=color, lw=1.0, label=f"tissue {name} − {name}(0)")
         ax.set_ylabel(f"{name} (mm)")
-        ax.legend(loc="upper right")
+        legend_outside(ax)
     axes[-1].set_xlabel("time (s)")
     _suptitle(fig, f"Fig. 4 — tissue motion ({s.topic}, world frame, z up)", data)
     return _save(fig, path)
@@ -85,11 +87,11 @@ def fig4_tissue_motion(data: BagData, path: Path) -> Path | None:
 def fig5_desired_force(data: BagData, path: Path) -> Path:
     s = data.series["force_reference"]
     t = data.t("force_reference")
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.6))
     ax.plot(t, s.col("fz"), color="C3", lw=1.2, label=r"$F_d$ (force_reference force.z)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("force (N)")
-    ax.legend(loc="upper right")
+    legend_outside(ax)
     _suptitle(fig, "Fig. 5 — desired force", data)
     return _save(fig, path)
 
@@ -100,21 +102,21 @@ def fig6_7_force_tracking(data: BagData, path: Path, band: float, window_s: floa
     t, e = fe["t"], fe["e"]
     controller = (data.run or {}).get("controller")
     num = {"fixed": "Fig. 6", "adaptive": "Fig. 7"}.get(str(controller), "Fig. 6/7")
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5))
+    fig, axes = plt.subplots(3, 1, figsize=(WIDTH, 8.5))
     ax = axes[0]
     ax.plot(t, fe["fd"], color="C3", lw=1.4, label=r"desired $F_d$")
     ax.plot(t, fe["fe"], color="C0", lw=1.0, ls="--", label=r"actual $F_e$ (true contact force)")
     ax.set_ylabel("force (N)")
     ax.set_xlabel("time (s)")
     ax.set_title("desired vs actual contact force (Z)")
-    ax.legend(loc="upper right")
+    legend_outside(ax)
     ax = axes[1]
     ax.plot(t, e, color="C2", lw=1.0, label=r"$\Delta F = F_e - F_d$")
     ax.axhline(0, color="k", lw=0.6)
     ax.set_ylabel("force error (N)")
     ax.set_xlabel("time (s)")
     ax.set_title("force error")
-    ax.legend(loc="upper right")
+    legend_outside(ax)
     ax = axes[2]
     last = last_window_mask(fe["stamp_ns"], window_s)
     ax.plot(t[last], e[last], color="C2", lw=1.0, label=r"$\Delta F$")
@@ -125,46 +127,27 @@ def fig6_7_force_tracking(data: BagData, path: Path, band: float, window_s: floa
     ax.set_title("force error, zoom on the "
                  + last_window_phrase([(data.name, _span_s(fe["stamp_ns"]))], window_s)
                  .removeprefix("the "))
-    ax.legend(loc="upper right")
+    legend_outside(ax)
     _suptitle(fig, f"{num} — force tracking", data)
     return _save(fig, path)
 
 
 def fig8_parameter_estimates(data: BagData, path: Path) -> Path | None:
-    s = data.series.get("parameter_estimates")
-    if s is None:
+    """θ̂ each on its own scale (panels.theta_panel): the true θ as a reference line where it is in
+    range, else the change from θ̂(0)."""
+    if "parameter_estimates" not in data.series:
         return None
-    theta = true_theta(data.parameters)
-    t = data.t("parameter_estimates")
-    k = s.values.shape[1]
-    fig, axes = plt.subplots(k, 1, figsize=(8, 2.3 * k + 0.6), sharex=True, squeeze=False)
-    for i in range(k):
-        ax = axes[i, 0]
-        label = THETA_LABELS[i] if i < 3 else f"θ̂{i + 1}"
-        ax.plot(t, s.values[:, i], color=f"C{i}", lw=1.2, label=f"estimate {label.split(' (')[0]}")
-        if theta is not None and i < len(theta):
-            ax.axhline(theta[i], color="k", lw=1.0, ls="--",
-                       label=f"true {THETA_NAMES[i]} = {theta[i]:.4g}")
-        ax.set_ylabel(label)
-        ax.legend(loc="best")
-    axes[-1, 0].set_xlabel("time (s)")
-    note = "" if theta is not None else " (true values unknown: no tissue_sim parameters)"
-    _suptitle(fig, f"Fig. 8 — parameter estimates{note}", data)
-    return _save(fig, path)
+    _estimate_panels([data], path, f"Fig. 8 — parameter estimates — {run_label(data)}")
+    return path
 
 
 def fig9_control_input(data: BagData, path: Path) -> Path | None:
     s = data.series.get("control_input")
     if s is None:
         return None
-    t = data.t("control_input")
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.plot(t, -s.col("az"), color="C4", lw=1.0,
-            label=r"$u$ (along inward normal = $-$linear.z)")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel(r"$u$ (m/s$^2$)")
-    ax.legend(loc="upper right")
-    _suptitle(fig, "Fig. 9 — control input", data)
+    fig, axes = plt.subplots(3, 1, figsize=(WIDTH, 8.5))
+    u_panels(axes, data.t("control_input"), -s.col("az"))
+    _suptitle(fig, r"Fig. 9 — control input $u$ (along the inward normal: $-$linear.z)", data)
     return _save(fig, path)
 
 
@@ -183,7 +166,7 @@ def write_figures(data: BagData, out: Path, band: float, window_s: float = 10.0)
 
 def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: float = 10.0) -> Path:
     """Force errors of several runs on one time axis (whole run and last `window_s`)."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7))
+    fig, axes = plt.subplots(2, 1, figsize=(WIDTH, 7))
     spans = []
     for i, data in enumerate(runs):
         fe = force_error(data)
@@ -200,7 +183,7 @@ def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: fl
     axes[1].axhline(band, color="C7", lw=0.9, ls=":", label=f"band ±{band:g} N")
     axes[1].axhline(-band, color="C7", lw=0.9, ls=":")
     for ax in axes:
-        ax.legend(loc="upper right")
+        legend_outside(ax)
     fig.suptitle("Force error compared (Fig. 6 vs Fig. 7): "
                  + " vs ".join(d.controller_label for d in runs),
                  fontsize=12)
@@ -208,27 +191,29 @@ def compare_error(runs: Sequence[BagData], path: Path, band: float, window_s: fl
 
 
 def compare_estimates(runs: Sequence[BagData], path: Path) -> Path | None:
-    """θ̂ of several runs on one time axis, with the true values."""
+    """θ̂ of several runs on one time axis, each component on its own scale."""
     have = [d for d in runs if "parameter_estimates" in d.series]
     if not have:
         return None
-    k = max(d.series["parameter_estimates"].values.shape[1] for d in have)
-    fig, axes = plt.subplots(k, 1, figsize=(9, 2.3 * k + 0.6), sharex=True, squeeze=False)
-    theta = next((true_theta(d.parameters) for d in have if true_theta(d.parameters)), None)
-    for j, data in enumerate(have):
-        v = data.series["parameter_estimates"].values
-        t = data.t("parameter_estimates")
-        for i in range(v.shape[1]):
-            axes[i, 0].plot(t, v[:, i], color=f"C{j}", lw=1.1, label=run_label(data))
+    _estimate_panels(have, path, "Fig. 8 — parameter estimates, all runs")
+    return path
+
+
+def _estimate_panels(runs: Sequence[BagData], path: Path, title: str) -> None:
+    k = max(d.series["parameter_estimates"].values.shape[1] for d in runs)
+    fig, axes = plt.subplots(k, 1, figsize=(WIDTH, 2.3 * k + 0.6), sharex=True, squeeze=False)
+    theta = next((true_theta(d.parameters) for d in runs if true_theta(d.parameters)), None)
     for i in range(k):
-        ax = axes[i, 0]
-        if theta is not None and i < len(theta):
-            ax.axhline(theta[i], color="k", lw=1.0, ls="--", label=f"true = {theta[i]:.4g}")
-        ax.set_ylabel(THETA_LABELS[i] if i < 3 else f"θ̂{i + 1}")
-        ax.legend(loc="best")
+        curves = [(d.t("parameter_estimates"), d.series["parameter_estimates"].values[:, i], run_label(d),
+                   (d.run or {}).get("controller")) for d in runs if d.series["parameter_estimates"].values.shape[1] > i]
+        symbol = THETA_SYMBOLS[i] if i < 3 else rf"$\hat\theta_{i + 1}$"
+        theta_panel(axes[i, 0], curves, theta[i] if theta is not None and i < len(theta) else None, symbol,
+                    THETA_UNITS[i] if i < 3 else "")
+        legend_outside(axes[i, 0])
     axes[-1, 0].set_xlabel("time (s)")
-    fig.suptitle("Fig. 8 — parameter estimates, all runs", fontsize=12)
-    return _save(fig, path)
+    note = "" if theta is not None else " (true values unknown: no tissue_sim parameters)"
+    fig.suptitle(title + note, fontsize=12)
+    _save(fig, path)
 
 
 def image_stats(path: Path) -> dict[str, Any]:

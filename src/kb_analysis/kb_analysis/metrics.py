@@ -121,6 +121,12 @@ def ended_early(span_s: float, planned_s: float | None, period_s: float | None) 
     return planned_s - span_s > tolerance
 
 
+def window_key(key: str, window_s: float) -> str:
+    """A last-window metric's name for the window used: force_error_rms_last10s_N (the default
+    --window 10) is force_error_rms_last2.5s_N with --window 2.5."""
+    return key.replace("last10s", f"last{window_s:g}s")
+
+
 def tracking_metrics(t: np.ndarray, stamp_ns: np.ndarray, e: np.ndarray, band: float,
                      window_s: float) -> dict[str, Any]:
     """Force-error metrics of the aligned samples given (the whole run or up to the safe stop)."""
@@ -130,8 +136,8 @@ def tracking_metrics(t: np.ndarray, stamp_ns: np.ndarray, e: np.ndarray, band: f
         "force_error_abs_max_N": abs_max(e),
         "force_error_mean_N": float(np.mean(e)) if e.size else None,
         "last_window_s": float(window_s),
-        "force_error_rms_last10s_N": rms(e[last]),
-        "force_error_peak_last10s_N": abs_max(e[last]),
+        window_key("force_error_rms_last10s_N", window_s): rms(e[last]),
+        window_key("force_error_peak_last10s_N", window_s): abs_max(e[last]),
         "force_error_band_N": float(band),
         "force_error_band_time_s": band_time(t, e, band),
     }
@@ -251,7 +257,7 @@ def compute_metrics(data: BagData, band: float = 0.05, rate_override: float | No
         u = -ctrl.col("az")
         m["control_input_abs_max"] = float(np.max(np.abs(u)))
         cl = last_window_mask(ctrl.stamp_ns, window_s)
-        m["control_input_abs_max_last10s"] = float(np.max(np.abs(u[cl])))
+        m[window_key("control_input_abs_max_last10s", window_s)] = float(np.max(np.abs(u[cl])))
         m["control_input_rms"] = rms(u)
     else:
         m["control_input_abs_max"] = None

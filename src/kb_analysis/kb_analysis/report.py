@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 from typing import Any, Sequence
 
+from .metrics import LAST_WINDOW_S, window_key
 from .reading import BagData, SPECS_BY_ROLE
 
 # Headline metrics: (key, label, unit)
@@ -95,7 +96,10 @@ def metric_label(key: str, label: str, metrics: dict[str, Any], per_run: bool = 
     """KEY_METRICS label with the actual window, and (per run) "up to the safe stop" if it cut."""
     window = metrics.get("last_window_s")
     if window is not None:
-        label = label.replace("last 10 s", f"last {window:g} s")
+        span = metrics.get("tracking_duration_s" if metrics.get("safe_stop") else "duration_s")
+        shorter = span is not None and span < window
+        label = label.replace("last 10 s", f"whole run ({span:.3g} s: shorter than the {window:g} s window)"
+                              if shorter and per_run else f"last {window:g} s")
     if per_run and metrics.get("safe_stop") and key in TRACKING_KEYS:
         label = label.replace("whole run", "up to the safe stop")
         if window is not None:
@@ -103,6 +107,11 @@ def metric_label(key: str, label: str, metrics: dict[str, Any], per_run: bool = 
         if "safe stop" not in label:
             label += " (up to the safe stop)"
     return label
+
+
+def _key(key: str, metrics: dict[str, Any]) -> str:
+    """A KEY_METRICS key as metrics.json names it for that run's window."""
+    return window_key(key, metrics.get("last_window_s", LAST_WINDOW_S))
 
 
 def safe_stop_text(data: BagData, metrics: dict[str, Any]) -> str:
@@ -221,8 +230,8 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
               f"`{data.roles['control_input']}`", ""]
     lines += ["## Key metrics", ""]
     lines += _table(["metric", "value", "unit"],
-                    [[metric_label(k, label, metrics), metrics.get(k), unit]
-                     for k, label, unit in KEY_METRICS if k in metrics])
+                    [[metric_label(k, label, metrics), metrics.get(_key(k, metrics)), unit]
+                     for k, label, unit in KEY_METRICS if _key(k, metrics) in metrics])
     lines += _short_run_note(data.name, metrics)
     lines += ["", "## Figures", ""]
     for name, path in figures.items():
@@ -243,63 +252,5 @@ def write_report(data: BagData, metrics: dict[str, Any], figures: dict[str, Path
     lines += [f"- {n}" for n in notes] or ["- none"]
     lines.append("")
     path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path
-
-
-def _param_diffs(runs: Sequence[BagData]) -> list[list[Any]]:
-    flat: list[dict[str, Any]] = []
-    for d in runs:
-        f: dict[str, Any] = {}
-        for k, v in (d.run or {}).items():
-            f[f"kb.run/{k}"] = v
-        for node, params in (d.parameters or {}).items():
-            if isinstance(params, dict):
-                for k, v in params.items():
-                    f[f"{node}/{k}"] = v
-        flat.append(f)
-    keys = sorted(set().union(*flat)) if flat else []
-    return [[k] + [f.get(k) for f in flat] for k in keys
-            if len({json.dumps(f.get(k), sort_keys=True, default=str) for f in flat}) > 1]
-
-
-def write_comparison(runs: Sequence[BagData], metrics: Sequence[dict[str, Any]],
-                     labels: Sequence[str], figures: dict[str, Path],
-                     reports: Sequence[Path], out: Path) -> Path:
-    """Write out/comparison.md: side-by-side metrics, differing parameters, shared-axis figures."""
-    lines = ["# Comparison: " + " vs ".join(f"`{lab}`" for lab in labels), ""]
-    for lab, d, rep in zip(labels, runs, reports):
-        lines.append(f"- **{lab}**: `{d.path}` — [report]({_rel(rep, out)})")
-    lines += ["", "## Metrics side by side", ""]
-    rows = [["safe stop"] + [safe_stop_text(d, m) for d, m in zip(runs, metrics)]]
-    for k, label, unit in KEY_METRICS:
-        if any(k in m for m in metrics):
-            label = metric_label(k, label, metrics[0], per_run=False)
-            rows.append([label + (f" ({unit})" if unit else "")] + [m.get(k) for m in metrics])
-    lines += _table(["metric"] + list(labels), rows)
-    stopped = [f"`{lab}` up to its safe stop at t = {m['safe_stop']['at_s']:.3f} s"
-               for lab, m in zip(labels, metrics) if m.get("safe_stop")]
-    if stopped:
-        lines += ["", "The force-tracking figures (force error RMS, peaks, band time) cover "
-                  + ", ".join(stopped) + " only: after the stop the controller retracts on purpose."]
-    for lab, m in zip(labels, metrics):
-        lines += _short_run_note(lab, m)
-        if m.get("ended_early"):
-            lines += ["", f"`{lab}` ended early: {recorded_of_planned(m)}."]
-    lines += ["", "## Figures", ""]
-    for name, path in figures.items():
-        cap = FIGURE_CAPTIONS.get(name, name)
-        lines += [f"### {cap}", "", f"![{cap}]({_rel(path, out)})", ""]
-    lines += ["## Parameters that differ between the runs", ""]
-    diffs = _param_diffs(runs)
-    if diffs:
-        lines += _table(["parameter"] + list(labels), diffs)
-    else:
-        lines.append("None recorded (identical or not recorded).")
-    missing = [lab for lab, d in zip(labels, runs) if d.parameters is None]
-    if missing:
-        lines += ["", "Parameters not recorded in: " + ", ".join(missing) + "."]
-    lines.append("")
-    path = out / "comparison.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path

@@ -38,12 +38,17 @@ def executable(name: str) -> str:
     return str(path)
 
 
+# A node's output goes to its log file line by line, as on a terminal (redirected, Python's stdout
+# and rcutils' logging stream would be block-buffered: a log read during a run looked empty).
+LINE_BUFFERED = {"PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "1"}
+
+
 class NodeProcess:
     def __init__(self, name: str, argv: list[str], log_path: Path, env: dict):
         self.name = name
         self.log_path = log_path
         self._log = open(log_path, "w", encoding="utf-8")
-        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env,
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env={**LINE_BUFFERED, **env},
                                      stdin=subprocess.DEVNULL, start_new_session=True,
                                      preexec_fn=die_with_parent)
 
