@@ -83,15 +83,20 @@ def test_record_a_ros2run_graph_and_play_it_back_into_echo(procs, tmp_path):
     assert "offset" in ok(procs.run("kb_param", "list", REF, "--timeout", "20")).split()
     clock = procs.node("kb_topic", "pub", "/clock", "rosgraph_msgs/msg/Clock", "{clock: {sec: 4}}", "-r", "50", "-p", "0")
     record = procs.start([BIN / "kb_bag", "record", "/force_reference", "/clock", "-o", bag])
-    seen = []
-    wait_for(lambda: seen.append(record.stderr.readline()) or sum("kb_bag: recording" in s for s in seen) == 2, 60.0,
-             "kb_bag record to subscribe to both topics")
-    echo = procs.run("kb_topic", "echo", "/force_reference", "-n", "20", "--timeout", "20")  # the graph runs on
-    ok(echo)
-    record.send_signal(signal.SIGINT)
-    _, err = record.communicate(timeout=30)
-    assert record.returncode == 0 and "Traceback" not in err, err
-    assert (bag / "metadata.yaml").is_file() and f"kb_bag: closed {bag}:" in err
+    record_all = procs.start([BIN / "kb_bag", "record", "-a", "-o", tmp_path / "all"])
+    for recorder in (record, record_all):
+        seen = []
+        wait_for(lambda: seen.append(recorder.stderr.readline()) or sum(
+            "kb_bag: recording /force_reference " in s or "kb_bag: recording /clock " in s for s in seen) == 2,
+            60.0, "kb_bag record to subscribe to /force_reference and /clock")
+    ok(procs.run("kb_topic", "echo", "/force_reference", "-n", "20", "--timeout", "20"))  # the graph runs on
+    for recorder, path in ((record, bag), (record_all, tmp_path / "all")):
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=30)
+        assert recorder.returncode == 0 and "Traceback" not in err, err
+        assert (path / "metadata.yaml").is_file() and f"kb_bag: closed {path}:" in err
+    everything = ok(procs.run("kb_bag", "info", tmp_path / "all"))
+    assert "Topic: /clock " in everything and "Topic: /force_reference " in everything  # -a: the graph's topics
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"] for t in meta["topics_with_message_count"]}
     assert qos["/force_reference"][0]["durability"] == "transient_local"  # as force_reference offers it

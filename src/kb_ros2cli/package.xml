@@ -7,9 +7,9 @@
   <maintainer email="maintainers@kb-force-control.invalid">kb_force_control maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>rosidl_runtime_py</exec_depend>
   <exec_depend>kb_common</exec_depend>
-  <exec_depend>kb_bringup</exec_depend>
+  <!-- kb_bag recover runs kb_bringup's kb_bag_recover executable; not declared: kb_bringup depends on
+       this package (its runner's parameter and lifecycle clients), and a cycle would stop colcon -->
   <exec_depend>kb_analysis</exec_depend>
   <exec_depend>rosbags</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 
 from kb_ros2cli.api.tool import command_main
-from kb_ros2cli.verb.bag import analyze, info, play, record, recover
+from kb_ros2cli.verb.bag import analyze, forward, info, play, record, recover
 
 PROG = "kb_bag"
 VERBS = {"record": record, "info": info, "play": play, "analyze": analyze, "recover": recover}
@@ -24,7 +24,7 @@ VERBS = {"record": record, "info": info, "play": play, "analyze": analyze, "reco
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in ("analyze", "recover"):  # their own tools' options and help, unchanged
-        return VERBS[argv[0]].forward(argv[1:])
+        return forward.exec_tool(VERBS[argv[0]].TOOL, argv[1:])
     return command_main(PROG, __doc__, VERBS, argv)
 
 

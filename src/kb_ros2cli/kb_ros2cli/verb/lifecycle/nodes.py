@@ -1,11 +1,12 @@
 """kb_lifecycle nodes: the graph's managed nodes (those serving ~/get_state of lifecycle_msgs)."""
 from __future__ import annotations
 
+from kb_common.topics import CONTROLLER
 from kb_ros2cli.api.graph import add_wait, discover, service_types
 from kb_ros2cli.api.tool import tool_node
 
 HELP = "list the managed nodes of the graph"
-MANAGED = ("force_filter", "adaptive_force_controller")  # the suite's
+MANAGED = ("force_filter", CONTROLLER)  # the suite's
 GET_STATE = "lifecycle_msgs/srv/GetState"
 
 
