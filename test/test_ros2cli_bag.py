@@ -59,7 +59,7 @@ def test_bag_info_of_any_bag_the_forwarded_tools_and_play_with_clock_drives_a_no
     error(nowhere, f"no bag at {tmp_path / 'nowhere'}")
     error(text_file, "cannot read the bag", "Unrecognized storage format '.py'")
     assert analyzed.returncode == 0 and (tmp_path / "out" / "metrics.json").is_file(), analyzed.stderr
-    assert recovered.returncode == 2 and "has its metadata.yaml" in recovered.stderr
+    assert recovered.returncode == 2 and "was closed and its MCAP is whole" in recovered.stderr
 
     # --clock: the bag's (sim) time on /clock; force_reference, which follows /clock, publishes Fd at it
     procs.node("ros2run", "kb_force_control", REF)
