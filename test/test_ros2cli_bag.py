@@ -12,6 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from cli_calls import error, ok, parallel
 from conftest import BIN, stop, wait_for
+from test_cli_tools import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
 
 REF = "force_reference"
 
@@ -77,11 +78,10 @@ def test_bag_info_of_any_bag_the_forwarded_tools_and_play_with_clock_drives_a_no
     assert play.returncode == 0 and "the bag's /clock is not replayed" in err and "Traceback" not in err, err
 
 
-def test_record_a_ros2run_graph_and_play_it_back_into_echo(procs, tmp_path):
+def test_record_a_ros2run_graph_and_play_it_back_into_echo(procs, tmp_path, clock):  # noqa: F811
     bag = tmp_path / "graph"
     reference = procs.node("ros2run", "kb_force_control", REF)
     assert "offset" in ok(procs.run("kb_param", "list", REF, "--timeout", "20")).split()
-    clock = procs.node("kb_topic", "pub", "/clock", "rosgraph_msgs/msg/Clock", "{clock: {sec: 4}}", "-r", "50", "-p", "0")
     record = procs.start([BIN / "kb_bag", "record", "/force_reference", "/clock", "-o", bag])
     record_all = procs.start([BIN / "kb_bag", "record", "-a", "-o", tmp_path / "all"])
     for recorder in (record, record_all):
@@ -102,16 +102,17 @@ def test_record_a_ros2run_graph_and_play_it_back_into_echo(procs, tmp_path):
     assert qos["/force_reference"][0]["durability"] == "transient_local"  # as force_reference offers it
     text = ok(procs.run("kb_bag", "info", bag))
     assert topic_count(text, "/force_reference") >= 1 and topic_count(text, "/clock") >= 1
-    for proc in (clock, reference):
-        stop(proc)  # from now on only the bag publishes /force_reference
+    stop(reference)  # from now on only the bag publishes /force_reference
+    recorded = clock[0]  # ticks published so far: every stamp the bag can hold is below it
 
     echo = procs.start([BIN / "kb_topic", "echo", "/force_reference", "-n", "3", "--timeout", "60"])
     play = procs.start([BIN / "kb_bag", "play", bag, "--loop", "--rate", "2"])
     out, err = echo.communicate(timeout=90)
     assert echo.returncode == 0, err
-    bodies = [yaml.safe_load(doc) for doc in out.split("---\n")[:3]]
-    assert all(b["header"]["stamp"] == {"sec": 4, "nanosec": 0} for b in bodies)
-    assert all(b["wrench"]["force"]["z"] == pytest.approx(fd(4.0)) for b in bodies)
+    for doc in out.split("---\n")[:3]:
+        body = yaml.safe_load(doc)
+        t = body["header"]["stamp"]["sec"] + body["header"]["stamp"]["nanosec"] * 1e-9
+        assert t < recorded * 1e-3 and body["wrench"]["force"]["z"] == pytest.approx(fd(t))
     play.send_signal(signal.SIGINT)
     _, err = play.communicate(timeout=30)
     assert play.returncode == 0 and "Traceback" not in err, err

@@ -12,6 +12,7 @@ from std_msgs.msg import Header
 
 from cli_calls import error, ok, parallel
 from conftest import BIN
+from test_cli_tools import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
 
 REF = "force_reference"
 
@@ -22,16 +23,14 @@ def fd(t: float) -> float:
 
 
 @pytest.fixture
-def reference_driven_by_pub(procs):
-    """ros2run force_reference, its /clock from `kb_topic pub` (t = 2 s, 50 Hz): the node
-    publishes Fd(2 s) on each."""
-    reference = procs.node("ros2run", "kb_force_control", REF)
+def reference(procs, clock):  # noqa: F811
+    """ros2run force_reference, driven by the test's /clock: it publishes Fd at each new stamp."""
+    node = procs.node("ros2run", "kb_force_control", REF)
     assert "offset" in ok(procs.run("kb_param", "list", REF, "--timeout", "20")).split()
-    pub = procs.node("kb_topic", "pub", "/clock", "rosgraph_msgs/msg/Clock", "{clock: {sec: 2}}", "-r", "50", "-p", "0")
-    return reference, pub
+    return node
 
 
-def test_node_topic_and_service_verbs_see_the_graph(procs, reference_driven_by_pub):
+def test_node_topic_and_service_verbs_see_the_graph(procs, reference):
     (nodes, info, topic_info, topic_type, bw, echo, services, service_type, call, bad_call_type,
      no_node, no_service, bad_field) = parallel(
         procs, ["kb_node", "list", "--wait", "3.5"], ["kb_node", "info", "/" + REF, "--timeout", "20"],
@@ -65,8 +64,8 @@ def test_node_topic_and_service_verbs_see_the_graph(procs, reference_driven_by_p
     assert rate and int(rate.group(3)) == len(serialize_message(WrenchStamped(header=Header(frame_id="world")))), ok(bw)
 
     body = yaml.safe_load(ok(echo).split("---")[0])
-    assert body["header"]["stamp"] == {"sec": 2, "nanosec": 0}  # from the pub's clock
-    assert body["wrench"]["force"]["z"] == pytest.approx(fd(2.0))
+    t = body["header"]["stamp"]["sec"] + body["header"]["stamp"]["nanosec"] * 1e-9
+    assert body["wrench"]["force"]["z"] == pytest.approx(fd(t))
 
     listing = ok(services).splitlines()
     assert f"/{REF}/get_parameters [rcl_interfaces/srv/GetParameters]" in listing
