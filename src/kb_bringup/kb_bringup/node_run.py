@@ -164,7 +164,7 @@ class Run:
             self._check_processes()
             if self._complete():
                 return
-            started = self.recorder.counts[CLOCK] > 0
+            started = self.recorder.covered[CLOCK] > 0  # a period of /clock: a malformed one is no start
             if not started and time.monotonic() - t_wall0 > STARTUP_TIMEOUT:
                 raise RunFailed(run_watch.not_started(self.recorder, self.ready, STARTUP_TIMEOUT))
             now_ns = self.recorder.latest_ns

@@ -113,22 +113,32 @@ class Recorder(Node):
             ns = sec * 1_000_000_000 + nanosec
             if self._copy(topic, ns, data):
                 return
+            stamped = self._on_grid(ns)
+        if stamped:
             self.latest_ns = max(self.latest_ns, ns)
             if self.arrivals is not None:
                 self.arrivals.setdefault(topic, array("q")).extend((ns, time.monotonic_ns()))
-        else:
+        else:  # no stamp, or one off the run's periods (malformed, another publisher's): at the latest seen
             ns = self.latest_ns
         with self._lock:
             if self.closed:
                 return
             self.bag.write(topic, ns, data)
             self.counts[topic] += 1
-            self.last_ns[topic] = ns
+            if stamped or topic not in self.covered:  # an off-grid stamp is no period of the topic's
+                self.last_ns[topic] = ns
             self._cover(topic, ns, stamped)
         if self.progress is not None:
             self.progress.taken(self.newest_complete_ns)
-            if topic == CLOCK:
+            if topic == CLOCK and stamped:  # the loop's first period (a malformed /clock is none)
                 self.readiness.started()
+
+    def _on_grid(self, ns: int) -> bool:
+        """Whether ns is a period of the run (any stamp when the run's periods are not known). A
+        stamp read from bytes that are not a message of the type, or far ahead of the run, must not
+        become the run's progress (found: a garbage stamp froze kb_run's progress check)."""
+        index, rest = divmod(ns, self.period_ns)
+        return not self.periods or (rest == 0 and 0 <= index < self.periods)
 
     def _copy(self, topic: str, ns: int, data: bytes) -> bool:
         """Whether data is a copy of one of the topic's last messages (a re-send after a lost
