@@ -7,6 +7,7 @@ from pathlib import Path
 from kb_common import param_file
 from kb_common.spec import ConfigError, resolve
 from kb_bringup.suite import CONTROLLER, NODES
+from kb_force_control.config import check_reference_limit
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / "config"
 FIXED = {"L1": 0.0, "L2": 0.0, "L3": 0.0}
@@ -92,4 +93,7 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
                               f"{1.0 / values['control_rate']:g} s (--duration or d2m2_plant.duration)")
         plan.overrides[node.name] = extra
         plan.values[node.name] = values
+    reason = check_reference_limit(plan.values["force_reference"], plan.values[CONTROLLER])
+    if reason:
+        raise ConfigError(f"{reason} (nodes force_reference and {CONTROLLER}, {path})")
     return plan

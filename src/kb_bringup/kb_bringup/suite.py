@@ -22,7 +22,7 @@ class NodeInfo:
 
 NODES = (
     NodeInfo("d2m2_plant", "kb_tissue_sim", "d2m2_plant", "kb_tissue_sim.plant_node:D2M2PlantNode",
-             world.PLANT_PARAMS, None, topics.PUBLISHES["d2m2_plant"]),
+             world.PLANT_PARAMS, world.check_plant, topics.PUBLISHES["d2m2_plant"]),
     NodeInfo("tissue_sim", "kb_tissue_sim", "tissue_sim", "kb_tissue_sim.tissue_node:TissueSimNode",
              world.TISSUE_PARAMS, world.check_tissue, topics.PUBLISHES["tissue_sim"]),
     NodeInfo("force_filter", "kb_force_control", "force_filter", "kb_force_control.filter_node:ForceFilterNode",

@@ -82,7 +82,7 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
             spec = by_name.get(prm.name)
             if spec is None:
                 continue  # e.g. use_sim_time: rclpy's own
-            reason = spec.problem(prm.value)
+            reason = spec.problem(prm.value) or spec.live_problem(live.values[prm.name], prm.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
             proposed[prm.name] = prm.value

@@ -30,6 +30,7 @@ class Param:
     read_only: bool = False
     choices: tuple = ()
     validate: Callable[[Any], str | None] | None = None  # a further check of the value: a reason, or None
+    lower_only: bool = False  # a safety limit: a live change may only lower it (make it stricter)
 
     def problem(self, value) -> str | None:
         """Why value is not acceptable, or None."""
@@ -46,6 +47,13 @@ class Param:
             if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
                 return f"{self.name}={value!r} is outside [{self.lo}, {self.hi}]"
         return self.validate(value) if self.validate else None
+
+    def live_problem(self, current, value) -> str | None:
+        """Why a live change from current to value is refused (a safety limit loosened), or None."""
+        if self.lower_only and value > current:
+            return (f"{self.name}={value!r} would loosen a safety limit while running ({current!r} now): "
+                    "it can only be lowered live; give a higher value in the scenario of a new run")
+        return None
 
 
 def _type_name(value) -> str:

@@ -30,9 +30,15 @@ FILTER_PARAMS = (
     Param("max_coast", 5, "rejected readings in a row the filter predicts over before it stops the run", 0, 1000),
 )
 
+FORCE_LIMIT = Param("force_limit", 8.0, "contact force above which the controller latches the safe stop, N "
+                    "(force_reference: the bound of Fd, which stays FD_MARGIN below it); only lowered live",
+                    0.1, 100.0, lower_only=True)
+FD_MARGIN = 1.0  # N: Fd's peak stays this far below force_limit (the fixed run's peak error is 0.52 N: README)
+
 REFERENCE_PARAMS = (
     FRAME_ID,
     RUN_ID,
+    FORCE_LIMIT,
     Param("offset", 3.0, "constant part of Fd, N (eq. 26)", -100.0, 100.0),
     Param("amplitudes", [1.2, 0.5, 0.8], "amplitude of each sinusoid of Fd, N (eq. 26)", -100.0, 100.0),
     Param("frequencies", [1.5, 1.0, 2.0], "angular frequency of each sinusoid, rad/s (eq. 26)", 0.0, 1000.0),
@@ -58,13 +64,20 @@ CONTROLLER_PARAMS = (
     Param("tracking_kd", 40.0, "damping of tissue-point tracking on X, Y, 1/s", 0.0, 1e4),
     Param("axis_kp", 400.0, "stiffness of keeping the tool axis down, 1/s²", 0.0, 1e6),
     Param("axis_kd", 40.0, "damping of keeping the tool axis down, 1/s", 0.0, 1e4),
-    Param("stale_periods", 5, "real time: inputs older than this many periods latch the safe stop", 1, 10000),
-    Param("force_limit", 8.0, "contact force above which the controller latches the safe stop, N", 0.1, 100.0),
-    Param("release_force", 0.5, "the safe stop retracts until the force is below this, then holds, N", 0.0, 100.0),
-    Param("retract_speed", 0.05, "retract speed of the safe stop along the contact normal, m/s", 0.0, 1.0),
-    Param("clearance", 0.02, "after the release, the safe stop retreats this much further, then holds, m", 0.0, 0.5),
-    Param("u_limit", 50.0, "saturation of each task acceleration, m/s² (rad/s² for the tool axis)", 0.1, 1e4),
-    Param("wrench_limit", 60.0, "saturation of the actuated force Fa (norm), N", 0.1, 1e4),
+    # safety limits: read-only, or only lowered live (spec.Param.lower_only): never loosened while running
+    Param("stale_periods", 5, "real time: inputs older than this many periods latch the safe stop", 1, 10000,
+          lower_only=True),
+    FORCE_LIMIT,
+    Param("release_force", 0.5, "the safe stop retracts until the force is below this, then holds, N", 0.0, 100.0,
+          read_only=True),
+    Param("retract_speed", 0.05, "retract speed of the safe stop along the contact normal, m/s", 0.0, 1.0,
+          read_only=True),
+    Param("clearance", 0.02, "after the release, the safe stop retreats this much further, then holds, m", 0.0, 0.5,
+          read_only=True),
+    Param("u_limit", 50.0, "saturation of each task acceleration, m/s² (rad/s² for the tool axis); only lowered "
+          "live", 0.1, 1e4, lower_only=True),
+    Param("wrench_limit", 60.0, "saturation of the actuated force Fa (norm), N; only lowered live", 0.1, 1e4,
+          lower_only=True),
     Param("theta_min", [-1.0, -1.0, -100.0], "projection box of θ̂: lower bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
     Param("theta_max", [1.0, 10.0, 200.0], "projection box of θ̂: upper bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
@@ -86,6 +99,18 @@ def check_controller(v: dict) -> str | None:
 def check_reference(v: dict) -> str | None:
     if not len(v["amplitudes"]) == len(v["frequencies"]) == len(v["phases"]):
         return "amplitudes, frequencies and phases must have the same length"
+    peak = v["offset"] + sum(abs(a) for a in v["amplitudes"])  # eq. 26's largest possible Fd
+    if peak > v["force_limit"] - FD_MARGIN:
+        return (f"Fd could reach offset + sum(|amplitudes|) = {peak:g} N, above force_limit {v['force_limit']:g} N "
+                f"minus the margin {FD_MARGIN:g} N: the reference would drive the tool into the safe stop")
+    return None
+
+
+def check_reference_limit(reference: dict, controller: dict) -> str | None:
+    """Across nodes (kb_bringup.scenario): the reference's bound is the controller's force limit, or stricter."""
+    if reference["force_limit"] > controller["force_limit"]:
+        return (f"force_reference.force_limit {reference['force_limit']:g} N is above the controller's "
+                f"force_limit {controller['force_limit']:g} N")
     return None
 
 

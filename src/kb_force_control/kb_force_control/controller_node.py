@@ -8,8 +8,10 @@ the fixed-parameter controller. Gains changed live apply from the next period.
 
 A managed (lifecycle) node, as controllers are in ROS 2: configure builds the controller from
 the parameters, activate starts force tracking; deactivate latches the safe stop (retract, then
-hold) and the node goes on commanding it every period; cleanup drops the controller, and a new
-configure starts afresh. `autostart` (default true) configures and activates at start.
+hold) and the node goes on commanding it every period. The safe stop is latched for the run
+(the process): cleanup drops the controller, but a new configure builds it already in the safe
+stop, with the first reason; no transition or parameter returns it to tracking, and no reset is
+offered (docs/SAFETY.md). `autostart` (default true) configures and activates at start.
 """
 from __future__ import annotations
 
@@ -89,6 +91,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_complete_wall = None
         self._last_command_ns = -1
         self._reported_stop = False
+        self._latched = None  # (t, reason) of a safe stop before a cleanup: it holds for the run
         if self.params["realtime"]:
             self.create_timer(self.period, self._watchdog)
         if self.params["autostart"]:
@@ -116,6 +119,9 @@ class AdaptiveForceControllerNode(LifecycleNode):
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)
         self._version = self.params.version
+        if self._latched is not None:
+            t, reason = self._latched
+            self.controller.safety.trigger(t, f"{reason} (latched for the run: a new configure does not clear it)")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -132,6 +138,9 @@ class AdaptiveForceControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
+        safety = self.controller.safety
+        if safety.stopped and self._latched is None:
+            self._latched = (safety.stop_time, safety.reason)
         self.controller, self.commanding, self._reported_stop = None, False, False
         return TransitionCallbackReturn.SUCCESS
 

@@ -8,6 +8,7 @@ from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
 from kb_common.spec import Param
 from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
 from kb_tissue_sim.plant import Plant
+from kb_tissue_sim.robot_guard import GuardLimits, RobotGuard
 from kb_tissue_sim.tissue import TissueContact
 from kb_tissue_sim.tissue_model import KelvinBoltzmann
 
@@ -29,6 +30,23 @@ PLANT_PARAMS = (
           "with this node's run_id before the first period", read_only=True),
     Param("record_window", 0, "periods the recorder may be behind (/kb/recorded) before the plant waits for it, "
           "in lock-step; 0: no recorder to wait for", 0, 100000, read_only=True),
+    # the robot's own limits (robot_guard.py), read-only: no participant on the graph can loosen them
+    Param("max_force", 40.0, "the robot's own limit on the commanded force at the tool tip (norm), N: a larger "
+          "command is clipped and counted", 0.1, 1e4, read_only=True),
+    Param("max_torque", 10.0, "the robot's own limit on the commanded torque at the tool tip (norm), N·m",
+          0.01, 1e4, read_only=True),
+    Param("contact_force_limit", 8.2, "true contact force above which the robot's guard retracts and holds for "
+          "the rest of the run, N (the force then stays below 8.5 N: docs/SAFETY.md)", 0.1, 100.0, read_only=True),
+    Param("guard_horizon", 0.02, "the guard trips when the contact force predicted this far ahead from its rate "
+          "passes contact_force_limit, s", 0.0, 1.0, read_only=True),
+    Param("max_speed", 0.5, "tool-tip speed above which the robot's guard retracts and holds, m/s (the paper "
+          "scenario's largest is 0.082 m/s)", 0.01, 10.0, read_only=True),
+    Param("guard_release_force", 0.5, "the guard's stop retracts until the contact force is below this, N",
+          0.0, 100.0, read_only=True),
+    Param("guard_retract_speed", 0.05, "retract speed of the guard's stop along +Z, m/s", 0.001, 1.0,
+          read_only=True),
+    Param("guard_clearance", 0.02, "the guard's stop holds this far above the point of release, m", 0.0, 0.5,
+          read_only=True),
 )
 
 _AXES = "per axis x, y, z"
@@ -76,7 +94,18 @@ def check_tissue(v: dict) -> str | None:
 def make_plant(v: dict) -> Plant:
     if len(v["initial_tip_position"]) != 3:
         raise ValueError("initial_tip_position must have 3 values (x, y, z)")
-    return Plant(v["initial_tip_position"], 1.0 / v["control_rate"], v["substeps"])
+    return Plant(v["initial_tip_position"], 1.0 / v["control_rate"], v["substeps"], guard=make_guard(v))
+
+
+def check_plant(v: dict) -> str | None:
+    if not v["guard_release_force"] < v["contact_force_limit"]:
+        return "guard_release_force must be below contact_force_limit"
+    return None
+
+
+def make_guard(v: dict) -> RobotGuard:
+    return RobotGuard(GuardLimits(v["max_force"], v["max_torque"], v["contact_force_limit"], v["guard_horizon"], v["max_speed"],
+                                  v["guard_release_force"], v["guard_retract_speed"], v["guard_clearance"]))
 
 
 def make_motion(v: dict):

@@ -15,10 +15,11 @@ class Plant:
     τ = Jᵀ(q)·Fa at the start of the period and is held (zero-order hold, as a torque-controlled
     robot does); the contact force is held too. `substeps` RK4 steps per period. Like a motor
     amplifier, the plant gives at most each joint's effort limit (the URDF's): a torque beyond
-    it is clipped, and `saturated` counts the periods that were.
+    it is clipped, and `saturated` counts the periods that were. Before that the robot's own
+    guard (robot_guard.py: wrench limit, contact force limit), if given, limits the command.
     """
 
-    def __init__(self, initial_tip_position, period: float, substeps: int, model=None):
+    def __init__(self, initial_tip_position, period: float, substeps: int, model=None, guard=None):
         self.model = model if model is not None else load_model()
         self.data = self.model.createData()
         self.period = period
@@ -27,9 +28,15 @@ class Plant:
         self.state = PlantState(q=q0, v=np.zeros(self.model.nv))
         self.tool = tool_kinematics(self.model, self.data, self.state.q, self.state.v)
         self.saturated = 0  # periods with a torque clipped at its effort limit
+        self.guard = guard
+        self.periods = 0  # periods advanced: the sim time of the next is periods·period
 
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
         """One control period with command wrench (6,) and the tissue's force on the tool (3,)."""
+        if self.guard is not None:
+            wrench = self.guard.command(wrench, f_contact, self.periods * self.period, self.model, self.data,
+                                        self.state, self.tool)
+        self.periods += 1
         tau = joint_torque(self.tool.J, wrench)
         limit = self.model.effortLimit
         if (np.abs(tau) > limit).any():

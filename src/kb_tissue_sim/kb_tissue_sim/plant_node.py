@@ -30,7 +30,7 @@ from kb_common.qos import LOOP_QOS
 from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns, seconds
 from kb_common.topics import CLOCK, CONTACT_WRENCH, EE_POSE, EE_TWIST, JOINT_STATES, WRENCH_COMMAND
-from kb_tissue_sim.config import PLANT_PARAMS, make_plant
+from kb_tissue_sim.config import PLANT_PARAMS, check_plant, make_plant
 from kb_tissue_sim.plant import tool_quaternion_xyzw
 
 INPUTS = {"command": WRENCH_COMMAND, "contact": CONTACT_WRENCH}
@@ -41,7 +41,7 @@ class D2M2PlantNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.params = declare(self, PLANT_PARAMS)
+        self.params = declare(self, PLANT_PARAMS, check_plant)
         v = self.params.values
         try:
             self.plant = make_plant(v)

@@ -1,0 +1,112 @@
+"""The robot's own limits, which trust no controller: a drive's wrench limit and an independent
+safety monitor on the true contact force (docs/SAFETY.md, docs/SECURITY.md). No ROS.
+
+- Every commanded wrench is clipped to `max_force` (norm of the force, N) and `max_torque` (norm
+  of the torque, N·m) before it becomes joint torques; `clipped` counts the periods that were.
+- When the true contact force (the tissue's on the tool, +Z), predicted `horizon` ahead from its
+  rate, passes `contact_force_limit`, when the tool moves faster than `max_speed`, or a node trips it (`trip`, e.g. a foreign publisher on the robot's inputs), the guard latches for
+  the run and replaces every later command by its own, computed on the robot's own model: it
+  retracts along the contact normal (+Z) at `retract_speed` (X, Y and the tool axis braked)
+  until the contact force is below `release_force`, then holds `clearance` above that point.
+  Retract, not hold in place: the tissue beats and breathes under a held tool, and holding at the
+  limit let that motion push the force further up.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from d2m2_description.model import TASK_ROWS, dynamics_terms, operational_space
+
+KP = 2500.0  # 1/s², position hold of the guard's stop (critically damped with KD)
+KD = 100.0  # 1/s (0.1 per 1 ms period: well within the discrete loop's stability), velocity tracking and damping of the guard's stop
+
+
+@dataclass(frozen=True)
+class GuardLimits:
+    max_force: float  # N, norm of the commanded force at the tool tip
+    max_torque: float  # N·m, norm of the commanded torque at the tool tip
+    contact_force_limit: float  # N, true contact force that latches the guard's stop
+    horizon: float  # s, the guard trips when the force predicted this far ahead (F + horizon·Ḟ) passes the limit
+    max_speed: float  # m/s, tool-tip speed that latches the guard's stop (a robot flung away comes back down)
+    release_force: float  # N, the stop retracts until the contact force is below this
+    retract_speed: float  # m/s, along +Z
+    clearance: float  # m, held above the point of release
+
+
+def _clip_norm(x: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
+    norm = float(np.sqrt(x @ x))
+    return (x * (limit / norm), True) if norm > limit else (x, False)
+
+
+class RobotGuard:
+    """command(wrench, f_contact, t, model, data, state, tool) -> the wrench the robot applies."""
+
+    def __init__(self, limits: GuardLimits):
+        self.limits = limits
+        self.clipped = 0  # periods whose command was clipped at max_force or max_torque
+        self.stop_time = None  # s, when the guard latched
+        self.reason = ""
+        self.retracting = True
+        self._hold = None
+        self._last = None  # (t, F) of the previous period: the force rate
+
+    @property
+    def stopped(self) -> bool:
+        return self.stop_time is not None
+
+    def trip(self, t: float, reason: str):
+        """Latch the guard's stop (the first reason is kept)."""
+        if not self.stopped:
+            self.stop_time, self.reason = t, reason
+
+    def summary(self) -> str:
+        if self.stopped:
+            return f"ROBOT GUARD STOP since t = {self.stop_time:.3f} s: {self.reason}"
+        return "guard armed"
+
+    def command(self, wrench: np.ndarray, f_contact: np.ndarray, t: float, model, data, state, tool) -> np.ndarray:
+        f_e = float(f_contact[2])
+        self._check(t, f_e, tool)
+        if self.stopped:  # the guard's own command: only the joints' effort limits (Plant) bound it
+            return self._stop_wrench(f_e, model, data, state, tool)
+        force, clipped_f = _clip_norm(wrench[:3], self.limits.max_force)
+        torque, clipped_t = _clip_norm(wrench[3:], self.limits.max_torque)
+        if clipped_f or clipped_t:
+            self.clipped += 1
+            wrench = np.concatenate((force, torque))
+        return wrench
+
+    def _check(self, t: float, f_e: float, tool):
+        """Trip on the force predicted `horizon` ahead (the robot must brake before the limit: a
+        tool moving into the tissue goes on pushing while it brakes), and on the tool's speed."""
+        speed = float(np.sqrt(tool.v_lin @ tool.v_lin))
+        if speed > self.limits.max_speed:
+            self.trip(t, f"tool speed {speed:.3f} m/s above the robot's limit {self.limits.max_speed:g} m/s")
+        rate = 0.0 if self._last is None or t <= self._last[0] else (f_e - self._last[1]) / (t - self._last[0])
+        self._last = (t, f_e)
+        predicted = f_e + self.limits.horizon * max(rate, 0.0)
+        if predicted > self.limits.contact_force_limit:
+            self.trip(t, f"true contact force {f_e:.3f} N rising at {rate:.1f} N/s: predicted {predicted:.3f} N in "
+                         f"{self.limits.horizon:g} s, above the robot's limit {self.limits.contact_force_limit:g} N")
+
+    def _stop_wrench(self, f_e: float, model, data, state, tool) -> np.ndarray:
+        """Fa = Mx·u + bias on the robot's own model (eq. 3-5): retract, then hold; the tissue's
+        push is not cancelled, it helps the retract."""
+        lim = self.limits
+        if self.retracting and f_e < lim.release_force:
+            self.retracting = False
+            self._hold = tool.p + np.array((0.0, 0.0, lim.clearance))
+        u = np.empty(5)
+        if self.retracting:
+            u[:3] = KD * (np.array((0.0, 0.0, lim.retract_speed)) - tool.v_lin)
+        else:
+            u[:3] = KP * (self._hold - tool.p) - KD * tool.v_lin
+        u[3:] = -KD * tool.omega[:2]
+        rows = list(TASK_ROWS)
+        M, h = dynamics_terms(model, data, state.q, state.v)
+        Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
+        wrench = np.zeros(6)
+        wrench[rows] = Mx @ u + bias
+        return wrench
