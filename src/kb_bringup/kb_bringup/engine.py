@@ -39,6 +39,7 @@ class Trace:
     safe_stop_at: float | None = None  # s, when the controller latched its safe stop
     safe_stop_reason: str = ""
     fault: str = ""  # why the run ended early (as force_filter would end it), or ""
+    guard_stop: str = ""  # the robot's guard stop (kb_tissue_sim.robot_guard), or ""
 
     @property
     def error(self) -> np.ndarray:
@@ -97,9 +98,9 @@ def run(values: dict, duration: float, on_step=None, until=None, loop: Loop | No
                                                -command.u_task[2], command.theta_hat, tool.p,
                                                contact.tissue.position)):
             rec[name].append(value)
-    safety = loop.controller.safety
+    safety, guard = loop.controller.safety, loop.plant.guard
     return Trace(**{k: np.array(v) for k, v in rec.items()}, safe_stop_at=safety.stop_time,
-                 safe_stop_reason=safety.reason, fault=fault)
+                 safe_stop_reason=safety.reason, fault=fault, guard_stop=guard.summary() if guard.stopped else "")
 
 
 def period_row(result) -> np.ndarray:

@@ -19,6 +19,7 @@ from kb_bringup import composed, run_watch
 from kb_bringup.bag_process import BagError
 from kb_bringup.processes import NodeProcess
 from kb_bringup.recorder import Recorder
+from kb_bringup.run_safety import RunSafety
 from kb_bringup.run_setup import node_argv, write_overrides
 from kb_bringup.scenario import Plan
 from kb_bringup.suite import NODES, loop_topics, recorded_topics
@@ -51,6 +52,7 @@ class Run:
         self.bag_error = None  # why the bag writer process failed (composed), found at the stop
         self.stop_signal = None
         self.safe_stop, self.plant_status = None, {}
+        self.safety = RunSafety(self._say)  # foreign publishers, the robot guard's stop
         self._spin_thread = None
         self._spun = []  # the nodes of this process's spin thread: the recorder (and, composed, the suite's)
         self._spin_error = None
@@ -91,6 +93,7 @@ class Run:
             self.expected, self.step, self.timing, writer_process=self.engine == "composed", run_id=self.run_id)
         self.ready = ReadyNodes(self.recorder, self.run_id, [n.name for n in NODES[1:]])
         self.recorder.watch(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
+        self.safety.watch(self.recorder)
         self._spun.append(self.recorder)  # joins the composed nodes' wait set, or is spun alone
         if self._spin_thread is None:
             self._start_spin()
@@ -106,6 +109,7 @@ class Run:
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
+            self.safety.on_status(status)
             if status.name == "d2m2_plant":
                 self.plant_status = {kv.key: kv.value for kv in status.values}
             if status.name == CONTROLLER and status.level == status.ERROR and self.safe_stop is None:

@@ -5,7 +5,9 @@
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
-controller latched its safe stop (the run goes on to its end, retracting and holding); 5
+controller latched its safe stop or the robot's guard stopped the robot (the run goes on to its
+end, retracting and holding); 4 a foreign publisher was seen on a loop topic (named, with its GID;
+the nodes failed safe), whatever else ended the run; 5
 --realtime: more than --late-limit of the periods were late (the loop did not keep the wall
 clock's pace); 130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
 """
@@ -27,6 +29,7 @@ from kb_bringup.scenario import Plan, make_plan
 from kb_common.spec import ConfigError
 
 EXIT_SAFE_STOP = 3
+EXIT_FOREIGN = 4
 EXIT_LATE = 5
 
 
@@ -70,11 +73,8 @@ def execute(run: Run) -> int:
             run.watch()
             if run.stop_signal is None:
                 run.verify()
-                if run.safe_stop is not None:
-                    print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}",
-                          file=sys.stderr)
-                    code = EXIT_SAFE_STOP
-                elif run.late_share > run.late_limit:
+                code = _stop_verdict(run)
+                if not code and run.late_share > run.late_limit:
                     print(f"kb_run: error: the loop did not keep the wall clock's pace: {run.late_share:.1%} of the "
                           f"periods were late, more than --late-limit {run.late_limit:g}", file=sys.stderr)
                     code = EXIT_LATE
@@ -89,9 +89,25 @@ def execute(run: Run) -> int:
     if run.bag_error is not None:
         print(f"kb_run: error: {run.bag_error}", file=sys.stderr, flush=True)
         code = code or 1
+    if run.safety.foreign:  # whatever else ended the run (a forged input can stall the lock-step loop)
+        print(f"kb_run: error: foreign publisher(s) on the suite's topics: {'; '.join(run.safety.foreign)}",
+              file=sys.stderr, flush=True)
+        code = EXIT_FOREIGN
     if run.stop_signal is not None:
         code = 128 + run.stop_signal
         print(f"kb_run: stopped by signal {run.stop_signal}; bag {run.bag} closed", file=sys.stderr)
+    return code
+
+
+def _stop_verdict(run: Run) -> int:
+    """EXIT_SAFE_STOP, saying why, when the controller's safe stop or the robot's guard ended the run."""
+    code = 0
+    if run.safe_stop is not None:
+        print(f"kb_run: error: the run ended in the controller's safe stop: {run.safe_stop}", file=sys.stderr)
+        code = EXIT_SAFE_STOP
+    if run.safety.guard_stop is not None:
+        print(f"kb_run: error: the robot's guard stopped the robot: {run.safety.guard_stop}", file=sys.stderr)
+        code = EXIT_SAFE_STOP
     return code
 
 
@@ -126,11 +142,12 @@ def execute_inprocess(plan: Plan, bag: Path) -> int:
     if trace.fault:
         print(f"kb_run: error: {trace.fault}", file=sys.stderr)
         return 1
+    if trace.guard_stop:
+        print(f"kb_run: error: the robot's guard stopped the robot: {trace.guard_stop}", file=sys.stderr)
     if trace.safe_stop_at is not None:
         print(f"kb_run: error: the run ended in the controller's safe stop at t = {trace.safe_stop_at:.3f} s: "
               f"{trace.safe_stop_reason}", file=sys.stderr)
-        return EXIT_SAFE_STOP
-    return 0
+    return EXIT_SAFE_STOP if trace.guard_stop or trace.safe_stop_at is not None else 0
 
 
 def main(argv=None) -> int:

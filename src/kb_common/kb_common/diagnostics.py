@@ -29,6 +29,7 @@ class NodeDiagnostics:
         self.periods = 0
         self.missed = 0
         self.last_ns = None
+        self.foreign = []  # foreign publishers on the node's inputs, described (kb_common.graph_watch)
         self._window = (time.monotonic(), 0)
         self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         node.create_timer(1.0, self.publish)
@@ -63,6 +64,9 @@ class NodeDiagnostics:
                 level, message = WARN, f"{message}; {total} message(s) rejected"
         values.update(self._recovery())
         values.update(extra)
+        if self.foreign:  # whatever else the node reports: its inputs are not the suite's alone
+            level, message = ERROR, f"FOREIGN PUBLISHER {self.foreign[0]}; {message}"
+            values.update({f"foreign publisher {i + 1}": f for i, f in enumerate(self.foreign)})
         status = DiagnosticStatus(level=level, name=self.node.get_name(), message=message,
                                   hardware_id="kb_force_control_suite",
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])

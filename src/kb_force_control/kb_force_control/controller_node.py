@@ -27,6 +27,7 @@ from std_msgs.msg import Float64MultiArray
 from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import ERROR, OK, NodeDiagnostics
+from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
@@ -92,6 +93,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_command_ns = -1
         self._reported_stop = False
         self._latched = None  # (t, reason) of a safe stop before a cleanup: it holds for the run
+        watch_inputs(self, [topic for _, topic in INPUTS.values()], self.diagnostics, self._on_foreign)
         if self.params["realtime"]:
             self.create_timer(self.period, self._watchdog)
         if self.params["autostart"]:
@@ -115,6 +117,14 @@ class AdaptiveForceControllerNode(LifecycleNode):
         m = dict(self._last_valid)
         m.update({n: msg for n, msg in self.inbox.sync.pending_messages(ns).items() if msg is not None})
         self._command(ns, m)
+
+    def _on_foreign(self, found):
+        """A foreign publisher on an input: the safe stop, latched for the run (now, or at configure)."""
+        t = seconds(self.inbox.sync.last_ns) if self.inbox.sync.last_ns >= 0 else 0.0
+        reason = f"foreign publisher on {found.describe()}"
+        if self.controller is not None:
+            self.controller.safety.trigger(t, reason)
+        self._latched = self._latched or (t, reason)
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)

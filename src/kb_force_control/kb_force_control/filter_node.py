@@ -15,6 +15,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, WARN, NodeDiagnostics
+from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
@@ -47,6 +48,7 @@ class ForceFilterNode(LifecycleNode):
         self.readiness = Readiness(self, self.params["run_id"], lambda: self.active and not unmatched(self))
         self.resender = Resender(self, lambda: self.inbox.waiting_for() if self.active else None,
                                  enabled=not self.params["realtime"])
+        watch_inputs(self, (WRENCH_RAW,), self.diagnostics)  # reported (the robot's guard bounds the force)
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()

@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, NodeDiagnostics
+from kb_common.graph_watch import watch_inputs
 from kb_common.params import declare
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.qos import LOOP_QOS
@@ -42,6 +43,7 @@ class ForceReferenceNode(Node):
         # it answers re-send requests; it never asks: whoever waits for Fd(t) asks for period t, and
         # the plant then sends /clock for t again
         self.resender = Resender(self, lambda: None)
+        watch_inputs(self, (CLOCK,), self.diagnostics)  # reported (Fd is bounded whatever the clock says)
 
     def _on_clock(self, msg: Clock):
         if self.params.version != self._version:  # live change of Fd, from this period on

@@ -21,7 +21,8 @@ from sensor_msgs.msg import JointState
 
 from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
-from kb_common.diagnostics import OK, WARN, NodeDiagnostics
+from kb_common.diagnostics import ERROR, OK, WARN, NodeDiagnostics
+from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes, RecorderProgress, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
@@ -80,6 +81,8 @@ class D2M2PlantNode(Node):
         self.progress = RecorderProgress(self, v["run_id"], window, self.period_ns, self._release)
         self._published_ns = None  # the period whose state was published last
         self.resender = Resender(self, self._waiting_for, enabled=not v["realtime"])
+        watch_inputs(self, (WRENCH_COMMAND, CONTACT_WRENCH), self.diagnostics,
+                     lambda found: self.plant.guard.trip(seconds(self.t_ns), f"foreign publisher on {found.describe()}"))
         self._gate = self.create_timer(0.01, self._try_start)
         self.create_timer(0.1, self._watchdog)
 
@@ -97,8 +100,12 @@ class D2M2PlantNode(Node):
     def _status(self):
         state = "run complete" if self.done else ("stepping" if self._started_wall else
                                                   f"waiting for nodes: {', '.join(self.ready_nodes.missing())}")
+        guard = self.plant.guard
         extra = {"inputs held": self.held, "late periods": self.late, "torque-saturated periods": self.plant.saturated,
-                 "worst lateness (s)": f"{seconds(self.worst_late_ns):.6f}"}
+                 "worst lateness (s)": f"{seconds(self.worst_late_ns):.6f}", "commands clipped": guard.clipped,
+                 "guard": guard.summary()}
+        if guard.stopped:
+            return ERROR, f"{guard.summary()}; {state}", extra
         if self.held:
             return WARN, f"{state}; held the last valid input {self.held} time(s)", extra
         return OK, state, extra
@@ -147,7 +154,11 @@ class D2M2PlantNode(Node):
 
     def _advance(self, wrench: np.ndarray, f_contact: np.ndarray):
         self.diagnostics.tick(self.t_ns)
+        stopped = self.plant.guard.stopped
         self.plant.advance(wrench, f_contact)
+        if self.plant.guard.stopped and not stopped:  # said at once, not at the next 1 s tick
+            self.get_logger().error(self.plant.guard.summary())
+            self.diagnostics.publish()
         self.t_ns += self.period_ns
         duration_ns = round(self.params["duration"] * NS)
         if duration_ns and self.t_ns >= duration_ns:

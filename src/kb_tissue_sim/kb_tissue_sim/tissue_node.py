@@ -13,6 +13,7 @@ from rclpy.node import Node
 
 from kb_common import msgs, node_main
 from kb_common.diagnostics import OK, NodeDiagnostics
+from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
@@ -50,6 +51,8 @@ class TissueSimNode(Node):
                            self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
         self.resender = Resender(self, self.inbox.waiting_for, enabled=not self.params["realtime"])
+        watch_inputs(self, (topics.EE_POSE, topics.EE_TWIST), self.diagnostics)  # reported; the plant and
+        # the controller, which watch their own inputs, fail safe
 
     def _on_tool(self, ns: int, m: dict):
         m = {name: msg if msg is not None else self._last_valid.get(name) for name, msg in m.items()}

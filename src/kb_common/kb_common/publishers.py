@@ -1,0 +1,77 @@
+"""Inputs from the expected publishers only: which publishers of a topic are not the suite's (no rclpy).
+
+rclpy's message info carries no publisher identity, but the graph does: every publisher's node
+name, namespace and GID (node.get_publishers_info_by_topic). The suite knows which node publishes
+each loop topic (kb_common.topics.PUBLISHES), so a publisher of an input topic is foreign when its
+node is another, or when it has the expected node's name but not the GID first seen for that
+node on that topic (a second process under the same name). The graph names an endpoint's node
+only once that node's discovery data has arrived ("_NODE_NAME_UNKNOWN_" until then, for ever for
+a plain DDS participant): such a publisher is foreign once it has stayed unnamed for UNNAMED_S.
+What this cannot tell: a process that
+takes the suite's node name before the suite's own node starts and is then the only publisher
+(docs/SECURITY.md: only DDS security can).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from kb_common.topics import publisher_of
+
+UNKNOWN = "_NODE_NAME_UNKNOWN_"  # rmw's name of a node whose discovery data has not arrived
+UNNAMED_S = 1.0  # s wall an unnamed publisher is given to be named (seen taking ~0.1 s on a loaded machine)
+
+
+@dataclass(frozen=True)
+class Publisher:
+    node: str  # node name
+    namespace: str  # node namespace, "/" for the suite's nodes
+    gid: str  # endpoint GID, hex
+
+    @property
+    def full_name(self) -> str:
+        return f"{self.namespace.rstrip('/')}/{self.node}"
+
+
+@dataclass(frozen=True)
+class Foreign:
+    topic: str
+    publisher: Publisher
+    why: str
+
+    def describe(self) -> str:
+        return f"{self.topic} from node {self.publisher.full_name} (gid {self.publisher.gid}): {self.why}"
+
+
+class PublisherWatch:
+    """check(topic, publishers, now) -> the foreign publishers not reported before (each once);
+    now: a monotonic wall time, s."""
+
+    def __init__(self, topics):
+        self.expected = {t: "/" + publisher_of(t) for t in topics}
+        self.pinned = {}  # topic -> GID of the expected node's publisher, as first seen
+        self.foreign = {}  # (topic, gid) -> Foreign, every one seen
+        self._unnamed = {}  # (topic, gid) -> when it was first seen without a node name
+
+    def check(self, topic: str, publishers, now: float) -> list[Foreign]:
+        found = []
+        for p in publishers:
+            why = self._unnamed_problem(topic, p, now) if p.node == UNKNOWN else self._problem(topic, p)
+            if why and (topic, p.gid) not in self.foreign:
+                self.foreign[(topic, p.gid)] = Foreign(topic, p, why)
+                found.append(self.foreign[(topic, p.gid)])
+        return found
+
+    def _unnamed_problem(self, topic: str, p: Publisher, now: float) -> str | None:
+        first = self._unnamed.setdefault((topic, p.gid), now)
+        if now - first > UNNAMED_S:
+            return f"a publisher of no ROS node known to the graph after {UNNAMED_S:g} s"
+        return None
+
+    def _problem(self, topic: str, p: Publisher) -> str | None:
+        expected = self.expected[topic]
+        if p.full_name != expected:
+            return f"not {expected}, the suite's publisher of this topic"
+        pinned = self.pinned.setdefault(topic, p.gid)
+        if p.gid != pinned:
+            return f"a second publisher named {expected} (its GID is not {pinned}, the one first seen)"
+        return None
