@@ -193,7 +193,8 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
     finally:
         node.destroy_node()
         rclpy.shutdown()
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 4, result.stderr  # the run completes; the injector is named (test_security.py)
+    assert "/force_sensor/wrench_raw from node /injector" in result.stderr, result.stderr
     topics = read_topics(bag, {"/force_sensor/wrench_filtered", "/d2m2/wrench_command", "/diagnostics"})
     for topic in ("/force_sensor/wrench_filtered", "/d2m2/wrench_command"):
         values = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for _, m in topics[topic]])
@@ -207,8 +208,10 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
 
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diagnostics(procs, tmp_path, engine):
-    result, bag = kb_run_scenario(procs, tmp_path, [("    offset: 3.0\n", "    offset: 9.0\n")], duration="7.0",
-                                  extra=("--engine", engine))
+    # a reference past the limit is refused (force_reference.force_limit); a heartbeat of 3 cm on Z,
+    # more than the robot guard's clearance, beats into the held tool: 8.0 N filtered at 0.83 s
+    beat = [("    heart_amplitude: [0.002, 0.0007, 0.002]\n", "    heart_amplitude: [0.002, 0.0007, 0.03]\n")]
+    result, bag = kb_run_scenario(procs, tmp_path, beat, duration="2.0", extra=("--engine", engine))
     assert result.returncode == 3, result.stderr
     assert "safe stop" in result.stderr and "above the limit 8 N" in result.stderr
     topics = read_topics(bag, {"/tissue/contact_wrench", "/diagnostics"})

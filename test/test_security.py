@@ -124,3 +124,18 @@ def test_the_reference_cannot_be_set_past_the_force_limit_live(procs):
     assert kb_param(procs, "set", "force_reference", "offset", "4.0").returncode == 0  # 4 + 2.5 <= 7
     assert kb_param(procs, "set", "force_reference", "offset", "4.6").returncode != 0
     assert reference.poll() is None
+
+
+def test_the_safe_stop_stays_latched_through_cleanup_configure_and_activate(procs, controller):
+    """Finding 3: deactivate (which latches the stop), cleanup, configure, activate: still the safe stop."""
+    ctrl = topics.CONTROLLER
+    for transition in ("deactivate", "cleanup", "configure", "activate"):
+        changed = procs.run("kb_lifecycle", "set", ctrl, transition, "--timeout", "20", timeout=60.0)
+        assert changed.returncode == 0, (transition, changed.stderr)
+    state = procs.run("kb_lifecycle", "get", ctrl, "--timeout", "20", timeout=60.0)
+    assert "active" in state.stdout
+
+    def latched():
+        echo = procs.run("kb_topic", "echo", "/diagnostics", "--once", "--timeout", "20", timeout=60.0)
+        return "SAFE STOP since t = 0.000 s: controller deactivated (lifecycle) (latched for the run" in echo.stdout
+    wait_for(latched, 60.0, "the controller's status after the transitions")

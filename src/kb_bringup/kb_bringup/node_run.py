@@ -160,7 +160,7 @@ class Run:
 
     def watch(self):
         """Until every loop topic holds the final period, a node fails, or a signal comes."""
-        t_wall0, last_progress, last_ns, last_print = time.monotonic(), time.monotonic(), -1, 0.0
+        t_wall0, last_progress, last_count, last_print = time.monotonic(), time.monotonic(), -1, 0.0
         # before the plant's own timeouts, so that the error names the node that stopped answering
         timeout = self.plan.values["d2m2_plant"]["command_timeout"]
         while self.stop_signal is None:
@@ -172,8 +172,10 @@ class Run:
             if not started and time.monotonic() - t_wall0 > STARTUP_TIMEOUT:
                 raise RunFailed(run_watch.not_started(self.recorder, self.ready, STARTUP_TIMEOUT))
             now_ns = self.recorder.latest_ns
-            if now_ns != last_ns:
-                last_ns, last_progress = now_ns, time.monotonic()
+            # progress is messages recorded: a foreign message's garbage stamp can set latest_ns past the loop
+            recorded = sum(self.recorder.counts.values())
+            if recorded != last_count:
+                last_count, last_progress = recorded, time.monotonic()
             stall = 0.8 * (timeout if now_ns > 0 else max(timeout, FIRST_PERIOD_TIMEOUT))
             if started and time.monotonic() - last_progress > stall:
                 raise RunFailed(run_watch.stall_message(self.recorder, self.step))
