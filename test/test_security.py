@@ -139,3 +139,40 @@ def test_the_safe_stop_stays_latched_through_cleanup_configure_and_activate(proc
         echo = procs.run("kb_topic", "echo", "/diagnostics", "--once", "--timeout", "20", timeout=60.0)
         return "SAFE STOP since t = 0.000 s: controller deactivated (lifecycle) (latched for the run" in echo.stdout
     wait_for(latched, 60.0, "the controller's status after the transitions")
+
+
+def keystore(root: Path, enclaves) -> Path:
+    """A keystore's layout (sros2's) with empty files: enough for rcl to find each enclave."""
+    for name in enclaves:
+        enclave = root / "enclaves" / "kb" / name
+        enclave.mkdir(parents=True)
+        for f in ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s",
+                  "permissions.p7s"):
+            (enclave / f).write_text("")
+    return root
+
+
+@pytest.mark.parametrize("enclaves", [("kb_run",), ()], ids=["enclave", "no-enclave"])
+def test_dds_security_is_passed_to_every_process_and_unavailable_in_these_wheels(procs, tmp_path, enclaves):
+    """Finding 5, measured: ROS_SECURITY_* reach kb_run and its nodes, each in its own enclave
+    /kb/NAME; Fast DDS 2.14.5 of these wheels has no security libraries. One line, exit 1."""
+    env = dict(procs.env, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce",
+               ROS_SECURITY_KEYSTORE=str(keystore(tmp_path / "keystore", enclaves)))
+    proc = procs.start([Path(sys.executable).parent / "kb_run", "--duration", "0.1", "--bag", tmp_path / "bag"],
+                       env=env)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in err, err
+    if enclaves:
+        assert "This Fast DDS version doesn't have the security libraries" in err
+    else:
+        assert f"directory '{tmp_path}/keystore/enclaves/kb/kb_run' does not exist" in err
+
+
+def test_every_node_gets_its_own_enclave_when_security_is_on(monkeypatch, tmp_path):
+    from kb_bringup.run_setup import node_argv
+    from kb_bringup.scenario import make_plan
+    plan = make_plan("paper", "adaptive")
+    monkeypatch.setenv("ROS_SECURITY_ENABLE", "true")
+    assert node_argv("force_filter", plan, tmp_path / "o.yaml")[-2:] == ["--enclave", "/kb/force_filter"]
+    monkeypatch.setenv("ROS_SECURITY_ENABLE", "false")
+    assert "--enclave" not in node_argv("force_filter", plan, tmp_path / "o.yaml")

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .reading import BagData, find_node
+from .safety_findings import CONTROLLER, PLANT, safety_metrics
 
 LAST_WINDOW_S = 10.0
 CONTROL_LOOP_ROLES = ("contact_wrench", "force_reference", "control_input", "wrench_command")
@@ -225,6 +226,7 @@ def compute_metrics(data: BagData, band: float = 0.05, rate_override: float | No
     m["ended_early"] = ended_early(m["duration_s"], m["planned_duration_s"], period)
     m["diagnostics_recorded"] = "diagnostics" not in data.missing
     m["safe_stop"] = None if stop is None else {"at_s": float(stop.at_s), "reason": stop.reason}
+    m.update(safety_metrics(data, find_node(data.parameters, CONTROLLER), find_node(data.parameters, PLANT)))
     m["force_samples_matched"] = int(e.size)
     m["contact_wrench_unmatched"] = fe["unmatched_contact"]
     m["force_reference_unmatched"] = fe["unmatched_reference"]

@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .safety_findings import DiagnosticFindings
+
 PARAMETERS_KEY = "kb.parameters"
 RUN_KEY = "kb.run"
 
@@ -151,6 +153,7 @@ class BagData:
     parameter_changes: list[tuple[int, str, str, Any]] = dataclasses.field(default_factory=list)
     # (stamp_ns, node, parameter, new value) of every changed parameter in /parameter_events
     safe_stop: SafeStop | None = None           # from /diagnostics; None: none, or not recorded
+    findings: DiagnosticFindings = dataclasses.field(default_factory=DiagnosticFindings)  # from /diagnostics
 
     @property
     def name(self) -> str:
@@ -332,6 +335,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
                                  if s.msgtype not in _NOT_SERIES}
         changes: list[tuple[int, str, str, Any]] = []
         safe_stop: SafeStop | None = None
+        findings = DiagnosticFindings()
         diag_count, diag_bad, stop_note = 0, 0, None
         conns = [c for c in reader.connections if c.topic in wanted]
         for conn, log_ns, raw in reader.messages(connections=conns):
@@ -340,7 +344,9 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             if spec.msgtype == DIAG_TYPE:
                 diag_count += 1
                 try:
-                    found, note = safe_stop_status(reader.deserialize(raw, conn.msgtype), conn.topic)
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    found, note = safe_stop_status(msg, conn.topic)
+                    findings.scan(msg)
                 except Exception:  # noqa: BLE001 - malformed bytes fail anywhere in the decoder
                     diag_bad += 1
                     continue
@@ -448,7 +454,8 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
     t0 = int(min(stamped))
     return BagData(path=bag, storage=storage, topics=topics, roles=roles, series=series,
                    missing=missing, parameters=parameters, run=run, custom_data=custom,
-                   notes=notes, t0_ns=t0, parameter_changes=sorted(changes), safe_stop=safe_stop)
+                   notes=notes, t0_ns=t0, parameter_changes=sorted(changes), safe_stop=safe_stop,
+                   findings=findings)
 
 
 def safe_stop_status(msg: Any, topic: str = "/diagnostics") -> tuple[SafeStop | None, str | None]:

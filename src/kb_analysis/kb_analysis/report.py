@@ -117,9 +117,19 @@ def safe_stop_text(data: BagData, metrics: dict[str, Any]) -> str:
             else f"not known (`{topic}` not recorded)")
 
 
+def safety_line(metrics: dict[str, Any]) -> str:
+    """Whether the run kept its safety limits, in one line (safety_findings)."""
+    peak = (f"true contact force peak {fmt(metrics.get('contact_force_max'))} N at t = "
+            f"{fmt(metrics.get('contact_force_max_at_s'))} s (force_limit {fmt(metrics.get('force_limit'))} N)")
+    if metrics.get("safety_clean"):
+        return (f"Safety: clean: {peak}; every command within the wrench limits; no foreign publisher reported on "
+                "/diagnostics; no robot guard stop, no safe stop.")
+    return f"**Safety: NOT CLEAN: {'; '.join(metrics.get('safety_problems') or [])}.** ({peak})"
+
+
 def run_end_lines(metrics: dict[str, Any]) -> list[str]:
-    """Bold lines for the top of a report: the run ended in the safe stop, or before its end."""
-    lines: list[str] = []
+    """Bold lines for the top of a report: its safety, the run ended in the safe stop, or before its end."""
+    lines: list[str] = [safety_line(metrics), ""] if "safety_clean" in metrics else []
     stop = metrics.get("safe_stop")
     if stop:
         end, tracked = metrics.get("tracking_window_end_s"), metrics.get("tracking_duration_s")

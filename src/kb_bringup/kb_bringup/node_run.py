@@ -20,10 +20,11 @@ from kb_bringup.bag_process import BagError
 from kb_bringup.processes import NodeProcess
 from kb_bringup.recorder import Recorder
 from kb_bringup.run_safety import RunSafety
-from kb_bringup.run_setup import node_argv, write_overrides
+from kb_bringup.run_setup import node_argv, security_args, write_overrides
 from kb_bringup.scenario import Plan
 from kb_bringup.suite import NODES, loop_topics, recorded_topics
 from kb_common import lean
+from kb_common.node_main import RCLError
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
 from kb_common.stamps import NS, period_ns
 from kb_common.topics import CLOCK, CONTROLLER, DIAGNOSTICS
@@ -70,7 +71,7 @@ class Run:
                                self.logs / f"{node.name}.log", self.env)
             self.procs.append(proc)
             self._say(f"started {node.name} (pid {proc.pid})")
-        return None
+        return ["kb_run", "--ros-args", *security_args("kb_run")]
 
     def _nodes_up(self):
         """Once this process's rclpy context is up (ComposedRun builds its nodes here)."""
@@ -78,8 +79,11 @@ class Run:
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
         args = self._start_nodes(write_overrides(self.plan, self.logs / "run_overrides.yaml", self.run_id))
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        self.helper = rclpy.create_node("kb_run")
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            self.helper = rclpy.create_node("kb_run")
+        except RCLError as err:  # e.g. DDS security asked for, and its enclave or libraries missing
+            raise RunFailed(f"cannot start ROS in kb_run: {' '.join(str(err).split())}") from None
         self._nodes_up()
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)

@@ -61,5 +61,13 @@ def write_overrides(plan: Plan, path: Path, run_id: str) -> Path:
     return path
 
 
+def security_args(name: str) -> list[str]:
+    """With DDS security on (ROS_SECURITY_ENABLE=true, passed on to every node with the rest of the
+    environment), each process runs in its own enclave, /kb/NAME, of ROS_SECURITY_KEYSTORE
+    (docs/SECURITY.md)."""
+    return ["--enclave", f"/kb/{name}"] if os.environ.get("ROS_SECURITY_ENABLE") == "true" else []
+
+
 def node_argv(name: str, plan: Plan, overrides: Path) -> list[str]:
-    return [executable(name), "--ros-args", "--params-file", str(plan.scenario), "--params-file", str(overrides)]
+    return [executable(name), "--ros-args", "--params-file", str(plan.scenario), "--params-file", str(overrides),
+            *security_args(name)]
