@@ -34,13 +34,18 @@ def test_a_publisher_the_graph_cannot_name_is_foreign_only_if_it_stays_unnamed()
     """Discovery names an endpoint's node a moment after the endpoint (seen in every node run); a
     plain DDS participant is never named."""
     watch = PublisherWatch((topics.WRENCH_RAW,))
-    unnamed = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "ee05")
+    unnamed = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "aa" * 12 + "ee05")
     assert watch.check(topics.WRENCH_RAW, [unnamed], 10.0) == []
-    assert watch.check(topics.WRENCH_RAW, [Publisher("tissue_sim", "/", "ee05")], 10.5) == []  # named: the suite's
-    stranger = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "ff06")
+    assert watch.check(topics.WRENCH_RAW, [Publisher("tissue_sim", "/", "aa" * 12 + "ee05")], 10.5) == []  # named
+    stranger = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "bb" * 12 + "ff06")
     assert watch.check(topics.WRENCH_RAW, [stranger], 10.5) == []
     found = watch.check(topics.WRENCH_RAW, [stranger], 10.5 + UNNAMED_S + 0.01)
     assert len(found) == 1 and "no ROS node known to the graph" in found[0].why
+    # an endpoint of a process that hosts a suite node (the same GUID prefix) waits for its name
+    watch = PublisherWatch((topics.WRENCH_FILTERED, topics.WRENCH_RATE))
+    prefix = "010f78fdd0700a9300000000"
+    assert watch.check(topics.WRENCH_FILTERED, [Publisher("force_filter", "/", prefix + "00001e03")], 0.0) == []
+    assert watch.check(topics.WRENCH_RATE, [Publisher(UNKNOWN, "?", prefix + "00001f03")], 3 * UNNAMED_S) == []
 
 
 def hostile_run(procs, tmp_path, topic, force_z, start, end, duration):

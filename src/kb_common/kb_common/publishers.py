@@ -6,7 +6,9 @@ each loop topic (kb_common.topics.PUBLISHES), so a publisher of an input topic i
 node is another, or when it has the expected node's name but not the GID first seen for that
 node on that topic (a second process under the same name). The graph names an endpoint's node
 only once that node's discovery data has arrived ("_NODE_NAME_UNKNOWN_" until then, for ever for
-a plain DDS participant): such a publisher is foreign once it has stayed unnamed for UNNAMED_S.
+a plain DDS participant). An unnamed endpoint of a participant (the GID's first 12 bytes, its DDS
+GUID prefix: one per process) that hosts a suite node already seen is waited for; any other is
+foreign once it has stayed unnamed for UNNAMED_S.
 What this cannot tell: a process that
 takes the suite's node name before the suite's own node starts and is then the only publisher
 (docs/SECURITY.md: only DDS security can).
@@ -18,7 +20,12 @@ from dataclasses import dataclass
 from kb_common.topics import publisher_of
 
 UNKNOWN = "_NODE_NAME_UNKNOWN_"  # rmw's name of a node whose discovery data has not arrived
-UNNAMED_S = 1.0  # s wall an unnamed publisher is given to be named (seen taking ~0.1 s on a loaded machine)
+UNNAMED_S = 5.0  # s wall an unnamed publisher is given to be named (a suite node's took more than 1 s in CI)
+PREFIX_HEX = 24  # the GID's first 12 bytes, hex: the DDS participant's GUID prefix
+
+
+def participant(gid: str) -> str:
+    return gid[:PREFIX_HEX]
 
 
 @dataclass(frozen=True)
@@ -51,6 +58,7 @@ class PublisherWatch:
         self.pinned = {}  # topic -> GID of the expected node's publisher, as first seen
         self.foreign = {}  # (topic, gid) -> Foreign, every one seen
         self._unnamed = {}  # (topic, gid) -> when it was first seen without a node name
+        self._suite_participants = set()  # GUID prefixes of the suite's publishers seen named
 
     def check(self, topic: str, publishers, now: float) -> list[Foreign]:
         found = []
@@ -63,7 +71,7 @@ class PublisherWatch:
 
     def _unnamed_problem(self, topic: str, p: Publisher, now: float) -> str | None:
         first = self._unnamed.setdefault((topic, p.gid), now)
-        if now - first > UNNAMED_S:
+        if participant(p.gid) not in self._suite_participants and now - first > UNNAMED_S:
             return f"a publisher of no ROS node known to the graph after {UNNAMED_S:g} s"
         return None
 
@@ -74,4 +82,5 @@ class PublisherWatch:
         pinned = self.pinned.setdefault(topic, p.gid)
         if p.gid != pinned:
             return f"a second publisher named {expected} (its GID is not {pinned}, the one first seen)"
+        self._suite_participants.add(participant(p.gid))
         return None
