@@ -42,6 +42,8 @@ def summarize(trace: engine.Trace, window: float = LAST_S) -> Summary:
         return Summary("fault", trace.fault, **overall)
     if trace.safe_stop_at is not None:
         return Summary("safe stop", trace.safe_stop_reason, safe_stop_at=trace.safe_stop_at, **overall)
+    if trace.guard_stop:  # the robot's own guard stopped it (kb_tissue_sim.robot_guard): not an ok run
+        return Summary("safe stop", trace.guard_stop, **overall)
     if not math.isfinite(overall["max_abs_f_e"]) or overall["max_abs_f_e"] > UNSTABLE_N:
         return Summary("unstable", f"max |Fe| {overall['max_abs_f_e']:.3g} N", **overall)
     err = trace.error[trace.t > trace.t[-1] - window]
