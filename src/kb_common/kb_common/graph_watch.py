@@ -21,7 +21,8 @@ def graph_publishers(node, topic: str) -> list[Publisher]:
             for i in node.get_publishers_info_by_topic(topic)]
 
 
-def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign], None] | None = None) -> PublisherWatch:
+def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign], None] | None = None,
+                 round_s: float = ROUND_S) -> PublisherWatch:
     watch = PublisherWatch(topics)
     names = list(watch.expected)
     turn = [0]
@@ -40,5 +41,5 @@ def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign],
         turn[0] += 1
     for topic in names:
         check(topic)
-    node.create_timer(ROUND_S / len(names), tick)
+    node.create_timer(round_s / len(names), tick)
     return watch
