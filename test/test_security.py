@@ -74,7 +74,7 @@ def test_a_forged_robot_command_that_wins_the_race_is_held_by_the_robots_guard_a
     commands = [m.wrench.force.z for _, m in recorded[topics.WRENCH_COMMAND]]
     assert commands.count(-500.0) > 0  # the bag holds the forged commands beside the controller's
     last = values(plant_statuses(recorded)[-1])
-    assert int(last["commands clipped"]) > 0  # the plant applied forged ones: the hostile won the race
+    assert int(last["commands clipped"]) > 0  # the plant took forged ones for their periods: the hostile won
     assert "ROBOT GUARD STOP" in last["guard"]
     assert any("/hostile" in v and "gid" in v for k, v in last.items() if k.startswith("foreign publisher"))
     hostile.terminate()

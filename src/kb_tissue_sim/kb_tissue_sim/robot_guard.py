@@ -45,7 +45,7 @@ class RobotGuard:
 
     def __init__(self, limits: GuardLimits):
         self.limits = limits
-        self.clipped = 0  # periods whose command was clipped at max_force or max_torque
+        self.clipped = 0  # periods whose command was above max_force or max_torque (clipped, or not used: stopped)
         self.stop_time = None  # s, when the guard latched
         self.reason = ""
         self.retracting = True
@@ -69,13 +69,13 @@ class RobotGuard:
     def command(self, wrench: np.ndarray, f_contact: np.ndarray, t: float, model, data, state, tool) -> np.ndarray:
         f_e = float(f_contact[2])
         self._check(t, f_e, tool)
-        if self.stopped:  # the guard's own command: only the joints' effort limits (Plant) bound it
-            return self._stop_wrench(f_e, model, data, state, tool)
         force, clipped_f = _clip_norm(wrench[:3], self.limits.max_force)
         torque, clipped_t = _clip_norm(wrench[3:], self.limits.max_torque)
-        if clipped_f or clipped_t:
+        if clipped_f or clipped_t:  # counted in the stop too: it shows who commanded what
             self.clipped += 1
             wrench = np.concatenate((force, torque))
+        if self.stopped:  # the guard's own command: only the joints' effort limits (Plant) bound it
+            return self._stop_wrench(f_e, model, data, state, tool)
         return wrench
 
     def _check(self, t: float, f_e: float, tool):
