@@ -5,8 +5,8 @@ over the standard lifecycle services of a running node.
     kb_lifecycle set NODE TRANSITION        configure | activate | deactivate | cleanup | shutdown
 
 The managed nodes are force_filter and adaptive_force_controller; deactivating the controller
-latches its safe stop (retract, then hold), which activate does not clear: cleanup, configure and
-activate start force tracking afresh. shutdown is the transition from the current state. NODE works with or without the leading slash; every
+latches its safe stop (retract, then hold) for the run: neither activate nor cleanup, configure
+and activate clears it (docs/SAFETY.md); a new run is the way back to tracking. shutdown is the transition from the current state. NODE works with or without the leading slash; every
 command takes --timeout SECONDS (default 5). Errors print one line `kb_lifecycle: error: ...` on
 stderr and exit 1 (a refused transition names the node's state); bad arguments exit 2.
 """
