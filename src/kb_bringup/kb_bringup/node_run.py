@@ -172,15 +172,16 @@ class Run:
             self._check_processes()
             if self._complete():
                 return
-            started = self.recorder.counts[CLOCK] > 0
+            # the loop's own periods (covered: stamps on the run's period grid): a foreign message's garbage
+            # stamp (malformed bytes) is recorded too, and set latest_ns past the loop, a stall at once
+            started = self.recorder.covered[CLOCK] > 0
             if not started and time.monotonic() - t_wall0 > STARTUP_TIMEOUT:
                 raise RunFailed(run_watch.not_started(self.recorder, self.ready, STARTUP_TIMEOUT))
             now_ns = self.recorder.latest_ns
-            # progress is messages recorded: a foreign message's garbage stamp can set latest_ns past the loop
-            recorded = sum(self.recorder.counts.values())
+            recorded = sum(self.recorder.covered.values())
             if recorded != last_count:
                 last_count, last_progress = recorded, time.monotonic()
-            stall = 0.8 * (timeout if now_ns > 0 else max(timeout, FIRST_PERIOD_TIMEOUT))
+            stall = 0.8 * (timeout if started else max(timeout, FIRST_PERIOD_TIMEOUT))
             if started and time.monotonic() - last_progress > stall:
                 raise RunFailed(run_watch.stall_message(self.recorder, self.step))
             if time.monotonic() - last_print > 5.0:
