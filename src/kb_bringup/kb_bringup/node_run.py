@@ -19,10 +19,12 @@ from kb_bringup import composed, run_watch
 from kb_bringup.bag_process import BagError
 from kb_bringup.processes import NodeProcess
 from kb_bringup.recorder import Recorder
-from kb_bringup.run_setup import node_argv, write_overrides
+from kb_bringup.run_safety import RunSafety
+from kb_bringup.run_setup import node_argv, security_args, write_overrides
 from kb_bringup.scenario import Plan
 from kb_bringup.suite import NODES, loop_topics, recorded_topics
 from kb_common import lean
+from kb_common.node_main import RCLError
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
 from kb_common.stamps import NS, period_ns
 from kb_common.topics import CLOCK, CONTROLLER, DIAGNOSTICS
@@ -51,6 +53,7 @@ class Run:
         self.bag_error = None  # why the bag writer process failed (composed), found at the stop
         self.stop_signal = None
         self.safe_stop, self.plant_status = None, {}
+        self.safety = RunSafety(self._say)  # foreign publishers, the robot guard's stop
         self._spin_thread = None
         self._spun = []  # the nodes of this process's spin thread: the recorder (and, composed, the suite's)
         self._spin_error = None
@@ -68,7 +71,7 @@ class Run:
                                self.logs / f"{node.name}.log", self.env)
             self.procs.append(proc)
             self._say(f"started {node.name} (pid {proc.pid})")
-        return None
+        return ["kb_run", "--ros-args", *security_args("kb_run")]
 
     def _nodes_up(self):
         """Once this process's rclpy context is up (ComposedRun builds its nodes here)."""
@@ -76,8 +79,11 @@ class Run:
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
         args = self._start_nodes(write_overrides(self.plan, self.logs / "run_overrides.yaml", self.run_id))
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        self.helper = rclpy.create_node("kb_run")
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            self.helper = rclpy.create_node("kb_run")
+        except RCLError as err:  # e.g. DDS security asked for, and its enclave or libraries missing
+            raise RunFailed(f"cannot start ROS in kb_run: {' '.join(str(err).split())}") from None
         self._nodes_up()
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)
@@ -91,6 +97,7 @@ class Run:
             self.expected, self.step, self.timing, writer_process=self.engine == "composed", run_id=self.run_id)
         self.ready = ReadyNodes(self.recorder, self.run_id, [n.name for n in NODES[1:]])
         self.recorder.watch(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
+        self.safety.watch(self.recorder)
         self._spun.append(self.recorder)  # joins the composed nodes' wait set, or is spun alone
         if self._spin_thread is None:
             self._start_spin()
@@ -106,6 +113,7 @@ class Run:
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
+            self.safety.on_status(status)
             if status.name == "d2m2_plant":
                 self.plant_status = {kv.key: kv.value for kv in status.values}
             if status.name == CONTROLLER and status.level == status.ERROR and self.safe_stop is None:
@@ -156,7 +164,7 @@ class Run:
 
     def watch(self):
         """Until every loop topic holds the final period, a node fails, or a signal comes."""
-        t_wall0, last_progress, last_ns, last_print = time.monotonic(), time.monotonic(), -1, 0.0
+        t_wall0, last_progress, last_count, last_print = time.monotonic(), time.monotonic(), -1, 0.0
         # before the plant's own timeouts, so that the error names the node that stopped answering
         timeout = self.plan.values["d2m2_plant"]["command_timeout"]
         while self.stop_signal is None:
@@ -168,9 +176,10 @@ class Run:
             if not started and time.monotonic() - t_wall0 > STARTUP_TIMEOUT:
                 raise RunFailed(run_watch.not_started(self.recorder, self.ready, STARTUP_TIMEOUT))
             now_ns = self.recorder.latest_ns
-            if now_ns != last_ns:
-                last_ns, last_progress = now_ns, time.monotonic()
-            stall = 0.8 * (timeout if now_ns > 0 else max(timeout, FIRST_PERIOD_TIMEOUT))
+            recorded = sum(self.recorder.covered.values())
+            if recorded != last_count:
+                last_count, last_progress = recorded, time.monotonic()
+            stall = 0.8 * (timeout if now_ns > 0 else max(timeout, FIRST_PERIOD_TIMEOUT))  # t = 0: the plant's 30 s
             if started and time.monotonic() - last_progress > stall:
                 raise RunFailed(run_watch.stall_message(self.recorder, self.step))
             if time.monotonic() - last_print > 5.0:

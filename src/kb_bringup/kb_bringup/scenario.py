@@ -6,8 +6,9 @@ from pathlib import Path
 
 from kb_common import param_file
 from kb_common.spec import ConfigError, resolve
-from kb_force_control.laws import TRUE_TISSUE
 from kb_bringup.suite import CONTROLLER, NODES
+from kb_force_control.config import check_reference_limit
+from kb_force_control.laws import TRUE_TISSUE
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / "config"
 FIXED = {"L1": 0.0, "L2": 0.0, "L3": 0.0}
@@ -96,6 +97,9 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         plan.values[node.name] = values
         plan.given[node.name] = set(file_values) | set(extra)
     _true_tissue_from_world(plan)
+    reason = check_reference_limit(plan.values["force_reference"], plan.values[CONTROLLER])
+    if reason:
+        raise ConfigError(f"{reason} (nodes force_reference and {CONTROLLER}, {path})")
     return plan
 
 

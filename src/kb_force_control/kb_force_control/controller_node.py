@@ -8,8 +8,10 @@ the fixed-parameter controller. Gains changed live apply from the next period.
 
 A managed (lifecycle) node, as controllers are in ROS 2: configure builds the controller from
 the parameters, activate starts force tracking; deactivate latches the safe stop (retract, then
-hold) and the node goes on commanding it every period; cleanup drops the controller, and a new
-configure starts afresh. `autostart` (default true) configures and activates at start.
+hold) and the node goes on commanding it every period. The safe stop is latched for the run
+(the process): cleanup drops the controller, but a new configure builds it already in the safe
+stop, with the first reason; no transition or parameter returns it to tracking, and no reset is
+offered (docs/SAFETY.md). `autostart` (default true) configures and activates at start.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from std_msgs.msg import Float64MultiArray
 from d2m2_description.model import JOINT_NAMES
 from kb_common import msgs, node_main
 from kb_common.diagnostics import ERROR, OK, NodeDiagnostics
+from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
@@ -89,6 +92,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_complete_wall = None
         self._last_command_ns = -1
         self._reported_stop, self._reported_steps = False, 0
+        self._latched = None  # (t, reason) of a safe stop before a cleanup: it holds for the run
+        watch_inputs(self, [topic for _, topic in INPUTS.values()], self.diagnostics, self._on_foreign)
         if self.params["realtime"]:
             self.create_timer(self.period, self._watchdog)
         if self.params["autostart"]:
@@ -113,9 +118,20 @@ class AdaptiveForceControllerNode(LifecycleNode):
         m.update({n: msg for n, msg in self.inbox.sync.pending_messages(ns).items() if msg is not None})
         self._command(ns, m)
 
+    def _on_foreign(self, found):
+        """A foreign publisher on an input: the safe stop, latched for the run (now, or at configure)."""
+        t = seconds(self.inbox.sync.last_ns) if self.inbox.sync.last_ns >= 0 else 0.0
+        reason = f"foreign publisher on {found.describe()}"
+        if self.controller is not None:
+            self.controller.safety.trigger(t, reason)
+        self._latched = self._latched or (t, reason)
+
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)
         self._version = self.params.version
+        if self._latched is not None:
+            t, reason = self._latched
+            self.controller.safety.trigger(t, f"{reason} (latched for the run: a new configure does not clear it)")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -132,6 +148,9 @@ class AdaptiveForceControllerNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
+        safety = self.controller.safety
+        if safety.stopped and self._latched is None:
+            self._latched = (safety.stop_time, safety.reason)
         self.controller, self.commanding, self._reported_stop, self._reported_steps = None, False, False, 0
         return TransitionCallbackReturn.SUCCESS
 
