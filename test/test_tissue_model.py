@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from kb_tissue_sim.tissue_model import KelvinBoltzmann
+from kb_tissue_sim.tissue_models.kelvin_boltzmann import KelvinBoltzmann
 
 PAPER = KelvinBoltzmann(alpha=0.0567, beta=30.705, gamma=100.65)  # eq. 27
 

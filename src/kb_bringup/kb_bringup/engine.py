@@ -54,6 +54,7 @@ class Loop:
         self.filter = control.make_filter(values["force_filter"])
         self.reference = control.make_reference(values["force_reference"])
         self.controller = control.make_controller(values["adaptive_force_controller"])
+        self.tissue_filter = control.make_tissue_filter(values["adaptive_force_controller"])
         self.period = 1.0 / values["adaptive_force_controller"]["control_rate"]
 
     def step(self, ns: int):
@@ -64,8 +65,10 @@ class Loop:
         measured = contact.measured if np.isfinite(contact.measured).all() else None  # as force_filter's inbox
         f_hat, f_hat_dot = self.filter.update(measured)
         reference = self.reference.sample(t)
-        m = Measurement(plant.state.q, plant.state.v, contact.tissue.position, contact.tissue.velocity,
-                        contact.tissue.acceleration, f_hat, f_hat_dot, reference)
+        tracked = contact.tracked
+        m = Measurement(plant.state.q, plant.state.v,
+                        *self.tissue_filter.update(tracked.position, tracked.velocity, tracked.acceleration),
+                        f_hat, f_hat_dot, reference)
         command = self.controller.update(t, m, self.period)
         state = (plant.tool, plant.state)
         plant.advance(command.wrench, contact.force)
@@ -106,7 +109,8 @@ def period_row(result) -> np.ndarray:
     """A step result of Loop as one float64 row, laid out as period_bag.ROW."""
     (tool, state), c, (f_hat, f_hat_dot), reference, cmd = result
     return np.concatenate((tool.p, tool_quaternion_xyzw(tool.R), tool.v_lin, tool.omega, c.tissue.position,
-                           c.tissue.velocity, c.tissue.acceleration, c.force, c.measured, f_hat, f_hat_dot,
+                           c.tissue.velocity, c.tissue.acceleration, c.tracked.position, c.tracked.velocity,
+                           c.tracked.acceleration, c.force, c.measured, f_hat, f_hat_dot,
                            reference, cmd.wrench, cmd.u_task, cmd.theta_hat, state.q, state.v))
 
 

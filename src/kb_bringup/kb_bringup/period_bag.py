@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from kb_common import msgs
+from kb_common import msgs, topics
 
 # Name and length of each part of a row, in order; the joint positions and velocities follow.
 ROW = (("tool_p", 3), ("tool_quat", 4), ("tool_v", 3), ("tool_omega", 3), ("tissue_p", 3), ("tissue_v", 3),
-       ("tissue_a", 3), ("force", 3), ("measured", 3), ("f_hat", 3), ("f_hat_dot", 3), ("reference", 3),
+       ("tissue_a", 3), ("tracked_p", 3), ("tracked_v", 3), ("tracked_a", 3), ("force", 3), ("measured", 3), ("f_hat", 3), ("f_hat_dot", 3), ("reference", 3),
        ("wrench", 6), ("u_task", 5), ("theta_hat", 3))
 _SPLITS = np.cumsum([n for _, n in ROW])
 WRENCHES = (("/tissue/contact_wrench", "force"), ("/force_sensor/wrench_raw", "measured"),
@@ -30,6 +30,9 @@ def period_messages(ns: int, row: bytes, frame: str, joint_names):
     yield "/tissue/pose", ns, msgs.pose(ns, frame, r["tissue_p"])
     yield "/tissue/twist", ns, msgs.twist(ns, frame, r["tissue_v"])
     yield "/tissue/accel", ns, msgs.accel(ns, frame, r["tissue_a"])
+    yield topics.TRACKER_POSE, ns, msgs.pose(ns, frame, r["tracked_p"])
+    yield topics.TRACKER_TWIST, ns, msgs.twist(ns, frame, r["tracked_v"])
+    yield topics.TRACKER_ACCEL, ns, msgs.accel(ns, frame, r["tracked_a"])
     for topic, part in WRENCHES:
         yield topic, ns, msgs.wrench(ns, frame, r[part])
     for topic, value in zip(REFERENCES, r["reference"]):

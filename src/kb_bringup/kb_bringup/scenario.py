@@ -8,6 +8,8 @@ from kb_common import param_file
 from kb_common.spec import ConfigError, resolve
 from kb_force_control.laws import TRUE_TISSUE
 from kb_bringup.suite import CONTROLLER, NODES
+from kb_force_control.config import TISSUE_FILTER_HZ
+from kb_tissue_sim.config import tracker_exact
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / "config"
 FIXED = {"L1": 0.0, "L2": 0.0, "L3": 0.0}
@@ -81,6 +83,9 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         extra.update(changes.get(node.name, {}))
         if node.name == CONTROLLER and controller == "fixed":
             extra.update(FIXED)
+        if node.name == CONTROLLER and "tissue_filter_bandwidth" not in {**file_values, **extra} and \
+                not tracker_exact(plan.values["tissue_sim"]):
+            extra["tissue_filter_bandwidth"] = TISSUE_FILTER_HZ  # the tracker gives no derivatives: estimate them
         if "autostart" in known:
             extra["autostart"] = False  # the runner drives the lifecycle of managed nodes
         _check_given(node, extra)

@@ -28,6 +28,10 @@ TISSUE_POSE = "/tissue/pose"
 TISSUE_TWIST = "/tissue/twist"
 TISSUE_ACCEL = "/tissue/accel"
 CONTACT_WRENCH = "/tissue/contact_wrench"
+# the tissue tracker's report (the controller's view of the tissue point; the three above are the truth)
+TRACKER_POSE = "/tissue/tracker/pose"
+TRACKER_TWIST = "/tissue/tracker/twist"
+TRACKER_ACCEL = "/tissue/tracker/accel"
 WRENCH_RAW = "/force_sensor/wrench_raw"
 # force_filter
 WRENCH_FILTERED = "/force_sensor/wrench_filtered"
@@ -51,8 +55,8 @@ RESEND = "/kb/resend"
 # what each node publishes each period, in loop order: (topic, type)
 PUBLISHES = {
     "d2m2_plant": ((CLOCK, CLOCK_TYPE), (EE_POSE, POSE), (EE_TWIST, TWIST), (JOINT_STATES, JOINTS)),
-    "tissue_sim": ((TISSUE_POSE, POSE), (TISSUE_TWIST, TWIST), (TISSUE_ACCEL, ACCEL), (CONTACT_WRENCH, WRENCH),
-                   (WRENCH_RAW, WRENCH)),
+    "tissue_sim": ((TISSUE_POSE, POSE), (TISSUE_TWIST, TWIST), (TISSUE_ACCEL, ACCEL), (TRACKER_POSE, POSE),
+                   (TRACKER_TWIST, TWIST), (TRACKER_ACCEL, ACCEL), (CONTACT_WRENCH, WRENCH), (WRENCH_RAW, WRENCH)),
     "force_filter": ((WRENCH_FILTERED, WRENCH), (WRENCH_RATE, WRENCH)),
     "force_reference": ((REFERENCE, WRENCH), (REFERENCE_RATE, WRENCH), (REFERENCE_ACCEL, WRENCH)),
     CONTROLLER: ((WRENCH_COMMAND, WRENCH), (CONTROL_INPUT, ACCEL), (PARAMETER_ESTIMATES, ARRAY)),

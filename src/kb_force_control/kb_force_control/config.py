@@ -16,7 +16,10 @@ from kb_force_control.kalman import ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
 from kb_force_control.laws import LAW_PARAMS, check_laws, law_gains, make_law
 from kb_force_control.reference import ForceReference
+from kb_force_control.tissue_filter import MAX_OMEGA_DT, TissueMotionFilter
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
+
+TISSUE_FILTER_HZ = 10.0  # Hz, the tissue filter's bandwidth kb_run gives a controller behind an inexact tracker
 
 AUTOSTART = Param("autostart", True, "configure and activate this managed node at start (kb_run: false, it "
                   "drives the lifecycle itself)", read_only=True)
@@ -69,6 +72,9 @@ CONTROLLER_PARAMS = (
     Param("wrench_limit", 60.0, "saturation of the actuated force Fa (norm), N", 0.1, 1e4),
     Param("theta_min", [-1.0, -1.0, -100.0], "projection box of θ̂: lower bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
     Param("theta_max", [1.0, 10.0, 200.0], "projection box of θ̂: upper bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
+    Param("tissue_filter_bandwidth", 0.0, "bandwidth of the controller's own estimate of the tissue velocity and "
+          "acceleration from the tracked position, Hz; 0: the tracker's own (exact tracker; kb_run sets "
+          f"{TISSUE_FILTER_HZ:g} Hz when tissue_sim's tracker is not exact)", 0.0, 1000.0, read_only=True),
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
     *LAW_PARAMS,
@@ -91,6 +97,9 @@ def check_controller(v: dict) -> str | None:
         return "theta_min must be below theta_max, element by element"
     if not v["release_force"] < v["force_limit"]:
         return "release_force must be below force_limit"
+    if 2 * math.pi * v["tissue_filter_bandwidth"] / v["control_rate"] > MAX_OMEGA_DT:
+        return (f"tissue_filter_bandwidth must be at most {MAX_OMEGA_DT:g}·control_rate/(2π) = "
+                f"{MAX_OMEGA_DT * v['control_rate'] / (2 * math.pi):.4g} Hz (its forward-Euler observer)")
     return check_laws(v)
 
 
@@ -125,3 +134,7 @@ def guard_settings(v: dict) -> GuardSettings:
 def make_controller(v: dict) -> CartesianController:
     return CartesianController(load_model(mass_scale=v["model_mass_scale"]), make_law(v), tracking_gains(v),
                                SafetySupervisor(safety_limits(v)), OscillationGuard(guard_settings(v)))
+
+
+def make_tissue_filter(v: dict) -> TissueMotionFilter:
+    return TissueMotionFilter(v["tissue_filter_bandwidth"], 1.0 / v["control_rate"])

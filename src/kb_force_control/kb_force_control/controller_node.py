@@ -34,13 +34,13 @@ from kb_common.stamps import period_ns, seconds
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
 from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_settings, law_gains, make_controller,
-                                     safety_limits, tracking_gains)
+                                     make_tissue_filter, safety_limits, tracking_gains)
 
 INPUTS = {
     "joints": (JointState, topics.JOINT_STATES),
-    "tissue_pose": (PoseStamped, topics.TISSUE_POSE),
-    "tissue_twist": (TwistStamped, topics.TISSUE_TWIST),
-    "tissue_accel": (AccelStamped, topics.TISSUE_ACCEL),
+    "tissue_pose": (PoseStamped, topics.TRACKER_POSE),  # the tracker's report, not the truth
+    "tissue_twist": (TwistStamped, topics.TRACKER_TWIST),
+    "tissue_accel": (AccelStamped, topics.TRACKER_ACCEL),
     "force": (WrenchStamped, topics.WRENCH_FILTERED),
     "force_rate": (WrenchStamped, topics.WRENCH_RATE),
     "fd": (WrenchStamped, topics.REFERENCE),
@@ -49,13 +49,15 @@ INPUTS = {
 }
 
 
-def measurement(m: dict) -> Measurement:
+def measurement(m: dict, tissue_filter) -> Measurement:
     joints = m["joints"]
     order = [list(joints.name).index(n) for n in JOINT_NAMES]
+    tissue_p, tissue_v, tissue_a = tissue_filter.update(msgs.vec(m["tissue_pose"].pose.position),
+                                                        msgs.vec(m["tissue_twist"].twist.linear),
+                                                        msgs.vec(m["tissue_accel"].accel.linear))
     return Measurement(
         q=np.asarray(joints.position)[order], v=np.asarray(joints.velocity)[order],
-        tissue_p=msgs.vec(m["tissue_pose"].pose.position), tissue_v=msgs.vec(m["tissue_twist"].twist.linear),
-        tissue_a=msgs.vec(m["tissue_accel"].accel.linear),
+        tissue_p=tissue_p, tissue_v=tissue_v, tissue_a=tissue_a,
         force=msgs.vec(m["force"].wrench.force), force_rate=msgs.vec(m["force_rate"].wrench.force),
         reference=(m["fd"].wrench.force.z, m["fd_rate"].wrench.force.z, m["fd_accel"].wrench.force.z))
 
@@ -115,6 +117,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)
+        self.tissue_filter = make_tissue_filter(self.params.values)
         self._version = self.params.version
         return TransitionCallbackReturn.SUCCESS
 
@@ -173,7 +176,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._command(ns, m)
 
     def _command(self, ns: int, m: dict):
-        cmd = self.controller.update(seconds(ns), measurement(m), self.period)
+        cmd = self.controller.update(seconds(ns), measurement(m, self.tissue_filter), self.period)
         if not np.isfinite(cmd.wrench).all():  # even the safe stop failed: send nothing, end the node
             raise RuntimeFailure(f"no finite command at t = {seconds(ns):.3f} s, not even the safe stop's; "
                                  "nothing was sent")

@@ -9,7 +9,8 @@ from kb_common.spec import Param
 from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
 from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.tissue import TissueContact
-from kb_tissue_sim.tissue_model import KelvinBoltzmann
+from kb_tissue_sim.tracker import Tracker
+from kb_tissue_sim import tissue_models
 
 PLANT_PARAMS = (
     CONTROL_RATE,
@@ -29,6 +30,8 @@ PLANT_PARAMS = (
           "with this node's run_id before the first period", read_only=True),
     Param("record_window", 0, "periods the recorder may be behind (/kb/recorded) before the plant waits for it, "
           "in lock-step; 0: no recorder to wait for", 0, 100000, read_only=True),
+    Param("command_delay", 0, "actuation delay, whole control periods: the plant applies the command of "
+          "period t - command_delay (zero before)", 0, 1000, read_only=True),
 )
 
 _AXES = "per axis x, y, z"
@@ -37,9 +40,9 @@ TISSUE_PARAMS = (
     FRAME_ID,
     RUN_ID,
     REALTIME,
-    Param("alpha", 0.0567, "Kelvin-Boltzmann α = b/(k1+k2), s (eq. 6, 27)", 1e-6, 100.0, read_only=True),
-    Param("beta", 30.705, "Kelvin-Boltzmann β = b·k2/(k1+k2), N·s/m (eq. 6, 27)", 1e-6, 1e6, read_only=True),
-    Param("gamma", 100.65, "Kelvin-Boltzmann γ = k1·k2/(k1+k2), N/m (eq. 6, 27)", 1e-6, 1e7, read_only=True),
+    Param("model", tissue_models.NAMES[0], "tissue model: each has its parameters under its name "
+          "(kelvin_boltzmann: alpha, beta, gamma)", choices=tissue_models.NAMES, read_only=True),
+    *tissue_models.PARAMS,
     Param("respiration_frequency", 0.25, "respiration frequency, Hz", 0.0, 5.0, read_only=True),
     Param("respiration_amplitude", [0.003, 0.001, 0.003], f"respiration amplitude, m, {_AXES}", -0.05, 0.05,
           read_only=True),
@@ -54,6 +57,12 @@ TISSUE_PARAMS = (
           read_only=True),
     Param("noise_amplitude", 0.01, "force sensor white noise, uniform in ±this, N", 0.0, 10.0),
     Param("seed", 1, "seed of the sensor noise", 0, 2**31 - 1, read_only=True),
+    Param("tracking_rate", 0.0, "tissue tracker sample rate, Hz; 0: every control period (exact with no noise "
+          "and no delay)", 0.0, 20000.0, read_only=True),
+    Param("tracking_noise", 0.0, "tissue tracker white noise, standard deviation per axis, m (seeded by seed)",
+          0.0, 0.01, read_only=True),
+    Param("tracking_delay", 0.0, "tissue tracker latency: a sample reaches the controller this much later, s",
+          0.0, 1.0, read_only=True),
     Param("sensor_dropout", [0.0, 0.0], "fault injection: the sensor reads NaN for sim times in [start, end), s; "
           "[0, 0]: never", 0.0, 1e6),
 )
@@ -76,7 +85,7 @@ def check_tissue(v: dict) -> str | None:
 def make_plant(v: dict) -> Plant:
     if len(v["initial_tip_position"]) != 3:
         raise ValueError("initial_tip_position must have 3 values (x, y, z)")
-    return Plant(v["initial_tip_position"], 1.0 / v["control_rate"], v["substeps"])
+    return Plant(v["initial_tip_position"], 1.0 / v["control_rate"], v["substeps"], command_delay=v["command_delay"])
 
 
 def make_motion(v: dict):
@@ -90,5 +99,11 @@ def make_motion(v: dict):
 
 
 def make_tissue(v: dict) -> TissueContact:
-    model = KelvinBoltzmann(alpha=v["alpha"], beta=v["beta"], gamma=v["gamma"])
-    return TissueContact(model, make_motion(v), v["noise_amplitude"], v["seed"], tuple(v["sensor_dropout"]))
+    model = tissue_models.make_model(v)
+    tracker = Tracker(v["tracking_rate"], v["tracking_noise"], v["tracking_delay"], v["seed"])
+    return TissueContact(model, make_motion(v), v["noise_amplitude"], v["seed"], tuple(v["sensor_dropout"]), tracker)
+
+
+def tracker_exact(v: dict) -> bool:
+    """Whether tissue_sim's tracker (values v) reports the true motion and its derivatives."""
+    return Tracker(v["tracking_rate"], v["tracking_noise"], v["tracking_delay"], 0).exact

@@ -1,6 +1,8 @@
 """The simulated D2M2: Pinocchio model, joint state, one control period at a time (eq. 2)."""
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 import pinocchio as pin
 
@@ -15,10 +17,12 @@ class Plant:
     τ = Jᵀ(q)·Fa at the start of the period and is held (zero-order hold, as a torque-controlled
     robot does); the contact force is held too. `substeps` RK4 steps per period. Like a motor
     amplifier, the plant gives at most each joint's effort limit (the URDF's): a torque beyond
-    it is clipped, and `saturated` counts the periods that were.
+    it is clipped, and `saturated` counts the periods that were. With `command_delay` d (whole
+    periods) the wrench applied in period t is the command of period t − d, zero before
+    (actuation delay: transport, amplifier), turned into torques with the Jacobian of period t.
     """
 
-    def __init__(self, initial_tip_position, period: float, substeps: int, model=None):
+    def __init__(self, initial_tip_position, period: float, substeps: int, model=None, command_delay: int = 0):
         self.model = model if model is not None else load_model()
         self.data = self.model.createData()
         self.period = period
@@ -27,9 +31,13 @@ class Plant:
         self.state = PlantState(q=q0, v=np.zeros(self.model.nv))
         self.tool = tool_kinematics(self.model, self.data, self.state.q, self.state.v)
         self.saturated = 0  # periods with a torque clipped at its effort limit
+        self._delayed = deque(np.zeros(6) for _ in range(command_delay))  # the commands still in transit
 
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
         """One control period with command wrench (6,) and the tissue's force on the tool (3,)."""
+        if self._delayed:
+            self._delayed.append(wrench)
+            wrench = self._delayed.popleft()
         tau = joint_torque(self.tool.J, wrench)
         limit = self.model.effortLimit
         if (np.abs(tau) > limit).any():

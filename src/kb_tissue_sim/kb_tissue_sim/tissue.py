@@ -1,4 +1,4 @@
-"""The tracked tissue point and its contact with the tool: motion, Kelvin-Boltzmann force, sensor.
+"""The tracked tissue point and its contact with the tool: motion, tissue model force, sensor.
 
 The contact normal is world +Z (REP-103, z up): the tool presses down (−Z) on tissue whose
 surface point moves by the physiological motion. The tissue point is at the tool tip at the first
@@ -11,13 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb_common.stamps import NS
 from kb_tissue_sim.motion import MotionSample
-from kb_tissue_sim.tissue_model import KelvinBoltzmann
+from kb_tissue_sim.tracker import Tracker
 
 
 @dataclass(frozen=True)
 class ContactSample:
-    tissue: MotionSample  # tracked point: absolute position (m), velocity, acceleration, world
+    tissue: MotionSample  # the true tissue point: absolute position (m), velocity, acceleration, world
+    tracked: MotionSample  # what the tracker reports of it (tracker.py): the controller's view
     force: np.ndarray  # true force of the tissue on the tool, N, world (0, 0, Fe)
     measured: np.ndarray  # what the force sensor reads: force + white noise
 
@@ -25,9 +27,10 @@ class ContactSample:
 class TissueContact:
     """update(t, tool_position, tool_velocity) -> ContactSample, once per control period."""
 
-    def __init__(self, tissue: KelvinBoltzmann, motion, noise_amplitude: float, seed: int,
-                 dropout: tuple = (0.0, 0.0)):
+    def __init__(self, tissue, motion, noise_amplitude: float, seed: int,
+                 dropout: tuple = (0.0, 0.0), tracker: Tracker | None = None):
         self.tissue = tissue
+        self.tracker = tracker or Tracker(0.0, 0.0, 0.0, seed)
         self.dropout = dropout  # [start, end) s of a simulated sensor fault: the reading is NaN
         self.motion = motion
         self.noise_amplitude = noise_amplitude
@@ -46,7 +49,7 @@ class TissueContact:
             f_e = 0.0  # first contact
         else:
             t0, drive_0, f_0 = self._last
-            f_e = self.tissue.step(f_0, drive_0, drive, t - t0)  # eq. 6
+            f_e = self.tissue.step(f_0, drive_0, drive, t - t0)  # eq. 6 or another model (tissue_models)
         self._last = (t, drive, f_e)
         force = np.array([0.0, 0.0, f_e])
         noise = self._rng.uniform(-self.noise_amplitude, self.noise_amplitude, 3)
@@ -54,4 +57,5 @@ class TissueContact:
         measured = force + noise
         if self.dropout[0] <= t < self.dropout[1]:
             measured = np.full(3, np.nan)
-        return ContactSample(tissue=tissue, force=force, measured=measured)
+        tracked = self.tracker.update(round(t * NS), tissue)
+        return ContactSample(tissue=tissue, tracked=tracked, force=force, measured=measured)

@@ -1,7 +1,8 @@
-"""tissue_sim: the beating-heart tissue point and its Kelvin-Boltzmann contact with the tool.
+"""tissue_sim: the beating-heart tissue point and its contact with the tool (tissue_sim.model).
 
-On each period's /d2m2/ee_pose and /d2m2/ee_twist (stamp t) it publishes, stamped t: the tracked
-tissue point (/tissue/pose, /tissue/twist, /tissue/accel), the true contact force
+On each period's /d2m2/ee_pose and /d2m2/ee_twist (stamp t) it publishes, stamped t: the true
+tissue point (/tissue/pose, /tissue/twist, /tissue/accel), what the tissue tracker reports of it
+(/tissue/tracker/pose, /twist, /accel: the controller's input), the true contact force
 (/tissue/contact_wrench) and the force sensor's noisy reading (/force_sensor/wrench_raw).
 """
 from __future__ import annotations
@@ -41,6 +42,8 @@ class TissueSimNode(Node):
         self._pub_accel = pub(AccelStamped, topics.TISSUE_ACCEL)
         self._pub_contact = pub(WrenchStamped, topics.CONTACT_WRENCH)
         self._pub_raw = pub(WrenchStamped, topics.WRENCH_RAW)
+        self._pub_tracked = (pub(PoseStamped, topics.TRACKER_POSE), pub(TwistStamped, topics.TRACKER_TWIST),
+                             pub(AccelStamped, topics.TRACKER_ACCEL))
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("pose", "twist"), self._on_tool, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self._last_valid = {}
@@ -64,8 +67,12 @@ class TissueSimNode(Node):
             self.contact.noise_amplitude = self.params["noise_amplitude"]
         c = self.contact.update(seconds(ns), msgs.vec(m["pose"].pose.position), msgs.vec(m["twist"].twist.linear))
         frame = self.frame_id
+        pose, twist, accel = self._pub_tracked  # the controller's view of the tissue, after the sensor
         self.resender.publish(ns, (
             (self._pub_raw, msgs.wrench(ns, frame, c.measured)),  # force_filter, on the critical path, first
+            (pose, msgs.pose(ns, frame, c.tracked.position)),
+            (twist, msgs.twist(ns, frame, c.tracked.velocity)),
+            (accel, msgs.accel(ns, frame, c.tracked.acceleration)),
             (self._pub_contact, msgs.wrench(ns, frame, c.force)),
             (self._pub_pose, msgs.pose(ns, frame, c.tissue.position)),
             (self._pub_twist, msgs.twist(ns, frame, c.tissue.velocity)),

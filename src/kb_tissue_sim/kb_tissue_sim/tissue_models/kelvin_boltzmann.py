@@ -3,12 +3,22 @@
     Fe = gamma·xc + beta·ẋc − alpha·Ḟe,   alpha = b/(k1+k2), beta = b·k2/(k1+k2), gamma = k1·k2/(k1+k2)
 
 xc is the compression of the tissue along the inward contact normal (xc = x + xt, eq. 1).
-The contact is unilateral: the tissue can push the tool, never pull it.
+The contact is unilateral: the tissue can push the tool, never pull it (Fe >= 0).
+Discretisation: exact at the period for a drive γ·xc + β·ẋc linear between two stamps.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from kb_common.spec import Param
+from kb_tissue_sim.tissue_models.first_order import lag_step, positive
+
+NAME = "kelvin_boltzmann"
+PARAMS = (
+    Param("alpha", 0.0567, "Kelvin-Boltzmann α = b/(k1+k2), s (eq. 6, 27)", 1e-6, 100.0, read_only=True),
+    Param("beta", 30.705, "Kelvin-Boltzmann β = b·k2/(k1+k2), N·s/m (eq. 6, 27)", 1e-6, 1e6, read_only=True),
+    Param("gamma", 100.65, "Kelvin-Boltzmann γ = k1·k2/(k1+k2), N/m (eq. 6, 27)", 1e-6, 1e7, read_only=True),
+)
 
 
 @dataclass(frozen=True)
@@ -18,10 +28,11 @@ class KelvinBoltzmann:
     gamma: float  # N/m
 
     def __post_init__(self):
-        for name in ("alpha", "beta", "gamma"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"tissue parameter {name} must be finite and > 0, got {value}")
+        positive("tissue", alpha=self.alpha, beta=self.beta, gamma=self.gamma)
+
+    @classmethod
+    def from_values(cls, v: dict) -> "KelvinBoltzmann":
+        return cls(alpha=v["alpha"], beta=v["beta"], gamma=v["gamma"])
 
     @classmethod
     def from_springs(cls, k1: float, k2: float, b: float) -> "KelvinBoltzmann":
@@ -42,11 +53,5 @@ class KelvinBoltzmann:
         return (self.drive(x_c, x_c_dot) - f_e) / self.alpha
 
     def step(self, f_e: float, drive_0: float, drive_1: float, dt: float) -> float:
-        """Fe after dt: exact solution of α·Ḟe + Fe = g(t) for g linear from drive_0 to drive_1.
-
-        Clamped at 0: the tool leaving the tissue feels no force (unilateral contact).
-        """
-        decay = math.exp(-dt / self.alpha)
-        slope_lag = self.alpha * (drive_1 - drive_0) / dt
-        f_next = drive_1 - slope_lag + (f_e - drive_0 + slope_lag) * decay
-        return max(f_next, 0.0)
+        """Fe after dt: exact solution of α·Ḟe + Fe = g(t) for g linear from drive_0 to drive_1, >= 0."""
+        return lag_step(f_e, drive_0, drive_1, dt, self.alpha)

@@ -1,0 +1,22 @@
+"""The exact step of a first-order lag, shared by the tissue models with memory (Kelvin-Boltzmann, Maxwell)."""
+from __future__ import annotations
+
+import math
+
+
+def lag_step(f: float, drive_0: float, drive_1: float, dt: float, tau: float) -> float:
+    """F after dt: exact solution of tau·Ḟ + F = g(t) for g linear from drive_0 to drive_1 over dt.
+
+    Clamped at 0: the tool leaving the tissue feels no force (unilateral contact).
+    """
+    decay = math.exp(-dt / tau)
+    slope_lag = tau * (drive_1 - drive_0) / dt
+    f_next = drive_1 - slope_lag + (f - drive_0 + slope_lag) * decay
+    return max(f_next, 0.0)
+
+
+def positive(model: str, **values) -> None:
+    """ValueError naming the first parameter of model that is not finite and > 0."""
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{model} parameter {name} must be finite and > 0, got {value}")
