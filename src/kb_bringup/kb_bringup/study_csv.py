@@ -8,6 +8,7 @@ OUTCOMES = ("ok", "safe stop", "fault", "unstable", "error")  # study.Summary.ou
 LEADING = ("run", "scenario", "controller", "duration_s", "window_s")  # then the swept parameters
 FIGURES = ("force_error_rms_window_N", "force_error_peak_window_N", "max_abs_f_e_N", "max_abs_u_m_s2",
            "theta_hat_1", "theta_hat_2", "theta_hat_3", "safe_stop_at_s")
+SAMPLED = " (sampled)"  # the suffix of a --sample column's name: NODE.NAME (sampled)
 TRAILING = ("outcome", "detail", *FIGURES, "wall_s")
 
 

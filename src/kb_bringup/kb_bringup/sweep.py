@@ -1,18 +1,23 @@
 """kb_sweep: a parameter study through the in-process engine, one CSV row per run.
 
-    kb_sweep --param NODE.NAME V [V ...] [--param ...] [--scenario paper] [--controller adaptive]
+    kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
+             [--sample-seed S] [--scenario paper] [--controller adaptive [fixed]]
              [--duration S] [--window 10] [--jobs N] [--quiet] > study.csv
 
 Runs every combination of the given values (a grid, the last --param varying fastest;
-`--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, spread over N worker
-processes (default: one per core). A parameter that several nodes share (control_rate) is given
+`--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
+given (fastest of all), spread over N worker processes (default: one per core). A Monte Carlo
+study adds --sample: each grid point is drawn --runs times (default 1), each draw giving every
+sampled parameter a value uniform in [LO, HI] (an integer parameter: rounded) from a generator
+seeded with --sample-seed (default 0), in run order, so a study is the same whatever --jobs;
+every controller runs the same draw (paired runs). A parameter that several nodes share (control_rate) is given
 without a node: `--param control_rate 1000.0 5000.0`; lists go in a scenario file. Every value is
 checked as the node would check it before the first run starts.
 
 Output: one CSV row per run on stdout, written as each run ends (so in the order runs end;
 `run` is the run's place in the grid). Columns: run, scenario, controller, duration_s, window_s
 (the error figures' window: --window, or the run's length if shorter),
-the swept parameters, outcome, detail, force_error_rms_window_N and force_error_peak_window_N
+the swept parameters (the --param ones, then the --sample ones, named `NODE.NAME (sampled)`), outcome, detail, force_error_rms_window_N and force_error_peak_window_N
 (Fe - Fd over the run's last window_s, the whole run if it is shorter), max_abs_f_e_N (the true
 contact force; the safe stop acts on the filtered one), max_abs_u_m_s2 (u_limit, 50 by default,
 when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s.
@@ -34,9 +39,11 @@ import re
 import sys
 import time
 
+import numpy as np
+
 from kb_bringup import study
 from kb_bringup.scenario import make_plan
-from kb_bringup.study_csv import header, stdout_closed
+from kb_bringup.study_csv import SAMPLED, header, stdout_closed
 from kb_bringup.suite import NODES
 from kb_common.spec import SEQUENCES, ConfigError
 
@@ -107,7 +114,8 @@ def _checked(spec: str, param, text: str):
 
 
 def grid(params: list) -> tuple[list, list]:
-    """--param lists -> (column names, [changes per run]): every combination, the last --param varying fastest."""
+    """--param lists -> (column names, [(changes, values shown) per point]): every combination, the last
+    --param varying fastest."""
     names, axes = [], []
     for spec, *texts in params:
         nodes, name = target(spec)
@@ -116,24 +124,57 @@ def grid(params: list) -> tuple[list, list]:
         param = _param(nodes[0], name)
         names.append(spec)
         axes.append([(nodes, name, _checked(spec, param, t)) for t in texts])
-    points = []
-    for combo in itertools.product(*axes):
-        changes = {}
-        for nodes, name, value in combo:
-            for node in nodes:
-                changes.setdefault(node.name, {})[name] = value
-        points.append((changes, [value for *_, value in combo]))
-    return names, points
+    return names, [_changes(combo) for combo in itertools.product(*axes)]
+
+
+def _changes(combo) -> tuple[dict, list]:
+    changes = {}
+    for nodes, name, value in combo:
+        for node in nodes:
+            changes.setdefault(node.name, {})[name] = value
+    return changes, [value for *_, value in combo]
+
+
+def samplers(samples: list, taken: list) -> tuple[list, list]:
+    """--sample NODE.NAME LO HI -> (column names, [(nodes, name, lo, hi, type)]), each bound checked."""
+    names, out = [], []
+    for spec, lo_text, hi_text in samples:
+        nodes, name = target(spec)
+        if spec in names or spec in taken:
+            raise ConfigError(f"--sample {spec} is given twice (or also with --param)")
+        param = _param(nodes[0], name)
+        if isinstance(param.default, (bool, str)) or isinstance(param.default, SEQUENCES):
+            raise ConfigError(f"--sample {spec}: only a number can be sampled, {name} is {KINDS.get(type(param.default), 'a list')}")
+        lo, hi = (_checked(spec, param, t) for t in (lo_text, hi_text))
+        if not lo <= hi:
+            raise ConfigError(f"--sample {spec}: LO {lo_text} is above HI {hi_text}")
+        names.append(spec)
+        out.append((nodes, name, lo, hi, type(param.default)))
+    return names, out
+
+
+def draw(rng, sampled: list) -> list:
+    """One run's sampled values, in --sample order: (nodes, name, value)."""
+    values = []
+    for nodes, name, lo, hi, kind in sampled:
+        x = lo + (hi - lo) * rng.random()
+        values.append((nodes, name, round(x) if kind is int else float(x)))
+    return values
 
 
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="kb_sweep", description=__doc__.split("\n\n")[0],
                                 epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     p._negative_number_matcher = NUMBER  # argparse's own takes -1e-3 for an option
-    p.add_argument("--param", nargs="+", action="append", required=True, metavar=("NODE.NAME", "V"),
+    p.add_argument("--param", nargs="+", action="append", default=[], metavar=("NODE.NAME", "V"),
                    help="a parameter and its values (repeat for a grid)")
+    p.add_argument("--sample", nargs=3, action="append", default=[], metavar=("NODE.NAME", "LO", "HI"),
+                   help="a parameter drawn uniformly in [LO, HI] for each run (repeat for several)")
+    p.add_argument("--runs", type=int, default=1, help="runs of each grid point, each with its own samples")
+    p.add_argument("--sample-seed", type=int, default=0, help="seed of the sampled values (default: 0)")
     p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
-    p.add_argument("--controller", choices=("fixed", "adaptive"), default="adaptive")
+    p.add_argument("--controller", choices=("fixed", "adaptive"), nargs="+", default=["adaptive"],
+                   help="one or both controllers (a grid axis; default: adaptive)")
     p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's)")
     p.add_argument("--window", type=float, default=study.LAST_S,
                    help="final window of the error figures, s (default: %(default)g)")
@@ -146,24 +187,39 @@ def parse_args(argv):
         p.error("--window must be > 0")
     if any(len(entry) < 2 for entry in args.param):
         p.error("--param needs a name and at least one value")
+    if not args.param and not args.sample:
+        p.error("give at least one --param or --sample")
+    if args.runs < 1:
+        p.error("--runs must be >= 1")
     return args
 
 
 def plans(args) -> tuple[list, dict, list]:
-    """The columns, every run's (values, duration) and the values it shows, each run checked
-    before any starts; ConfigError."""
+    """The columns, every run's (values, duration) and (its controller, the values it shows), each
+    run checked before any starts; ConfigError."""
     names, points = grid(args.param)
-    tasks = {}
-    for i, (changes, _) in enumerate(points):
-        plan = make_plan(args.scenario, args.controller, duration=args.duration, changes=changes)
-        tasks[i] = (plan.values, plan.duration, args.window)
-    return names, tasks, [shown for _, shown in points]
+    sampled_names, sampled = samplers(args.sample, names)
+    rng = np.random.default_rng(args.sample_seed)
+    tasks, shown = {}, []
+    for changes, values in points:
+        for _ in range(args.runs):
+            drawn = draw(rng, sampled)
+            run_changes = _changes(drawn)[0]
+            for node, given in changes.items():
+                run_changes.setdefault(node, {}).update(given)
+            for controller in dict.fromkeys(args.controller):  # paired: each draw with every controller
+                plan = make_plan(args.scenario, controller, duration=args.duration, changes=run_changes)
+                tasks[len(tasks)] = (plan.values, plan.duration, args.window)
+                shown.append((controller, [*values, *(v for *_, v in drawn)]))
+    return names + [n + SAMPLED for n in sampled_names], tasks, shown
 
 
-def row(i: int, fixed: list, shown: list, s: study.Summary, wall: float) -> list:
+def row(i: int, fixed: list, shown: tuple, s: study.Summary, wall: float) -> list:
     figures = (s.rms_error, s.peak_error, s.max_abs_f_e, s.max_abs_u, *s.theta_hat, s.safe_stop_at)
-    return [i, *fixed, *shown, s.outcome, s.detail, *("" if math.isnan(x) else repr(x) for x in figures),
-            f"{wall:.3f}"]
+    scenario, *rest = fixed
+    controller, values = shown
+    return [i, scenario, controller, *rest, *values, s.outcome, s.detail,
+            *("" if math.isnan(x) else repr(x) for x in figures), f"{wall:.3f}"]
 
 
 def main(argv=None) -> int:
@@ -177,7 +233,7 @@ def main(argv=None) -> int:
     note = study.window_note("kb_sweep", duration, args.window)
     if note and not args.quiet:
         print(note, file=sys.stderr)
-    fixed = [args.scenario, args.controller, repr(duration), repr(min(args.window, duration))]
+    fixed = [args.scenario, repr(duration), repr(min(args.window, duration))]
     out = csv.writer(sys.stdout, lineterminator="\n")
     counts, t0 = {}, time.monotonic()
     runs = study.spread(study.summarize_run, tasks, args.jobs)

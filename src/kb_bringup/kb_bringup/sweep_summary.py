@@ -3,7 +3,8 @@
     kb_sweep_summary STUDY.csv [--by COLUMN ...] > summary.csv
 
 Groups the runs of a kb_sweep CSV by the swept columns given with --by (default: every swept
-column except the seeds, `*.seed`, which are the replicates; `--by` alone: all runs in one group)
+column except the seeds, `*.seed`, which are the replicates, and the --sample columns, `* (sampled)`,
+a value per draw; `--by` alone: all runs in one group)
 and writes one CSV row per group, in the grid's order: scenario, controller, duration_s, window_s,
 the group's values, runs (how many), the count of each outcome (ok, safe_stop, fault, unstable,
 error), then for each figure (force_error_rms_window_N, force_error_peak_window_N, max_abs_f_e_N,
@@ -23,7 +24,7 @@ import math
 import statistics
 import sys
 
-from kb_bringup.study_csv import LEADING, OUTCOMES, stdout_closed, swept_of
+from kb_bringup.study_csv import LEADING, OUTCOMES, SAMPLED, stdout_closed, swept_of
 
 PROG = "kb_sweep_summary"
 STATS = ("mean", "std", "min", "max")
@@ -134,7 +135,7 @@ def parse_args(argv):
 
 def grouping(swept: list, by) -> list:
     if by is None:
-        return [c for c in swept if not c.endswith(".seed")]
+        return [c for c in swept if not c.endswith(".seed") and not c.endswith(SAMPLED)]
     unknown = [c for c in by if c not in swept]
     if unknown:
         raise StudyError(f"--by {' '.join(unknown)}: not a swept column of the study (swept: {', '.join(swept)})")
