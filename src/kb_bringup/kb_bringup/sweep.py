@@ -8,7 +8,7 @@ Runs every combination of the given values (a grid, the last --param varying fas
 `--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
 given (fastest of all), spread over N worker processes (default: one per core). A Monte Carlo
 study adds --sample: each grid point is drawn --runs times (default 1), each draw giving every
-sampled parameter a value uniform in [LO, HI] (an integer parameter: rounded) from a generator
+sampled parameter a value uniform in [LO, HI] (an integer one: each of LO..HI equally likely) from a generator
 seeded with --sample-seed (default 0), in run order, so a study is the same whatever --jobs;
 every controller runs the same draw (paired runs). A parameter that several nodes share (control_rate) is given
 without a node: `--param control_rate 1000.0 5000.0`; lists go in a scenario file. Every value is
@@ -157,8 +157,8 @@ def draw(rng, sampled: list) -> list:
     """One run's sampled values, in --sample order: (nodes, name, value)."""
     values = []
     for nodes, name, lo, hi, kind in sampled:
-        x = lo + (hi - lo) * rng.random()
-        values.append((nodes, name, round(x) if kind is int else float(x)))
+        u = rng.random()
+        values.append((nodes, name, lo + math.floor((hi - lo + 1) * u) if kind is int else float(lo + (hi - lo) * u)))
     return values
 
 
