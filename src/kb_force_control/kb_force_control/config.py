@@ -15,7 +15,7 @@ from kb_force_control.kb_adaptive import REGRESSORS
 from kb_force_control.kalman import ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
 from kb_force_control.laws import LAW_PARAMS, check_laws, law_gains, make_law
-from kb_force_control.reference import ForceReference
+from kb_force_control.reference import PROFILES, ForceReference, StepsReference, random_reference
 from kb_force_control.tissue_filter import MAX_OMEGA_DT, TissueMotionFilter
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
 
@@ -38,10 +38,19 @@ FILTER_PARAMS = (
 REFERENCE_PARAMS = (
     FRAME_ID,
     RUN_ID,
+    Param("profile", PROFILES[0], "Fd(t): 'multisine' (eq. 26: offset, amplitudes, frequencies, phases), 'steps' "
+          "(steps.*), 'random' (random.*)", choices=PROFILES),
     Param("offset", 3.0, "constant part of Fd, N (eq. 26)", -100.0, 100.0),
     Param("amplitudes", [1.2, 0.5, 0.8], "amplitude of each sinusoid of Fd, N (eq. 26)", -100.0, 100.0),
     Param("frequencies", [1.5, 1.0, 2.0], "angular frequency of each sinusoid, rad/s (eq. 26)", 0.0, 1000.0),
     Param("phases", [0.0, 0.0, 0.0], "phase of each sinusoid, rad", -7.0, 7.0),
+    Param("steps.levels", [2.0, 4.0, 3.0], "steps profile: the levels Fd holds in turn, cycling, N", -100.0, 100.0),
+    Param("steps.hold", 3.0, "steps profile: how long each level is held, s", 1e-3, 1e4),
+    Param("steps.edge", 0.5, "steps profile: duration of the smoothed (quintic) edge between levels, s", 1e-3, 1e4),
+    Param("random.bounds", [1.5, 4.5], "random profile: Fd stays within [lo, hi], N", -100.0, 100.0),
+    Param("random.bandwidth", 2.0, "random profile: the highest angular frequency in Fd, rad/s", 1e-3, 1000.0),
+    Param("random.components", 8, "random profile: number of sinusoids (random frequency and phase)", 1, 1000),
+    Param("random.seed", 1, "random profile: seed of the frequencies, phases and amplitudes", 0, 2**31 - 1),
 )
 
 CONTROLLER_PARAMS = (
@@ -106,6 +115,11 @@ def check_controller(v: dict) -> str | None:
 def check_reference(v: dict) -> str | None:
     if not len(v["amplitudes"]) == len(v["frequencies"]) == len(v["phases"]):
         return "amplitudes, frequencies and phases must have the same length"
+    if not v["steps.levels"]:
+        return "steps.levels must have at least one level"
+    lo_hi = v["random.bounds"]
+    if len(lo_hi) != 2 or not lo_hi[0] < lo_hi[1]:
+        return "random.bounds must be [lo, hi] with lo < hi, N"
     return None
 
 
@@ -113,7 +127,13 @@ def make_filter(v: dict) -> ForceFilter:
     return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"], v["max_coast"])
 
 
-def make_reference(v: dict) -> ForceReference:
+def make_reference(v: dict):
+    """The profile v["profile"] names: sample(t) -> (Fd, Ḟd, F̈d)."""
+    if v["profile"] == "steps":
+        return StepsReference(tuple(v["steps.levels"]), v["steps.hold"], v["steps.edge"])
+    if v["profile"] == "random":
+        return random_reference(tuple(v["random.bounds"]), v["random.bandwidth"], v["random.components"],
+                                v["random.seed"])
     return ForceReference(v["offset"], tuple(v["amplitudes"]), tuple(v["frequencies"]), tuple(v["phases"]))
 
 
