@@ -1,6 +1,6 @@
 """kb_sweep_summary: a kb_sweep study in groups of runs, one CSV row a group.
 
-    kb_sweep_summary STUDY.csv [--by COLUMN ...] > summary.csv
+    kb_sweep_summary STUDY.csv [--by COLUMN ...] [--threshold N] [--map X Y --out DIR] > summary.csv
 
 Groups the runs of a kb_sweep CSV by the swept columns given with --by (default: every swept
 column except the seeds, `*.seed`, which are the replicates, and the --sample columns, `* (sampled)`,
@@ -9,7 +9,12 @@ and writes one CSV row per group, in the grid's order: scenario, controller, dur
 the group's values, runs (how many), the count of each outcome (ok, safe_stop, fault, unstable,
 error), then for each figure (force_error_rms_window_N, force_error_peak_window_N, max_abs_f_e_N,
 max_abs_u_m_s2) its mean, std (sample, n - 1), min and max over the group's ok runs (empty where
-there are too few). Runs that did not end ok are counted, not averaged.
+there are too few). Runs that did not end ok are counted, not averaged. `--threshold N` adds
+share_ok_under_N_N: the share of the group's runs that ended ok with force_error_rms_window_N
+below N newtons. `--map X Y --out DIR` (repeatable) also writes DIR/map_X__Y.png, a heatmap of the
+force error over swept columns X and Y (a sampled column may be named without its " (sampled)"),
+one panel per controller, the runs that did not end ok marked (kb_bringup/sweep_maps.py); the
+PNGs written are listed on stderr.
 
 Errors (no such file, not a kb_sweep CSV, a bad row, an unknown --by column) are one line
 `kb_sweep_summary: error: ...` on stderr, exit 2. A last line cut short (a study killed while it
@@ -23,6 +28,7 @@ import io
 import math
 import statistics
 import sys
+from pathlib import Path
 
 from kb_bringup.study_csv import LEADING, OUTCOMES, SAMPLED, stdout_closed, swept_of
 
@@ -113,15 +119,18 @@ def stats(values: list) -> list:
     return ["" if math.isnan(x) else repr(x) for x in (statistics.fmean(values), std, min(values), max(values))]
 
 
-def summary_row(key: tuple, runs: list) -> list:
+def summary_row(key: tuple, runs: list, threshold: float | None = None) -> list:
     ok = [r for r in runs if r["outcome"] == "ok"]
     counts = [sum(r["outcome"] == o for r in runs) for o in OUTCOMES]
-    return [*key, len(runs), *counts, *(x for name in AVERAGED for x in stats([r[name] for r in ok]))]
+    share = [] if threshold is None else [repr(sum(r["outcome"] == "ok" and r[AVERAGED[0]] < threshold
+                                                   for r in runs) / len(runs))]
+    return [*key, len(runs), *counts, *(x for name in AVERAGED for x in stats([r[name] for r in ok])), *share]
 
 
-def summary_header(by: list) -> list:
+def summary_header(by: list, threshold: float | None = None) -> list:
+    share = [] if threshold is None else [f"share_ok_under_{threshold:g}_N"]
     return [*LEADING[1:], *by, "runs", *(o.replace(" ", "_") for o in OUTCOMES),
-            *(f"{name}_{s}" for name in AVERAGED for s in STATS)]
+            *(f"{name}_{s}" for name in AVERAGED for s in STATS), *share]
 
 
 def parse_args(argv):
@@ -129,8 +138,33 @@ def parse_args(argv):
                                 epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("study", help="a CSV written by kb_sweep")
     p.add_argument("--by", nargs="*", metavar="COLUMN",
-                   help="swept columns to group by (default: all but *.seed; none: one group)")
-    return p.parse_args(argv)
+                   help="swept columns to group by (default: all but *.seed and the sampled ones; none: one group)")
+    p.add_argument("--threshold", type=float, metavar="N", help="add the share of runs ok under N newtons")
+    p.add_argument("--map", nargs=2, action="append", default=[], metavar=("X", "Y"),
+                   help="a heatmap of the force error over swept columns X and Y (repeatable; needs --out)")
+    p.add_argument("--out", type=Path, help="directory of the --map PNGs (created)")
+    p.add_argument("--bins", type=int, default=6, help="bins of a numeric --map axis (default: %(default)s)")
+    args = p.parse_args(argv)
+    if args.threshold is not None and not (math.isfinite(args.threshold) and args.threshold > 0):
+        p.error("--threshold must be a positive number of newtons")
+    if args.map and args.out is None:
+        p.error("--map needs --out DIR")
+    if args.bins < 1:
+        p.error("--bins must be >= 1")
+    return args
+
+
+def write_maps(args, swept: list, runs: list) -> list:
+    """The --map PNGs; StudyError if one cannot be drawn or written."""
+    from kb_bringup import sweep_maps  # matplotlib: only when maps are asked for
+
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        return [sweep_maps.draw_map(runs, swept, x, y, args.out, args.bins) for x, y in args.map]
+    except sweep_maps.MapError as err:
+        raise StudyError(str(err)) from None
+    except OSError as err:
+        raise StudyError(f"cannot write the maps in {args.out}: {err.strerror or err}") from None
 
 
 def grouping(swept: list, by) -> list:
@@ -147,14 +181,16 @@ def main(argv=None) -> int:
     try:
         swept, runs = read_study(args.study)
         by = grouping(swept, args.by)
+        for path in write_maps(args, swept, runs) if args.map else ():
+            print(f"{PROG}: wrote {path}", file=sys.stderr)
     except StudyError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     out = csv.writer(sys.stdout, lineterminator="\n")
     try:
-        out.writerow(summary_header(by))
+        out.writerow(summary_header(by, args.threshold))
         for key, members in groups(runs, by).items():
-            out.writerow(summary_row(key, members))
+            out.writerow(summary_row(key, members, args.threshold))
         sys.stdout.flush()
     except BrokenPipeError:  # | head
         stdout_closed()
