@@ -7,7 +7,8 @@ of a constant-acceleration model with its three poles at −ω (ω = 2π·bandwi
     e = p − p̂,   dp̂/dt = v̂ + 3ω·e,   dv̂/dt = â + 3ω²·e,   dâ/dt = ω³·e
 
 discretised by forward Euler at the control period (poles at z = 1 − ω·dt: stable and without
-ringing for ω·dt < 1; the controller's check keeps ω·dt <= 0.5). It starts at the first
+ringing for ω·dt < 1; the controller's check keeps ω·dt <= 0.5). Its estimates lag: at the
+heartbeat (1.2 Hz) with a 10 Hz bandwidth, â lags ẍt by about 3·atan(1.2/10) = 0.36 rad. It starts at the first
 position with zero velocity and acceleration. Bandwidth 0: the tracker's own p, v, a pass through.
 """
 from __future__ import annotations
