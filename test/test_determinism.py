@@ -3,7 +3,9 @@ import numpy as np
 import pytest
 
 from bag_io import read_raw, read_topics
+from conftest import CONFIG
 from kb_bringup import engine
+from kb_common import topics
 from kb_bringup.suite import loop_topics
 from kb_bringup.scenario import make_plan
 
@@ -64,3 +66,26 @@ def test_the_composed_process_gives_the_same_bag_as_the_in_process_engine(procs,
         a, b = read_raw(tmp_path / "composed", topic), read_raw(tmp_path / "inprocess", topic)
         assert len(a) == len(b) == round(DURATION * 1000), topic
         assert [data for _, data in a] == [data for _, data in b], topic
+
+
+WORLD = {"tissue_sim": "    model: hunt_crossley\n    tracking_rate: 100.0\n    tracking_noise: 1.0e-4\n"
+                       "    tracking_delay: 0.005\n",
+         "d2m2_plant": "    command_delay: 1\n", "force_reference": "    profile: steps\n"}
+
+
+def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path):
+    """Another tissue model, an inexact tracker (the controller's own filter), a delay, steps of Fd."""
+    text = (CONFIG / "paper.yaml").read_text()
+    for node, lines in WORLD.items():
+        text = text.replace(f"{node}:\n  ros__parameters:\n", f"{node}:\n  ros__parameters:\n{lines}")
+    scenario = tmp_path / "world.yaml"
+    scenario.write_text(text)
+    result = procs.run("kb_run", "--scenario", scenario, "--duration", DURATION, "--bag", tmp_path / "nodes", "--quiet")
+    assert result.returncode == 0, result.stderr
+    trace = engine.run(make_plan(str(scenario), "adaptive", duration=DURATION).values, DURATION)
+    pipeline = forces(tmp_path / "nodes", "/tissue/contact_wrench")
+    assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6 and np.max(pipeline) > 0.1
+    default = engine.run(make_plan("paper", "adaptive", duration=DURATION).values, DURATION)
+    assert np.max(np.abs(trace.f_e - default.f_e)) > 1e-3  # the world reached the loop
+    tracked = read_topics(tmp_path / "nodes", {topics.TRACKER_POSE})[topics.TRACKER_POSE]
+    assert len(tracked) == pipeline.size and np.max(np.abs(np.diff([m.pose.position.z for _, m in tracked]))) > 0
