@@ -178,6 +178,8 @@ def parse_args(argv):
     p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's)")
     p.add_argument("--window", type=float, default=study.LAST_S,
                    help="final window of the error figures, s (default: %(default)g)")
+    p.add_argument("--end-at-safe-stop", action="store_true",
+                   help="end a run when its safe stop latches (max_abs_* then cover the run up to the stop)")
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     args = p.parse_args(argv)
@@ -209,7 +211,7 @@ def plans(args) -> tuple[list, dict, list]:
                 run_changes.setdefault(node, {}).update(given)
             for controller in dict.fromkeys(args.controller):  # paired: each draw with every controller
                 plan = make_plan(args.scenario, controller, duration=args.duration, changes=run_changes)
-                tasks[len(tasks)] = (plan.values, plan.duration, args.window)
+                tasks[len(tasks)] = (plan.values, plan.duration, args.window, args.end_at_safe_stop)
                 shown.append((controller, [*values, *(v for *_, v in drawn)]))
     return names + [n + SAMPLED for n in sampled_names], tasks, shown
 
