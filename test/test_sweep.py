@@ -198,3 +198,52 @@ def test_a_closed_stdout_stops_the_study_quietly(procs, group_ended):
     err = proc.stderr.read()
     assert proc.wait(60) == 141, err
     assert "kb_sweep: stdout was closed" in err and "Traceback" not in err
+
+
+def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_seeded(capsys):
+    args = ("--sample", "tissue_sim.heart_frequency", "0.8", "2.0", "--sample", "d2m2_plant.command_delay", "0", "2",
+            "--param", SEED, "1", "2", "--runs", "3", "--sample-seed", "5", "--controller", "adaptive", "fixed",
+            "--duration", "0.05", "--quiet")
+    code, rows, err = sweep_main(capsys, *args, "--jobs", "2")
+    assert code == 0, err
+    assert len(rows) == 2 * 3 * 2 and {r["outcome"] for r in rows} == {"ok"}
+    heart, delay = "tissue_sim.heart_frequency (sampled)", "d2m2_plant.command_delay (sampled)"
+    by_run = {int(r["run"]): r for r in rows}
+    for i in range(0, 12, 2):  # each draw with both controllers, the same values
+        a, f = by_run[i], by_run[i + 1]
+        assert (a["controller"], f["controller"]) == ("adaptive", "fixed") and (a[heart], a[delay]) == (f[heart], f[delay])
+        assert 0.8 <= float(a[heart]) <= 2.0 and a[delay] in ("0", "1", "2")
+    assert len({by_run[i][heart] for i in by_run}) == 6
+    _, again, _ = sweep_main(capsys, *args, "--jobs", "1")
+    assert without_wall(again) == without_wall(rows)  # the same study whatever the workers
+    _, other, _ = sweep_main(capsys, *args[:-5], "--sample-seed", "6", *args[-4:], "--jobs", "1")
+    assert {r[heart] for r in other} != {r[heart] for r in rows}
+    plan = make_plan("paper", "fixed", duration=0.05, changes={
+        "tissue_sim": {"heart_frequency": float(by_run[3][heart]), "seed": int(by_run[3][SEED])},
+        "d2m2_plant": {"command_delay": int(by_run[3][delay])}})
+    assert float(by_run[3]["force_error_rms_window_N"]) == study.summarize(engine.run(plan.values, 0.05)).rms_error
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--sample", "tissue_sim.model", "a", "b"), "only a number can be sampled"),
+    (("--sample", K, "2.0", "1.0"), "LO 2.0 is above HI 1.0"),
+    (("--sample", K, "0.0", "1000.0"), "outside [0.0, 100.0]"),
+    (("--sample", K, "0.1", "1.0", "--param", K, "0.5"), "given twice"),
+    (("--sample", K, "0.1", "1.0", "--runs", "0"), "--runs must be >= 1"),
+    (("--duration", "1.0",), "give at least one --param or --sample")])
+def test_bad_samples_are_refused_before_any_run(capsys, args, message):
+    code, rows, err = sweep_main(capsys, *args)
+    assert code == 2 and message in err and "Traceback" not in err and rows == []
+
+
+def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
+    args = ("--param", "adaptive_force_controller.force_limit", "1.0", "--duration", "1.0", "--quiet")
+    _, whole, _ = sweep_main(capsys, *args)
+    _, ended, _ = sweep_main(capsys, *args, "--end-at-safe-stop")
+    assert whole[0]["outcome"] == ended[0]["outcome"] == "safe stop"
+    assert whole[0]["safe_stop_at_s"] == ended[0]["safe_stop_at_s"] and float(ended[0]["safe_stop_at_s"]) < 1.0
+    values = make_plan("paper", "adaptive", duration=1.0,
+                       changes={"adaptive_force_controller": {"force_limit": 1.0}}).values
+    loop = engine.Loop(values)
+    trace = engine.run(values, 1.0, until=lambda: loop.controller.safety.stopped, loop=loop)
+    assert trace.t[-1] == trace.safe_stop_at == float(ended[0]["safe_stop_at_s"])  # no period after the latch
