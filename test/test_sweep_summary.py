@@ -123,3 +123,45 @@ def test_a_closed_stdout_ends_it_quietly(study_csv):
                           text=True, timeout=60)
     os.close(write)
     assert proc.returncode == 141 and "Traceback" not in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def monte_carlo_csv(tmp_path_factory) -> str:
+    """A 6-run Monte Carlo study from the command line: 3 draws, both controllers, one run unstable."""
+    path = tmp_path_factory.mktemp("mc") / "mc.csv"
+    out = subprocess.run([str(BIN / "kb_sweep"), "--sample", "tissue_sim.heart_frequency", "0.8", "2.0",
+                          "--sample", "adaptive_force_controller.force_limit", "0.5", "8.0", "--runs", "3",
+                          "--controller", "adaptive", "fixed", "--duration", "0.3", "--quiet"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    path.write_text(out.stdout)
+    return str(path)
+
+
+def test_a_monte_carlo_map_is_a_png_per_pair_and_the_threshold_a_share(capsys, monte_carlo_csv, tmp_path):
+    code, groups, err = summarize(capsys, monte_carlo_csv, "--threshold", "2.5", "--map", "tissue_sim.heart_frequency",
+                                  "adaptive_force_controller.force_limit (sampled)", "--out", str(tmp_path / "maps"))
+    assert code == 0, err
+    runs = rows_of(monte_carlo_csv)
+    assert len(runs) == 6 and {r["outcome"] for r in runs} >= {"ok", "safe stop"}  # some runs are marked
+    png = tmp_path / "maps" / "map_tissue_sim.heart_frequency__adaptive_force_controller.force_limit__sampled_.png"
+    assert f"wrote {png}" in err and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [g["controller"] for g in groups] == ["adaptive", "fixed"]  # the sampled columns are no groups
+    for g in groups:
+        mine = [r for r in runs if r["controller"] == g["controller"]]
+        share = sum(r["outcome"] == "ok" and float(r[RMS]) < 2.5 for r in mine) / len(mine)
+        assert float(g["share_ok_under_2.5_N"]) == share
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--map", "nope", "tissue_sim.heart_frequency", "--out", "OUT"), "--map nope: not a swept column"),
+    (("--map", "tissue_sim.heart_frequency", "tissue_sim.heart_frequency"), "--map needs --out DIR"),
+    (("--threshold", "-1"), "--threshold must be a positive number")])
+def test_bad_map_arguments_get_one_line(capsys, monte_carlo_csv, tmp_path, args, message):
+    args = [str(tmp_path / "m") if a == "OUT" else a for a in args]
+    try:
+        code = sweep_summary.main([monte_carlo_csv, *args])
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err

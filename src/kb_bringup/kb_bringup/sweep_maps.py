@@ -93,8 +93,7 @@ def draw_map(runs: list, swept: list, x_name: str, y_name: str, out: Path, bins:
     image = None
     for ax, controller in zip(axes[0], controllers):
         mine = [r for r in runs if r["controller"] == controller]
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("lightgrey")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
         image = ax.pcolormesh(np.arange(x.n + 1), np.arange(y.n + 1), cell_means(mine, x, y), cmap=cmap, norm=norm)
         _mark_failures(ax, mine, x, y)
         ax.set_title(f"{controller}: {len(mine)} runs, {sum(r['outcome'] == 'ok' for r in mine)} ok", fontsize=10)
