@@ -244,6 +244,6 @@ def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_pat
     assert proc.returncode in (1, 3), err
     topics = read_topics(bag, {"/diagnostics", "/d2m2/wrench_command"})
     stops = [s.message for s in diagnostics_of(topics, "adaptive_force_controller") if s.level == s.ERROR]
-    assert stops and "inputs older than 100 periods" in stops[0] and "/tissue/pose" in stops[0]
+    assert stops and "inputs older than 100 periods" in stops[0] and "/tissue/tracker/pose" in stops[0]  # the tracker
     commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
     assert np.isfinite(commands).all()
