@@ -15,8 +15,11 @@ from kb_force_control.kb_adaptive import REGRESSORS
 from kb_force_control.kalman import ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
 from kb_force_control.laws import LAW_PARAMS, check_laws, law_gains, make_law
-from kb_force_control.reference import ForceReference
+from kb_force_control.reference import PROFILES, ForceReference, StepsReference, random_reference
+from kb_force_control.tissue_filter import MAX_OMEGA_DT, TissueMotionFilter
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
+
+TISSUE_FILTER_HZ = 10.0  # Hz, the tissue filter's bandwidth kb_run gives a controller behind an inexact tracker
 
 AUTOSTART = Param("autostart", True, "configure and activate this managed node at start (kb_run: false, it "
                   "drives the lifecycle itself)", read_only=True)
@@ -41,10 +44,19 @@ REFERENCE_PARAMS = (
     FRAME_ID,
     RUN_ID,
     FORCE_LIMIT,
+    Param("profile", PROFILES[0], "Fd(t): 'multisine' (eq. 26: offset, amplitudes, frequencies, phases), 'steps' "
+          "(steps.*), 'random' (random.*)", choices=PROFILES),
     Param("offset", 3.0, "constant part of Fd, N (eq. 26)", -100.0, 100.0),
     Param("amplitudes", [1.2, 0.5, 0.8], "amplitude of each sinusoid of Fd, N (eq. 26)", -100.0, 100.0),
     Param("frequencies", [1.5, 1.0, 2.0], "angular frequency of each sinusoid, rad/s (eq. 26)", 0.0, 1000.0),
     Param("phases", [0.0, 0.0, 0.0], "phase of each sinusoid, rad", -7.0, 7.0),
+    Param("steps.levels", [2.0, 4.0, 3.0], "steps profile: the levels Fd holds in turn, cycling, N", -100.0, 100.0),
+    Param("steps.hold", 3.0, "steps profile: how long each level is held, s", 1e-3, 1e4),
+    Param("steps.edge", 0.5, "steps profile: duration of the smoothed (quintic) edge between levels, s", 1e-3, 1e4),
+    Param("random.bounds", [1.5, 4.5], "random profile: Fd stays within [lo, hi], N", -100.0, 100.0),
+    Param("random.bandwidth", 2.0, "random profile: the highest angular frequency in Fd, rad/s", 1e-3, 1000.0),
+    Param("random.components", 8, "random profile: number of sinusoids (random frequency and phase)", 1, 1000),
+    Param("random.seed", 1, "random profile: seed of the frequencies, phases and amplitudes", 0, 2**31 - 1),
 )
 
 CONTROLLER_PARAMS = (
@@ -82,6 +94,9 @@ CONTROLLER_PARAMS = (
           lower_only=True),
     Param("theta_min", [-1.0, -1.0, -100.0], "projection box of θ̂: lower bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
     Param("theta_max", [1.0, 10.0, 200.0], "projection box of θ̂: upper bounds (θ̂1, θ̂2, θ̂3)", -1e6, 1e6),
+    Param("tissue_filter_bandwidth", 0.0, "bandwidth of the controller's own estimate of the tissue velocity and "
+          "acceleration from the tracked position, Hz; 0: the tracker's own (exact tracker; kb_run sets "
+          f"{TISSUE_FILTER_HZ:g} Hz when tissue_sim's tracker is not exact)", 0.0, 1000.0, read_only=True),
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
     *LAW_PARAMS,
@@ -104,17 +119,34 @@ def check_controller(v: dict) -> str | None:
         return "theta_min must be below theta_max, element by element"
     if not v["release_force"] < v["force_limit"]:
         return "release_force must be below force_limit"
+    if 2 * math.pi * v["tissue_filter_bandwidth"] / v["control_rate"] > MAX_OMEGA_DT:
+        return (f"tissue_filter_bandwidth must be at most {MAX_OMEGA_DT:g}·control_rate/(2π) = "
+                f"{MAX_OMEGA_DT * v['control_rate'] / (2 * math.pi):.4g} Hz (its forward-Euler observer)")
     return check_laws(v)
 
 
 def check_reference(v: dict) -> str | None:
     if not len(v["amplitudes"]) == len(v["frequencies"]) == len(v["phases"]):
         return "amplitudes, frequencies and phases must have the same length"
-    peak = v["offset"] + sum(abs(a) for a in v["amplitudes"])  # eq. 26's largest possible Fd
+    if not v["steps.levels"]:
+        return "steps.levels must have at least one level"
+    lo_hi = v["random.bounds"]
+    if len(lo_hi) != 2 or not lo_hi[0] < lo_hi[1]:
+        return "random.bounds must be [lo, hi] with lo < hi, N"
+    peak, how = reference_peak(v)
     if peak > v["force_limit"] - FD_MARGIN:
-        return (f"Fd could reach offset + sum(|amplitudes|) = {peak:g} N, above force_limit {v['force_limit']:g} N "
+        return (f"Fd could reach {how} = {peak:g} N, above force_limit {v['force_limit']:g} N "
                 f"minus the margin {FD_MARGIN:g} N: the reference would drive the tool into the safe stop")
     return None
+
+
+def reference_peak(v: dict) -> tuple[float, str]:
+    """The largest Fd the profile can give, N, and how it is reached."""
+    if v["profile"] == "steps":
+        return max(v["steps.levels"]), "max(steps.levels)"
+    if v["profile"] == "random":
+        return v["random.bounds"][1], "the upper random.bounds"
+    return v["offset"] + sum(abs(a) for a in v["amplitudes"]), "offset + sum(|amplitudes|)"  # eq. 26
 
 
 def check_reference_limit(reference: dict, controller: dict) -> str | None:
@@ -129,7 +161,13 @@ def make_filter(v: dict) -> ForceFilter:
     return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"], v["max_coast"])
 
 
-def make_reference(v: dict) -> ForceReference:
+def make_reference(v: dict):
+    """The profile v["profile"] names: sample(t) -> (Fd, Ḟd, F̈d)."""
+    if v["profile"] == "steps":
+        return StepsReference(tuple(v["steps.levels"]), v["steps.hold"], v["steps.edge"])
+    if v["profile"] == "random":
+        return random_reference(tuple(v["random.bounds"]), v["random.bandwidth"], v["random.components"],
+                                v["random.seed"])
     return ForceReference(v["offset"], tuple(v["amplitudes"]), tuple(v["frequencies"]), tuple(v["phases"]))
 
 
@@ -150,3 +188,7 @@ def guard_settings(v: dict) -> GuardSettings:
 def make_controller(v: dict) -> CartesianController:
     return CartesianController(load_model(mass_scale=v["model_mass_scale"]), make_law(v), tracking_gains(v),
                                SafetySupervisor(safety_limits(v)), OscillationGuard(guard_settings(v)))
+
+
+def make_tissue_filter(v: dict) -> TissueMotionFilter:
+    return TissueMotionFilter(v["tissue_filter_bandwidth"], 1.0 / v["control_rate"])
