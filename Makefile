@@ -1,7 +1,7 @@
 # Quick start: `make demo`, then `make test`. Either works first on a fresh clone.
 VENV   := .venv
 PY     := $(VENV)/bin/python
-PKGS   := d2m2_description kb_common kb_tissue_sim kb_force_control kb_bringup kb_analysis kb_ros2cli
+PKGS   := d2m2_description kb_common kb_tissue_sim kb_force_control kb_suite kb_bringup kb_analysis kb_experiments kb_ros2cli
 STAMP  := $(VENV)/.installed
 
 .PHONY: venv demo test bench clean

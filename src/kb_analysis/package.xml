@@ -6,6 +6,7 @@
   <description>Analysis of recorded runs: metrics, the paper's figures and reports from rosbag2 bags.</description>
   <maintainer email="maintainers@kb-force-control.invalid">kb_force_control maintainers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>kb_common</exec_depend>
   <exec_depend>rosbags</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

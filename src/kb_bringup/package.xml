@@ -9,7 +9,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>kb_common</exec_depend>
   <exec_depend>kb_tissue_sim</exec_depend>
-  <exec_depend>kb_force_control</exec_depend>
+  <exec_depend>kb_suite</exec_depend>
+  <exec_depend>d2m2_description</exec_depend>
   <exec_depend>kb_ros2cli</exec_depend>
   <exec_depend>rosbags</exec_depend>
   <exec_depend>mcap</exec_depend>

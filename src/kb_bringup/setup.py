@@ -16,12 +16,7 @@ setup(
     entry_points={
         "console_scripts": [
             "kb_run = kb_bringup.run:main",
-            "kb_demo = kb_bringup.demo:main",
             "ros2run = kb_bringup.ros2run:main",
-            "kb_bench = kb_bringup.bench:main",
-            "kb_ablation = kb_bringup.ablation:main",
-            "kb_sweep = kb_bringup.sweep:main",
-            "kb_sweep_summary = kb_bringup.sweep_summary:main",
             "kb_bag_recover = kb_bringup.bag_recover:main",
             "kb_composed = kb_bringup.composed:main",
         ],

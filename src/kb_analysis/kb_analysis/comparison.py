@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any, Sequence
 
-from .reading import BagData
+from .bag_data import BagData
 from .report import (FIGURE_CAPTIONS, KEY_METRICS, _key, _rel, _short_run_note, _table, metric_label,
                      recorded_of_planned, safe_stop_text)
 

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from .metrics import force_error, last_window_mask, true_theta  # noqa: E402
 from .panels import legend_outside, theta_panel, u_panels  # noqa: E402
-from .reading import BagData  # noqa: E402
+from .bag_data import BagData  # noqa: E402
 
 DPI = 110
 THETA_SYMBOLS = (r"$\hat\theta_1$", r"$\hat\theta_2$", r"$\hat\theta_3$")

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .reading import BagData, find_node
+from .bag_data import BagData, find_node
 from .safety_findings import CONTROLLER, PLANT, safety_metrics
 
 LAST_WINDOW_S = 10.0
@@ -221,7 +221,7 @@ def compute_metrics(data: BagData, band: float = 0.05, rate_override: float | No
     fe = force_error(data)
     e, t, st = fe["e"], fe["t"], fe["stamp_ns"]
     if e.size == 0:
-        from .reading import BagError
+        from .bag_data import BagError
         raise BagError(f"{data.path}: {data.roles['contact_wrench']} and "
                        f"{data.roles['force_reference']} share no header stamp; "
                        "cannot compute the force error")

@@ -14,9 +14,6 @@ The controller's safe stop is read from ``/diagnostics`` when the bag has it: th
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import re
 import struct
 from pathlib import Path
 from typing import Any
@@ -24,149 +21,13 @@ from typing import Any
 import numpy as np
 import yaml
 
+from kb_common import topics
+from .bag_data import (DIAG_TYPE, EVENT_TYPE, FIELDS, NOT_SERIES, SPECS_BY_ROLE, TOPIC_SPECS, BagData, BagError,
+                       SafeStop, Series, TopicSpec, extract_values, fast_decode_stamped, normalize_type,
+                       parameter_value, safe_stop_status)
 from .safety_findings import DiagnosticFindings
 
-PARAMETERS_KEY = "kb.parameters"
-RUN_KEY = "kb.run"
-
-
-class BagError(Exception):
-    """Any problem with the input bag or the command line, with a user-facing message."""
-
-
-@dataclasses.dataclass(frozen=True)
-class TopicSpec:
-    """What one role of the analysis expects: default topic name, message type, whether needed."""
-
-    role: str
-    topic: str
-    msgtype: str
-    required: bool = False
-    purpose: str = ""
-    lenient: bool = False   # a wrong type is a note (the role is skipped), not an error
-
-
-# Roles read from the bag. Only the force topics are required: every other figure or metric is
-# skipped (and the report says so) when its topic is absent.
-TOPIC_SPECS: tuple[TopicSpec, ...] = (
-    TopicSpec("contact_wrench", "/tissue/contact_wrench", "geometry_msgs/msg/WrenchStamped",
-              True, "true contact force Fe (force error, Fig. 6/7)"),
-    TopicSpec("force_reference", "/force_reference", "geometry_msgs/msg/WrenchStamped",
-              True, "desired force Fd (force error, Fig. 5-7)"),
-    TopicSpec("tissue_pose", "/tissue/pose", "geometry_msgs/msg/PoseStamped",
-              False, "tissue motion (Fig. 4)"),
-    TopicSpec("parameter_estimates", "/adaptive_force_controller/parameter_estimates",
-              "std_msgs/msg/Float64MultiArray", False, "parameter estimates (Fig. 8)"),
-    TopicSpec("control_input", "/adaptive_force_controller/control_input",
-              "geometry_msgs/msg/AccelStamped", False, "control input u (Fig. 9)"),
-    TopicSpec("wrench_command", "/d2m2/wrench_command", "geometry_msgs/msg/WrenchStamped",
-              False, "commanded wrench Fa (loop timing)"),
-    TopicSpec("wrench_filtered", "/force_sensor/wrench_filtered", "geometry_msgs/msg/WrenchStamped",
-              False, "filtered measured force (loop timing)"),
-    TopicSpec("ee_pose", "/d2m2/ee_pose", "geometry_msgs/msg/PoseStamped",
-              False, "tool-tip pose (loop timing)"),
-    TopicSpec("parameter_events", "/parameter_events", "rcl_interfaces/msg/ParameterEvent",
-              False, "parameter changes during the run (report)"),
-    TopicSpec("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
-              False, "the controller's safe stop (report, tracking metrics)", lenient=True),
-)
-EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
-DIAG_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
-_NOT_SERIES = (EVENT_TYPE, DIAG_TYPE)        # roles read into BagData fields, not into a Series
-CONTROLLER_STATUS = "adaptive_force_controller"
-SAFE_STOP_PREFIX = "SAFE STOP"
-# controller_node._status: f"SAFE STOP since t = {t:.3f} s: {reason}"
-_SAFE_STOP_RE = re.compile(r"SAFE STOP since t = (?P<t>\S+) s: (?P<reason>.*)\Z", re.S)
-SPECS_BY_ROLE = {s.role: s for s in TOPIC_SPECS}
-
-# Layout of the numeric columns extracted per message type.
-_FIELDS: dict[str, tuple[str, ...]] = {
-    "geometry_msgs/msg/WrenchStamped": ("fx", "fy", "fz", "tx", "ty", "tz"),
-    "geometry_msgs/msg/PoseStamped": ("px", "py", "pz", "qx", "qy", "qz", "qw"),
-    "geometry_msgs/msg/AccelStamped": ("ax", "ay", "az", "alx", "aly", "alz"),
-}
-
-
-def _normalize_type(msgtype: str) -> str:
-    """'pkg/Type' and 'pkg/msg/Type' name the same ROS 2 message type."""
-    parts = msgtype.split("/")
-    if len(parts) == 2:
-        return f"{parts[0]}/msg/{parts[1]}"
-    return msgtype
-
-
-@dataclasses.dataclass
-class Series:
-    """Samples of one topic.
-
-    ``stamp_ns`` is ``header.stamp`` (for header-less messages: the paired stamp, see
-    :func:`read_bag`), ``log_ns`` the bag's log time, ``values`` an (N, k) array whose columns are
-    named by ``fields``.
-    """
-
-    topic: str
-    msgtype: str
-    stamp_ns: np.ndarray
-    log_ns: np.ndarray
-    values: np.ndarray
-    fields: tuple[str, ...]
-    time_source: str = "header.stamp"
-
-    def __len__(self) -> int:
-        return int(self.stamp_ns.shape[0])
-
-    def col(self, name: str) -> np.ndarray:
-        return self.values[:, self.fields.index(name)]
-
-
-@dataclasses.dataclass(frozen=True)
-class SafeStop:
-    """The controller's safe stop, as its status on /diagnostics reports it.
-
-    ``at_s`` is the stop's sim time as the controller gives it (to the ms), ``stamp_ns`` the same
-    instant as a stamp: the status's header stamp when it is that time to the ms (the status the
-    controller publishes at once when the stop latches), else ``at_s`` in ns. ``source`` says where
-    the time came from: "status message" or "header stamp" (the message had no readable time).
-    """
-
-    at_s: float
-    stamp_ns: int
-    reason: str
-    source: str = "status message"
-
-
-@dataclasses.dataclass
-class BagData:
-    """Everything the analysis needs from one bag."""
-
-    path: Path
-    storage: str
-    topics: dict[str, tuple[str, int]]          # topic -> (msgtype, message count)
-    roles: dict[str, str]                       # role -> topic name used
-    series: dict[str, Series]                   # role -> series (only present topics)
-    missing: dict[str, str]                     # role -> topic name that was absent
-    parameters: dict[str, dict[str, Any]] | None
-    run: dict[str, Any] | None
-    custom_data: dict[str, str]
-    notes: list[str]
-    t0_ns: int                                  # time origin of all plots (earliest stamp)
-    parameter_changes: list[tuple[int, str, str, Any]] = dataclasses.field(default_factory=list)
-    # (stamp_ns, node, parameter, new value) of every changed parameter in /parameter_events
-    safe_stop: SafeStop | None = None           # from /diagnostics; None: none, or not recorded
-    findings: DiagnosticFindings = dataclasses.field(default_factory=DiagnosticFindings)  # from /diagnostics
-
-    @property
-    def name(self) -> str:
-        return self.path.name
-
-    @property
-    def controller_label(self) -> str:
-        """The run's controller (kb.run), else the bag's name."""
-        return str((self.run or {}).get("controller") or self.name)
-
-    def t(self, role: str) -> np.ndarray:
-        """Stamps of a role in seconds relative to the bag's time origin."""
-        return (self.series[role].stamp_ns - self.t0_ns) * 1e-9
+PARAMETERS_KEY, RUN_KEY = topics.PARAMETERS_KEY, topics.RUN_KEY
 
 
 def _recover_hint(bag: Path) -> str:
@@ -215,45 +76,6 @@ def _load_yaml_custom(custom: dict[str, str], key: str, notes: list[str]) -> Any
         notes.append(f"custom_data '{key}' is not a YAML mapping; ignored")
         return None
     return value
-
-
-def _extract(msg: Any, msgtype: str) -> list[float]:
-    if msgtype == "geometry_msgs/msg/WrenchStamped":
-        f, t = msg.wrench.force, msg.wrench.torque
-        return [f.x, f.y, f.z, t.x, t.y, t.z]
-    if msgtype == "geometry_msgs/msg/PoseStamped":
-        p, q = msg.pose.position, msg.pose.orientation
-        return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
-    if msgtype == "geometry_msgs/msg/AccelStamped":
-        a, w = msg.accel.linear, msg.accel.angular
-        return [a.x, a.y, a.z, w.x, w.y, w.z]
-    raise AssertionError(msgtype)
-
-
-_NDOUBLES = {"geometry_msgs/msg/WrenchStamped": 6, "geometry_msgs/msg/PoseStamped": 7,
-             "geometry_msgs/msg/AccelStamped": 6}
-_STRUCTS = {(n, e): struct.Struct(("<" if e else ">") + "d" * n)
-            for n in set(_NDOUBLES.values()) for e in (True, False)}
-
-
-def fast_decode_stamped(raw: bytes | memoryview, msgtype: str) -> tuple[int, list[float]] | None:
-    """Decode a CDR message made of a std_msgs/Header and then only float64 fields.
-
-    Returns (stamp_ns, values), or None when the bytes do not have the expected layout (the
-    caller then uses the full deserializer). About 20x faster than generic deserialization.
-    """
-    n = _NDOUBLES[msgtype]
-    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
-        return None
-    little = raw[1] == 1
-    e = "<" if little else ">"
-    sec, nsec, slen = struct.unpack_from(e + "iII", raw, 4)
-    rel = 12 + slen                          # CDR alignment is relative to the payload (offset 4)
-    rel += (-rel) % 8
-    end = 4 + rel + 8 * n
-    if not end <= len(raw) <= end + 7:          # allow trailing alignment padding only
-        return None
-    return sec * 1_000_000_000 + nsec, list(_STRUCTS[(n, little)].unpack_from(raw, 4 + rel))
 
 
 def parse_topic_overrides(items: list[str] | None) -> dict[str, str]:
@@ -306,7 +128,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             plugins = getattr(dirreader, "storages", None) or [None]
             storage = type(plugins[0]).__name__
             storage = {"McapReader": "mcap", "Sqlite3Reader": "sqlite3"}.get(storage, storage)
-        topics = {name: (_normalize_type(info.msgtype or "?"), int(info.msgcount))
+        topics = {name: (normalize_type(info.msgtype or "?"), int(info.msgcount))
                   for name, info in reader.topics.items()}
 
         wanted: dict[str, list[TopicSpec]] = {}      # topic -> roles read from it
@@ -332,7 +154,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             wanted.setdefault(topic, []).append(spec)
 
         rows: dict[str, list] = {s.role: [] for specs in wanted.values() for s in specs
-                                 if s.msgtype not in _NOT_SERIES}
+                                 if s.msgtype not in NOT_SERIES}
         changes: list[tuple[int, str, str, Any]] = []
         safe_stop: SafeStop | None = None
         findings = DiagnosticFindings()
@@ -368,7 +190,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
                 if fast is None:
                     msg = reader.deserialize(raw, conn.msgtype)
                     st = msg.header.stamp
-                    fast = (st.sec * 1_000_000_000 + st.nanosec, _extract(msg, spec.msgtype))
+                    fast = (st.sec * 1_000_000_000 + st.nanosec, extract_values(msg, spec.msgtype))
                 row = (fast[0], log_ns, fast[1])
             for sp in specs:
                 rows[sp.role].append(row)
@@ -411,7 +233,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             fields = tuple(f"theta{i + 1}" for i in range(width))
         else:
             vals = np.array([d[2] for d in data], dtype=float)
-            fields = _FIELDS[spec.msgtype]
+            fields = FIELDS[spec.msgtype]
         if spec.msgtype != "std_msgs/msg/Float64MultiArray" and len(stamp) > 1 and \
                 np.unique(stamp).size < 0.5 * len(stamp):
             notes.append(f"{topic}: header stamps are mostly repeated (unset?); log time used")
@@ -458,78 +280,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
                    findings=findings)
 
 
-def safe_stop_status(msg: Any, topic: str = "/diagnostics") -> tuple[SafeStop | None, str | None]:
-    """The controller's safe stop reported in one DiagnosticArray (None if it reports none), and a
-    note when the time had to be taken from the header stamp.
-
-    A status counts when it is named ``adaptive_force_controller`` (any namespace) and its message
-    starts with "SAFE STOP"; other statuses are ignored.
-    """
-    st = msg.header.stamp
-    stamp_ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-    for status in msg.status:
-        name = str(status.name).rstrip("/").split("/")[-1]
-        message = str(status.message)
-        if name != CONTROLLER_STATUS or not message.startswith(SAFE_STOP_PREFIX):
-            continue
-        match = _SAFE_STOP_RE.match(message)
-        t = _finite_float(match.group("t")) if match else None
-        reason = match.group("reason") if match else message[len(SAFE_STOP_PREFIX):].strip(" :,;")
-        reason = " ".join(reason.split()) or "not given"
-        if t is not None:
-            t_ns = int(round(t * 1e9))
-            exact = abs(stamp_ns - t_ns) <= 500_000      # the message gives t to the ms
-            return SafeStop(t, stamp_ns if exact else t_ns, reason), None
-        return (SafeStop(stamp_ns / 1e9, stamp_ns, reason, "header stamp"),
-                f"{topic}: the safe-stop status {_short(message)!r} gives no readable time; "
-                f"its header stamp ({stamp_ns * 1e-9:.3f} s) is used")
-    return None, None
-
-
-def _finite_float(text: str) -> float | None:
-    try:
-        value = float(text)
-    except ValueError:
-        return None
-    return value if math.isfinite(value) else None
-
-
-def _short(text: str, limit: int = 120) -> str:
-    text = " ".join(text.split())
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-def parameter_value(v: Any) -> Any:
-    """Python value of an rcl_interfaces/msg/ParameterValue."""
-    kind = int(v.type)
-    fields = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
-              5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
-              8: "double_array_value", 9: "string_array_value"}
-    if kind not in fields:
-        return None
-    val = getattr(v, fields[kind])
-    if isinstance(val, np.ndarray):
-        return val.tolist()
-    if isinstance(val, (list, tuple)):
-        return list(val)
-    return val.item() if isinstance(val, np.generic) else val
-
-
 def _oneline(exc: BaseException) -> str:
     text = " ".join(str(a) for a in exc.args) if exc.args else type(exc).__name__
     text = " ".join(text.split())
     return text if len(text) <= 300 else text[:297] + "..."
-
-
-def find_node(parameters: dict[str, dict[str, Any]] | None, name: str) -> dict[str, Any] | None:
-    """Parameters of node `name` ('tissue_sim' matches '/tissue_sim', '/ns/tissue_sim', ...)."""
-    if not parameters:
-        return None
-    candidates = [name, "/" + name]
-    for c in candidates:
-        if isinstance(parameters.get(c), dict):
-            return parameters[c]
-    for key, val in parameters.items():
-        if isinstance(val, dict) and str(key).rstrip("/").split("/")[-1] == name:
-            return val
-    return None

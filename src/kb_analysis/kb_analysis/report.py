@@ -7,8 +7,9 @@ import os
 from pathlib import Path
 from typing import Any, Sequence
 
+from kb_common import topics
 from .metrics import LAST_WINDOW_S, window_key
-from .reading import BagData, SPECS_BY_ROLE
+from .bag_data import SPECS_BY_ROLE, BagData
 
 # Headline metrics: (key, label, unit)
 KEY_METRICS: tuple[tuple[str, str, str], ...] = (
@@ -121,7 +122,7 @@ def safe_stop_text(data: BagData, metrics: dict[str, Any]) -> str:
         return f"at t = {stop['at_s']:.3f} s: {stop['reason']}"
     if metrics.get("diagnostics_recorded"):
         return "none"
-    topic = data.roles.get("diagnostics", "/diagnostics")
+    topic = data.roles.get("diagnostics", topics.DIAGNOSTICS)
     return (f"not known (`{topic}` not readable)" if topic in data.topics
             else f"not known (`{topic}` not recorded)")
 

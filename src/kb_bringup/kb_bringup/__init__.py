@@ -1,1 +1,1 @@
-"""Runner (kb_run), ros2run, recorder and command-line tools of the suite."""
+"""Start, record, stop: the runner (kb_run, kb_composed, ros2run), the recorder and the bag writers, recovery."""

@@ -17,7 +17,7 @@ import importlib
 import sys
 
 from kb_common import node_main, params
-from kb_bringup.suite import NODES
+from kb_suite.suite import NODES
 
 NAME = "kb_composed"
 

@@ -21,13 +21,13 @@ from kb_bringup.processes import NodeProcess
 from kb_bringup.recorder import Recorder
 from kb_bringup.run_safety import RunSafety
 from kb_bringup.run_setup import node_argv, security_args, write_overrides
-from kb_bringup.scenario import Plan
-from kb_bringup.suite import NODES, loop_topics, recorded_topics
+from kb_suite.scenario import Plan
+from kb_suite.suite import NODES, loop_topics, recorded_topics
 from kb_common import lean
 from kb_common.node_main import RCLError
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
 from kb_common.stamps import NS, period_ns
-from kb_common.topics import CLOCK, CONTROLLER, DIAGNOSTICS
+from kb_common.topics import CLOCK, CONTROLLER, DIAGNOSTICS, PARAMETERS_KEY, RUN_KEY
 from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient, ParamError
 
@@ -93,7 +93,7 @@ class Run:
                     "duration": self.plan.duration, "rate": self.plan.rate,
                     "seed": self.plan.values["tissue_sim"]["seed"], "domain_id": int(self.env["ROS_DOMAIN_ID"])}
         self.recorder = Recorder(str(self.bag), recorded_topics(), {
-            "kb.parameters": yaml.safe_dump(params, sort_keys=True), "kb.run": yaml.safe_dump(run_info)},
+            PARAMETERS_KEY: yaml.safe_dump(params, sort_keys=True), RUN_KEY: yaml.safe_dump(run_info)},
             self.expected, self.step, self.timing, writer_process=self.engine == "composed", run_id=self.run_id)
         self.ready = ReadyNodes(self.recorder, self.run_id, [n.name for n in NODES[1:]])
         self.recorder.watch(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)

@@ -31,10 +31,11 @@ from kb_bringup.bag_process import BagProcess
 from kb_bringup.bag_writer import InlineBag
 from kb_common.lockstep import ProgressPublisher, Readiness, unmatched
 from kb_common.qos import LOOP_QOS
+from kb_common import topics
 from kb_common.topics import CLOCK, loop_topics
 
 # as these are published (rclpy's parameter events; diagnostics at depth 10); the loop: LOOP_QOS
-QOS = {"/parameter_events": qos_profile_parameter_events, "/diagnostics": QoSProfile(depth=100)}
+QOS = {topics.PARAMETER_EVENTS: qos_profile_parameter_events, topics.DIAGNOSTICS: QoSProfile(depth=100)}
 # Log time from the message's own sim-time stamp, except: no stamp (Float64MultiArray), or a stamp
 # from the node's wall clock (ParameterEvent): those get the latest sim stamp seen.
 STAMPED = {"std_msgs/msg/Float64MultiArray": False, "rcl_interfaces/msg/ParameterEvent": False}

@@ -20,13 +20,15 @@ from pathlib import Path
 
 import yaml
 
-from kb_bringup import engine
+from kb_bringup import engine_bag
 from kb_bringup.bag_process import BagError
 from kb_bringup.node_run import ComposedRun, Run, RunFailed
 from kb_bringup.processes import stop_signals
 from kb_bringup.run_setup import bag_path, ros_environment
-from kb_bringup.scenario import Plan, make_plan
 from kb_common.spec import ConfigError
+from kb_common.topics import PARAMETERS_KEY, RUN_KEY
+from kb_suite import engine
+from kb_suite.scenario import Plan, make_plan
 
 EXIT_SAFE_STOP = 3
 EXIT_FOREIGN = 4
@@ -113,7 +115,7 @@ def _stop_verdict(run: Run) -> int:
 
 def _run_inprocess(plan: Plan, bag: Path, custom_data: dict, until) -> engine.Trace:
     loop = engine.Loop(plan.values)
-    writer = engine.BagWriter(str(bag), plan.values, custom_data, loop)
+    writer = engine_bag.BagWriter(str(bag), plan.values, custom_data, loop)
     try:
         trace = engine.run(plan.values, plan.duration, on_step=writer, until=until, loop=loop)
     finally:
@@ -130,8 +132,8 @@ def execute_inprocess(plan: Plan, bag: Path) -> int:
     stop = []
     try:
         with stop_signals(stop.append):
-            trace = _run_inprocess(plan, bag, {"kb.parameters": yaml.safe_dump(plan.values, sort_keys=True),
-                                               "kb.run": yaml.safe_dump(run_info)}, until=lambda: bool(stop))
+            trace = _run_inprocess(plan, bag, {PARAMETERS_KEY: yaml.safe_dump(plan.values, sort_keys=True),
+                                               RUN_KEY: yaml.safe_dump(run_info)}, until=lambda: bool(stop))
     except BagError as err:
         print(f"kb_run: error: {err}", file=sys.stderr)
         return 1

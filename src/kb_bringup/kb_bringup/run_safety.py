@@ -3,7 +3,7 @@ topics, from its own watch of the graph and from the nodes' /diagnostics, and th
 stop, from the plant's."""
 from __future__ import annotations
 
-from kb_bringup.suite import loop_topics
+from kb_suite.suite import loop_topics
 from kb_common.graph_watch import watch_inputs
 
 PLANT = "d2m2_plant"

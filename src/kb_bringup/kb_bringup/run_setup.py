@@ -12,8 +12,8 @@ import yaml
 
 from kb_bringup.bag_dir import refuse_non_bag
 from kb_bringup.processes import executable
-from kb_bringup.scenario import Plan
-from kb_bringup.suite import NODES
+from kb_suite.scenario import Plan
+from kb_suite.suite import NODES
 from kb_common.spec import ConfigError
 
 BAGS_DIR = Path("bags")  # the default bags' directory, in the directory kb_run runs in

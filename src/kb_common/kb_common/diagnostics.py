@@ -12,6 +12,7 @@ from typing import Callable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from kb_common.stamps import seconds, set_stamp
+from kb_common import topics
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
@@ -31,7 +32,7 @@ class NodeDiagnostics:
         self.last_ns = None
         self.foreign = []  # foreign publishers on the node's inputs, described (kb_common.graph_watch)
         self._window = (time.monotonic(), 0)
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         node.create_timer(1.0, self.publish)
 
     def tick(self, ns: int):

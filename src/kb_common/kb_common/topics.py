@@ -52,6 +52,10 @@ READY = "/kb/ready"
 RECORDED = "/kb/recorded"
 RESEND = "/kb/resend"
 
+# a bag's custom_data (rosbag2 metadata.yaml): every node's parameters, the run's options (YAML text)
+PARAMETERS_KEY = "kb.parameters"
+RUN_KEY = "kb.run"
+
 # what each node publishes each period, in loop order: (topic, type)
 PUBLISHES = {
     "d2m2_plant": ((CLOCK, CLOCK_TYPE), (EE_POSE, POSE), (EE_TWIST, TWIST), (JOINT_STATES, JOINTS)),

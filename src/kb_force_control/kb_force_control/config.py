@@ -150,7 +150,7 @@ def reference_peak(v: dict) -> tuple[float, str]:
 
 
 def check_reference_limit(reference: dict, controller: dict) -> str | None:
-    """Across nodes (kb_bringup.scenario): the reference's bound is the controller's force limit, or stricter."""
+    """Across nodes (kb_suite.scenario): the reference's bound is the controller's force limit, or stricter."""
     if reference["force_limit"] > controller["force_limit"]:
         return (f"force_reference.force_limit {reference['force_limit']:g} N is above the controller's "
                 f"force_limit {controller['force_limit']:g} N")

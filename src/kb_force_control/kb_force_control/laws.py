@@ -12,7 +12,7 @@
 
 kb_true reads the tissue from its own parameters (kb_force_control knows nothing of the
 simulated world); kb_run and kb_sweep fill them from the scenario's tissue_sim section when the
-scenario does not set them (kb_bringup.scenario).
+scenario does not set them (kb_suite.scenario).
 """
 from __future__ import annotations
 

@@ -1,0 +1,183 @@
+"""Issue #14: another participant on the ROS graph cannot move the robot past the hard limit, loosen a
+limit or clear a safe stop; it is named by kb_run, on /diagnostics and in the bag."""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bag_io import read_topics
+from conftest import ROOT, wait_for
+from kb_common import topics
+from kb_common.publishers import UNKNOWN, UNNAMED_S, Publisher, PublisherWatch
+
+HOSTILE = ROOT / "testing" / "hostile_node.py"
+HARD_LIMIT = 8.5  # N (docs/SAFETY.md: the robot guard's 8.2 N and its margin)
+
+
+def test_a_publisher_of_another_node_or_a_second_one_under_the_suites_name_is_foreign():
+    watch = PublisherWatch((topics.WRENCH_COMMAND, topics.CONTACT_WRENCH))
+    own = Publisher(topics.CONTROLLER, "/", "aa01")
+    assert watch.check(topics.WRENCH_COMMAND, [own], 0.0) == []
+    found = watch.check(topics.WRENCH_COMMAND, [own, Publisher("hostile", "/", "bb02")], 0.1)
+    assert [f.describe() for f in found] == [
+        "/d2m2/wrench_command from node /hostile (gid bb02): not /adaptive_force_controller, the suite's "
+        "publisher of this topic"]
+    impostor = Publisher(topics.CONTROLLER, "/", "cc03")  # the suite's name, another endpoint
+    found = watch.check(topics.WRENCH_COMMAND, [own, impostor, Publisher("hostile", "/", "bb02")], 0.2)
+    assert len(found) == 1 and "a second publisher named /adaptive_force_controller" in found[0].why
+    assert watch.check(topics.CONTACT_WRENCH, [Publisher("tissue_sim", "/ns", "dd04")], 0.3)[0].publisher.gid == "dd04"
+    assert len(watch.foreign) == 3  # each reported once, all remembered
+
+
+def test_a_publisher_the_graph_cannot_name_is_foreign_only_if_it_stays_unnamed():
+    """Discovery names an endpoint's node a moment after the endpoint (seen in every node run); a
+    plain DDS participant is never named."""
+    watch = PublisherWatch((topics.WRENCH_RAW,))
+    unnamed = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "aa" * 12 + "ee05")
+    assert watch.check(topics.WRENCH_RAW, [unnamed], 10.0) == []
+    assert watch.check(topics.WRENCH_RAW, [Publisher("tissue_sim", "/", "aa" * 12 + "ee05")], 10.5) == []  # named
+    stranger = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "bb" * 12 + "ff06")
+    assert watch.check(topics.WRENCH_RAW, [stranger], 10.5) == []
+    found = watch.check(topics.WRENCH_RAW, [stranger], 10.5 + UNNAMED_S + 0.01)
+    assert len(found) == 1 and "no ROS node known to the graph" in found[0].why
+    # an endpoint of a process that hosts a suite node (the same GUID prefix) waits for its name
+    watch = PublisherWatch((topics.WRENCH_FILTERED, topics.WRENCH_RATE))
+    prefix = "010f78fdd0700a9300000000"
+    assert watch.check(topics.WRENCH_FILTERED, [Publisher("force_filter", "/", prefix + "00001e03")], 0.0) == []
+    assert watch.check(topics.WRENCH_RATE, [Publisher(UNKNOWN, "?", prefix + "00001f03")], 3 * UNNAMED_S) == []
+
+
+def hostile_run(procs, tmp_path, topic, force_z, start, end, duration):
+    hostile = procs.start([sys.executable, HOSTILE, topic, force_z, start, end])
+    bag = tmp_path / "bag"
+    result = procs.run("kb_run", "--duration", duration, "--bag", bag, "--quiet")
+    return result, bag, hostile
+
+
+def plant_statuses(bag_topics):
+    return [s for _, m in bag_topics["/diagnostics"] for s in m.status if s.name == "d2m2_plant"]
+
+
+def values(status) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_a_forged_robot_command_that_wins_the_race_is_held_by_the_robots_guard_and_named(procs, tmp_path):
+    """Finding 1: −500 N commands answered at once to each pose for t in [0.3, 0.6) s."""
+    result, bag, hostile = hostile_run(procs, tmp_path, topics.WRENCH_COMMAND, -500.0, 0.3, 0.6, "1.0")
+    assert result.returncode == 4, result.stderr
+    assert "foreign publisher(s) on the suite's topics: /d2m2/wrench_command from node /hostile (gid " in result.stderr
+    recorded = read_topics(bag, {topics.CONTACT_WRENCH, topics.WRENCH_COMMAND, "/diagnostics"})
+    fe = np.array([m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]])
+    assert fe.max() <= HARD_LIMIT
+    commands = [m.wrench.force.z for _, m in recorded[topics.WRENCH_COMMAND]]
+    assert commands.count(-500.0) > 0  # the bag holds the forged commands beside the controller's
+    last = values(plant_statuses(recorded)[-1])
+    assert int(last["commands clipped"]) > 0  # the plant took forged ones for their periods: the hostile won
+    assert "ROBOT GUARD STOP" in last["guard"]
+    assert any("/hostile" in v and "gid" in v for k, v in last.items() if k.startswith("foreign publisher"))
+    hostile.terminate()
+    assert int(hostile.communicate(timeout=10)[0].split()[-1]) > 0
+
+
+def test_a_forged_filtered_force_stops_the_controller_naming_the_publisher(procs, tmp_path):
+    """Finding 4: a filtered force of 0.5 N for t in [0.2, 0.8) s, a hop ahead of force_filter."""
+    result, bag, _ = hostile_run(procs, tmp_path, topics.WRENCH_FILTERED, 0.5, 0.2, 0.8, "1.0")
+    assert result.returncode == 4, result.stderr
+    assert "/force_sensor/wrench_filtered from node /hostile (gid " in result.stderr
+    recorded = read_topics(bag, {topics.CONTACT_WRENCH, topics.WRENCH_FILTERED, "/diagnostics"})
+    assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
+    assert [m.wrench.force.z for _, m in recorded[topics.WRENCH_FILTERED]].count(0.5) > 0
+    stops = [s.message for _, m in recorded["/diagnostics"] for s in m.status
+             if s.name == topics.CONTROLLER and s.level == s.ERROR]
+    assert stops and "SAFE STOP" in stops[-1] and "foreign publisher on /force_sensor/wrench_filtered from node " \
+        "/hostile" in stops[-1]
+
+
+@pytest.fixture
+def controller(procs):
+    from test_cli_tools import start_controller
+    return start_controller(procs)
+
+
+def kb_param(procs, *args):
+    return procs.run("kb_param", *args, "--timeout", "20", timeout=60.0)
+
+
+def test_safety_limits_cannot_be_loosened_live(procs, controller):
+    """Finding 2: a live raise of a safety limit is refused with a reason; lowering is allowed."""
+    from test_cli_tools import kb_parallel
+    ctrl = topics.CONTROLLER
+    raised = (("force_limit", "100.0"), ("wrench_limit", "10000.0"), ("u_limit", "1000.0"))
+    read_only = (("release_force", "0.1"), ("retract_speed", "0.5"), ("clearance", "0.0"))
+    results = kb_parallel(procs, *(("set", ctrl, n, v, "--timeout", "20") for n, v in raised + read_only))
+    for (name, _), refused in zip(raised, results):
+        assert refused.returncode == 1 and "would loosen a safety limit" in refused.stderr, (name, refused.stderr)
+    for (name, _), refused in zip(read_only, results[len(raised):]):
+        assert refused.returncode == 1 and "read-only" in refused.stderr.lower(), (name, refused.stderr)
+    assert kb_param(procs, "set", ctrl, "force_limit", "7.0").returncode == 0
+    back = kb_param(procs, "set", ctrl, "force_limit", "8.0")
+    assert back.returncode != 0 and "(7.0 now)" in back.stderr
+
+
+def test_the_reference_cannot_be_set_past_the_force_limit_live(procs):
+    reference = procs.node("ros2run", "kb_force_control", "force_reference")
+    wait_for(lambda: kb_param(procs, "get", "force_reference", "offset").returncode == 0, 60.0, "force_reference")
+    refused = kb_param(procs, "set", "force_reference", "offset", "40.0")
+    assert refused.returncode != 0 and "above force_limit 8 N minus the margin 1 N" in refused.stderr
+    assert kb_param(procs, "set", "force_reference", "offset", "4.0").returncode == 0  # 4 + 2.5 <= 7
+    assert kb_param(procs, "set", "force_reference", "offset", "4.6").returncode != 0
+    assert reference.poll() is None
+
+
+def test_the_safe_stop_stays_latched_through_cleanup_configure_and_activate(procs, controller):
+    """Finding 3: deactivate (which latches the stop), cleanup, configure, activate: still the safe stop."""
+    ctrl = topics.CONTROLLER
+    for transition in ("deactivate", "cleanup", "configure", "activate"):
+        changed = procs.run("kb_lifecycle", "set", ctrl, transition, "--timeout", "20", timeout=60.0)
+        assert changed.returncode == 0, (transition, changed.stderr)
+    state = procs.run("kb_lifecycle", "get", ctrl, "--timeout", "20", timeout=60.0)
+    assert "active" in state.stdout
+
+    def latched():
+        echo = procs.run("kb_topic", "echo", "/diagnostics", "--once", "--timeout", "20", timeout=60.0)
+        return "SAFE STOP since t = 0.000 s: controller deactivated (lifecycle) (latched for the run" in echo.stdout
+    wait_for(latched, 60.0, "the controller's status after the transitions")
+
+
+def keystore(root: Path, enclaves) -> Path:
+    """A keystore's layout (sros2's) with empty files: enough for rcl to find each enclave."""
+    for name in enclaves:
+        enclave = root / "enclaves" / "kb" / name
+        enclave.mkdir(parents=True)
+        for f in ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s",
+                  "permissions.p7s"):
+            (enclave / f).write_text("")
+    return root
+
+
+@pytest.mark.parametrize("enclaves", [("kb_run",), ()], ids=["enclave", "no-enclave"])
+def test_dds_security_is_passed_to_every_process_and_unavailable_in_these_wheels(procs, tmp_path, enclaves):
+    """Finding 5, measured: ROS_SECURITY_* reach kb_run and its nodes, each in its own enclave
+    /kb/NAME; Fast DDS 2.14.5 of these wheels has no security libraries. One line, exit 1."""
+    env = dict(procs.env, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce",
+               ROS_SECURITY_KEYSTORE=str(keystore(tmp_path / "keystore", enclaves)))
+    proc = procs.start([Path(sys.executable).parent / "kb_run", "--duration", "0.1", "--bag", tmp_path / "bag"],
+                       env=env)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in err, err
+    if enclaves:
+        assert "This Fast DDS version doesn't have the security libraries" in err
+    else:
+        assert f"directory '{tmp_path}/keystore/enclaves/kb/kb_run' does not exist" in err
+
+
+def test_every_node_gets_its_own_enclave_when_security_is_on(monkeypatch, tmp_path):
+    from kb_bringup.run_setup import node_argv
+    from kb_suite.scenario import make_plan
+    plan = make_plan("paper", "adaptive")
+    monkeypatch.setenv("ROS_SECURITY_ENABLE", "true")
+    assert node_argv("force_filter", plan, tmp_path / "o.yaml")[-2:] == ["--enclave", "/kb/force_filter"]
+    monkeypatch.setenv("ROS_SECURITY_ENABLE", "false")
+    assert "--enclave" not in node_argv("force_filter", plan, tmp_path / "o.yaml")

@@ -1,0 +1,136 @@
+"""What the parameter studies (kb_sweep, kb_ablation) share: an engine run's outcome in numbers,
+and runs spread over worker processes."""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+import numpy as np
+
+from kb_suite import engine
+from kb_bringup.processes import STOP_SIGNALS, die_with_parent, stop_signals
+
+LAST_S = 10.0  # s, the default window of the error figures (the whole run if it is shorter)
+UNSTABLE_N = 100.0  # N, a contact force beyond this (or non-finite) marks the run unstable
+
+
+@dataclass(frozen=True)
+class Summary:
+    """outcome: "ok", "unstable", "safe stop", "fault" (the filter ended the run) or "error" (the
+    run raised: detail says what); the figures are nan where they do not apply."""
+    outcome: str
+    detail: str = ""
+    rms_error: float = math.nan  # N, RMS of Fe − Fd over the run's last `window` s
+    peak_error: float = math.nan  # N, max |Fe − Fd| over the same window
+    max_abs_f_e: float = math.nan  # N, the true contact force over the run
+    max_abs_u: float = math.nan  # m/s², the force law's u over the run
+    theta_hat: tuple = (math.nan,) * 3  # at the end
+    safe_stop_at: float = math.nan  # s
+
+
+def summarize(trace: engine.Trace, window: float = LAST_S) -> Summary:
+    if trace.t.size == 0:
+        return Summary("fault", trace.fault)
+    overall = dict(max_abs_f_e=float(np.abs(trace.f_e).max()), max_abs_u=float(np.abs(trace.u).max()),
+                   theta_hat=tuple(float(x) for x in trace.theta_hat[-1]))
+    if trace.fault:
+        return Summary("fault", trace.fault, **overall)
+    if trace.safe_stop_at is not None:
+        return Summary("safe stop", trace.safe_stop_reason, safe_stop_at=trace.safe_stop_at, **overall)
+    if trace.guard_stop:  # the robot's own guard stopped it (kb_tissue_sim.robot_guard): not an ok run
+        return Summary("safe stop", trace.guard_stop, **overall)
+    if not math.isfinite(overall["max_abs_f_e"]) or overall["max_abs_f_e"] > UNSTABLE_N:
+        return Summary("unstable", f"max |Fe| {overall['max_abs_f_e']:.3g} N", **overall)
+    err = trace.error[trace.t > trace.t[-1] - window]
+    return Summary("ok", rms_error=float(np.sqrt(np.mean(err**2))), peak_error=float(np.abs(err).max()), **overall)
+
+
+def window_note(tool: str, duration: float, window: float = LAST_S) -> str | None:
+    """What a study says when its runs are shorter than the error figures' window, or None."""
+    if duration >= window:
+        return None
+    return (f"{tool}: note: runs of {duration:g} s are shorter than the {window:g} s window: the error figures "
+            "cover the whole run, its start (Fe(0) = 0 against Fd(0)) included")
+
+
+def summarize_run(values: dict, duration: float, window: float = LAST_S,
+                  end_at_safe_stop: bool = False) -> tuple[Summary, float]:
+    """One engine run's Summary and its wall time (s); what the run raises becomes the outcome
+    "error" (in a worker process, a traceback would only end the study). end_at_safe_stop: the
+    run ends at the period its safe stop latches (its figures cover the run up to then)."""
+    t0 = time.monotonic()
+    try:
+        loop = engine.Loop(values)
+        until = (lambda: loop.controller.safety.stopped) if end_at_safe_stop else None
+        summary = summarize(engine.run(values, duration, until=until, loop=loop), window)
+    except Exception as err:  # noqa: BLE001 - reported as the run's outcome, with its type
+        summary = Summary("error", f"{type(err).__name__}: {err}")
+    return summary, time.monotonic() - t0
+
+
+POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs
+
+
+class WorkerDied(Exception):
+    """A worker process ended without returning its run (killed, out of memory)."""
+
+
+class Stopped(Exception):
+    """Ctrl-C or SIGTERM came before every run had started."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _worker_init():
+    """In a worker: the stop signals are the parent's to handle, and the worker ends with it."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+    die_with_parent(signal.SIGKILL)
+
+
+def spread(fn, tasks: dict, jobs: int):
+    """Yield (key, fn(*args)) for each key: args of tasks, as each finishes, over `jobs` worker
+    processes; a run is handed to a worker only when one is free. Ctrl-C or SIGTERM (whenever it
+    comes, even while the caller handles a result) starts no other run: those in progress finish
+    and are yielded, then Stopped is raised if some runs never started. WorkerDied if a worker dies."""
+    todo, stop = iter(tasks.items()), []
+    with stop_signals(stop.append):
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init) as pool:
+            running = {}
+
+            def start_next():
+                for key, args in todo:
+                    running[pool.submit(fn, *args)] = key
+                    return
+            for _ in range(jobs):
+                start_next()
+            while running:
+                done, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                for future in done:
+                    key = running.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool as err:
+                        raise WorkerDied(f"a worker process died during run {key} ({err})") from None
+                    if not stop:
+                        start_next()
+                    yield key, result
+    if stop and next(todo, None) is not None:  # a run that never started
+        raise Stopped(stop[0])
+
+
+def ended(tool: str, err: Exception, progress: str) -> int:
+    """Say why a study ended early (Stopped or WorkerDied, from spread), with how far it got
+    (`progress`); its exit status: 128 + the signal, or 1."""
+    if isinstance(err, Stopped):
+        print(f"{tool}: stopped by {err}: {progress}", file=sys.stderr)
+        return 128 + err.signum
+    print(f"{tool}: error: {err}; {progress}", file=sys.stderr)
+    return 1

@@ -1,0 +1,270 @@
+"""kb_sweep: a parameter study through the in-process engine, one CSV row per run.
+
+    kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
+             [--sample-seed S] [--scenario paper] [--controller adaptive [fixed]]
+             [--duration S] [--window 10] [--jobs N] [--quiet] > study.csv
+
+Runs every combination of the given values (a grid, the last --param varying fastest;
+`--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
+given (fastest of all), spread over N worker processes (default: one per core). A Monte Carlo
+study adds --sample: each grid point is drawn --runs times (default 1), each draw giving every
+sampled parameter a value uniform in [LO, HI] (an integer one: each of LO..HI equally likely) from a generator
+seeded with --sample-seed (default 0), in run order, so a study is the same whatever --jobs;
+every controller runs the same draw (paired runs). A parameter that several nodes share (control_rate) is given
+without a node: `--param control_rate 1000.0 5000.0`; lists go in a scenario file. Every value is
+checked as the node would check it before the first run starts.
+
+Output: one CSV row per run on stdout, written as each run ends (so in the order runs end;
+`run` is the run's place in the grid). Columns: run, scenario, controller, duration_s, window_s
+(the error figures' window: --window, or the run's length if shorter),
+the swept parameters (the --param ones, then the --sample ones, named `NODE.NAME (sampled)`), outcome, detail, force_error_rms_window_N and force_error_peak_window_N
+(Fe - Fd over the run's last window_s, the whole run if it is shorter), max_abs_f_e_N (the true
+contact force; the safe stop acts on the filtered one), max_abs_u_m_s2 (u_limit, 50 by default,
+when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s.
+Outcomes: ok; safe stop (detail: the reason; no error figures); fault (the force filter ended
+the run); unstable (|Fe| above 100 N or not finite); error (the run raised; detail says what).
+
+Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written. Exit status:
+0; 1 if a run raised or a worker died; 2 for bad arguments; 130 / 143 when stopped by Ctrl-C /
+SIGTERM; 141 if stdout was closed (e.g. `| head`).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import math
+import os
+import re
+import sys
+import time
+
+import numpy as np
+
+from kb_experiments import study
+from kb_suite.scenario import make_plan
+from kb_experiments.study_csv import SAMPLED, header, stdout_closed
+from kb_suite.suite import NODES
+from kb_common.spec import SEQUENCES, ConfigError
+
+# parameters that change no figure of an engine run
+NOT_SWEPT = {"duration": "the run length is --duration", "realtime": "the engine runs in lock-step",
+             "stale_periods": "it acts in real time only, and the engine runs in lock-step",
+             "autostart": "the engine has no lifecycle", "frame_id": "it names the messages' frame only",
+             "command_timeout": "it is the node pipeline's wall-clock watchdog",
+             "wait_for_nodes": "it is the node pipeline's start-up", "run_id": "it is the node pipeline's start-up",
+             "record_window": "it is the node pipeline's flow control"}
+NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$", re.IGNORECASE)  # -1, -0.5, -1e-3: values, not options
+
+
+def _owners(name: str) -> list:
+    return [n for n in NODES if any(p.name == name for p in n.specs)]
+
+
+def _param(node, name: str):
+    return next(p for p in node.specs if p.name == name)
+
+
+def target(spec: str) -> tuple[list, str]:
+    """NODE.NAME (or NAME, if several nodes share it) -> (the nodes that get it, NAME)."""
+    node_name, dot, name = spec.rpartition(".")
+    if name in NOT_SWEPT:
+        raise ConfigError(f"{spec} cannot be swept: {NOT_SWEPT[name]}")
+    owners = _owners(name)
+    if not dot:
+        if len(owners) < 2:
+            raise ConfigError(f"give {spec!r} as NODE.{name}" + (f" ({owners[0].name}.{name})" if owners else ""))
+        return owners, name
+    node = next((n for n in NODES if n.name == node_name), None)
+    if node is None:
+        raise ConfigError(f"{spec}: no node of the suite is called {node_name!r} "
+                          f"(nodes: {', '.join(n.name for n in NODES)})")
+    if node not in owners:
+        raise ConfigError(f"{spec}: node {node_name} has no parameter {name!r} "
+                          f"(it has: {', '.join(p.name for p in node.specs)})")
+    if len(owners) > 1:
+        raise ConfigError(f"{spec}: {name} is shared by {', '.join(n.name for n in owners)}: "
+                          f"give it without a node, --param {name} ...")
+    return owners, name
+
+
+KINDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def typed(spec: str, default, text: str):
+    """text as the parameter's type (ROS 2's rule: an integer is not a double)."""
+    try:
+        if isinstance(default, bool):
+            if text.lower() not in ("true", "false"):
+                raise ValueError
+            return text.lower() == "true"
+        if isinstance(default, SEQUENCES):
+            raise ConfigError(f"{spec} is a list: set it in a scenario file (--scenario), not on the command line")
+        return type(default)(text)
+    except ValueError:
+        raise ConfigError(f"{spec}={text!r} is not {KINDS[type(default)]}") from None
+
+
+def _checked(spec: str, param, text: str):
+    value = typed(spec, param.default, text)
+    reason = param.problem(value)
+    if reason:
+        raise ConfigError(f"--param {spec}: {reason}")
+    return value
+
+
+def grid(params: list) -> tuple[list, list]:
+    """--param lists -> (column names, [(changes, values shown) per point]): every combination, the last
+    --param varying fastest."""
+    names, axes = [], []
+    for spec, *texts in params:
+        nodes, name = target(spec)
+        if spec in names:
+            raise ConfigError(f"--param {spec} is given twice")
+        param = _param(nodes[0], name)
+        names.append(spec)
+        axes.append([(nodes, name, _checked(spec, param, t)) for t in texts])
+    return names, [_changes(combo) for combo in itertools.product(*axes)]
+
+
+def _changes(combo) -> tuple[dict, list]:
+    changes = {}
+    for nodes, name, value in combo:
+        for node in nodes:
+            changes.setdefault(node.name, {})[name] = value
+    return changes, [value for *_, value in combo]
+
+
+def samplers(samples: list, taken: list) -> tuple[list, list]:
+    """--sample NODE.NAME LO HI -> (column names, [(nodes, name, lo, hi, type)]), each bound checked."""
+    names, out = [], []
+    for spec, lo_text, hi_text in samples:
+        nodes, name = target(spec)
+        if spec in names or spec in taken:
+            raise ConfigError(f"--sample {spec} is given twice (or also with --param)")
+        param = _param(nodes[0], name)
+        if isinstance(param.default, (bool, str)) or isinstance(param.default, SEQUENCES):
+            raise ConfigError(f"--sample {spec}: only a number can be sampled, {name} is {KINDS.get(type(param.default), 'a list')}")
+        lo, hi = (_checked(spec, param, t) for t in (lo_text, hi_text))
+        if not lo <= hi:
+            raise ConfigError(f"--sample {spec}: LO {lo_text} is above HI {hi_text}")
+        names.append(spec)
+        out.append((nodes, name, lo, hi, type(param.default)))
+    return names, out
+
+
+def draw(rng, sampled: list) -> list:
+    """One run's sampled values, in --sample order: (nodes, name, value)."""
+    values = []
+    for nodes, name, lo, hi, kind in sampled:
+        u = rng.random()
+        values.append((nodes, name, lo + math.floor((hi - lo + 1) * u) if kind is int else float(lo + (hi - lo) * u)))
+    return values
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="kb_sweep", description=__doc__.split("\n\n")[0],
+                                epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p._negative_number_matcher = NUMBER  # argparse's own takes -1e-3 for an option
+    p.add_argument("--param", nargs="+", action="append", default=[], metavar=("NODE.NAME", "V"),
+                   help="a parameter and its values (repeat for a grid)")
+    p.add_argument("--sample", nargs=3, action="append", default=[], metavar=("NODE.NAME", "LO", "HI"),
+                   help="a parameter drawn uniformly in [LO, HI] for each run (repeat for several)")
+    p.add_argument("--runs", type=int, default=1, help="runs of each grid point, each with its own samples")
+    p.add_argument("--sample-seed", type=int, default=0, help="seed of the sampled values (default: 0)")
+    p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
+    p.add_argument("--controller", choices=("fixed", "adaptive"), nargs="+", default=["adaptive"],
+                   help="one or both controllers (a grid axis; default: adaptive)")
+    p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's)")
+    p.add_argument("--window", type=float, default=study.LAST_S,
+                   help="final window of the error figures, s (default: %(default)g)")
+    p.add_argument("--end-at-safe-stop", action="store_true",
+                   help="end a run when its safe stop latches (max_abs_* then cover the run up to the stop)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    args = p.parse_args(argv)
+    if args.jobs < 1:
+        p.error("--jobs must be >= 1")
+    if not args.window > 0:
+        p.error("--window must be > 0")
+    if any(len(entry) < 2 for entry in args.param):
+        p.error("--param needs a name and at least one value")
+    if not args.param and not args.sample:
+        p.error("give at least one --param or --sample")
+    if args.runs < 1:
+        p.error("--runs must be >= 1")
+    return args
+
+
+def plans(args) -> tuple[list, dict, list]:
+    """The columns, every run's (values, duration) and (its controller, the values it shows), each
+    run checked before any starts; ConfigError."""
+    names, points = grid(args.param)
+    sampled_names, sampled = samplers(args.sample, names)
+    rng = np.random.default_rng(args.sample_seed)
+    tasks, shown = {}, []
+    for changes, values in points:
+        for _ in range(args.runs):
+            drawn = draw(rng, sampled)
+            run_changes = _changes(drawn)[0]
+            for node, given in changes.items():
+                run_changes.setdefault(node, {}).update(given)
+            for controller in dict.fromkeys(args.controller):  # paired: each draw with every controller
+                plan = make_plan(args.scenario, controller, duration=args.duration, changes=run_changes)
+                tasks[len(tasks)] = (plan.values, plan.duration, args.window, args.end_at_safe_stop)
+                shown.append((controller, [*values, *(v for *_, v in drawn)]))
+    return names + [n + SAMPLED for n in sampled_names], tasks, shown
+
+
+def row(i: int, fixed: list, shown: tuple, s: study.Summary, wall: float) -> list:
+    figures = (s.rms_error, s.peak_error, s.max_abs_f_e, s.max_abs_u, *s.theta_hat, s.safe_stop_at)
+    scenario, *rest = fixed
+    controller, values = shown
+    return [i, scenario, controller, *rest, *values, s.outcome, s.detail,
+            *("" if math.isnan(x) else repr(x) for x in figures), f"{wall:.3f}"]
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        names, tasks, shown = plans(args)
+    except ConfigError as err:
+        print(f"kb_sweep: error: {err}", file=sys.stderr)
+        return 2
+    duration = tasks[0][1]
+    note = study.window_note("kb_sweep", duration, args.window)
+    if note and not args.quiet:
+        print(note, file=sys.stderr)
+    fixed = [args.scenario, repr(duration), repr(min(args.window, duration))]
+    out = csv.writer(sys.stdout, lineterminator="\n")
+    counts, t0 = {}, time.monotonic()
+    runs = study.spread(study.summarize_run, tasks, args.jobs)
+    try:
+        out.writerow(header(names))
+        sys.stdout.flush()
+        for i, (summary, wall) in runs:
+            out.writerow(row(i, fixed, shown[i], summary, wall))
+            sys.stdout.flush()  # each row as soon as its run ends: a stopped study keeps them
+            counts[summary.outcome] = counts.get(summary.outcome, 0) + 1
+            if summary.outcome == "error":
+                print(f"kb_sweep: error in run {i}: {summary.detail}", file=sys.stderr, flush=True)
+            elif not args.quiet:
+                print(f"kb_sweep: run {i} done ({summary.outcome}), {sum(counts.values())} of {len(tasks)}",
+                      file=sys.stderr, flush=True)
+    except (study.Stopped, study.WorkerDied) as err:
+        return study.ended("kb_sweep", err, f"{sum(counts.values())} of {len(tasks)} runs written")
+    except BrokenPipeError:  # the reader went away (| head): stop, quietly on stdout
+        stdout_closed()
+        print(f"kb_sweep: stdout was closed: {sum(counts.values())} of {len(tasks)} runs written; the study stops",
+              file=sys.stderr)
+        return 141
+    finally:
+        runs.close()  # a study that stops early lets the runs in progress end
+    tally = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
+    print(f"kb_sweep: {len(tasks)} runs in {time.monotonic() - t0:.1f} s wall on {args.jobs} worker(s): {tally}",
+          file=sys.stderr)
+    return 1 if counts.get("error") else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>kb_experiments</name>
+  <version>0.1.0</version>
+  <description>Studies over the suite: kb_sweep, kb_sweep_summary, kb_ablation, kb_bench, kb_demo.</description>
+  <maintainer email="maintainers@kb-force-control.invalid">kb_force_control maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>kb_common</exec_depend>
+  <exec_depend>kb_suite</exec_depend>
+  <exec_depend>kb_bringup</exec_depend>
+  <exec_depend>kb_analysis</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

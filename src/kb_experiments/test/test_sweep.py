@@ -1,0 +1,250 @@
+"""kb_sweep: a grid of engine runs as CSV rows; bad arguments refused before any run; a run that
+raises, Ctrl-C and a worker that dies leave every finished row written and a clear message."""
+import csv
+import io
+import os
+import signal
+from pathlib import Path
+
+import pytest
+
+from conftest import BIN, CONFIG, children, wait_for
+from kb_experiments import study, sweep
+from kb_suite import engine
+from kb_suite.scenario import make_plan
+
+K = "adaptive_force_controller.k"
+SEED = "tissue_sim.seed"
+
+
+def sweep_main(capsys, *args) -> tuple[int, list, str]:
+    """kb_sweep's exit status, its CSV rows (dicts) and its stderr."""
+    try:
+        code = sweep.main(list(args))
+    except SystemExit as exc:  # argparse's refusals
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, list(csv.DictReader(io.StringIO(out))), err
+
+
+def without_wall(rows) -> list:
+    return sorted((tuple(v for k, v in r.items() if k != "wall_s") for r in rows), key=lambda r: int(r[0]))
+
+
+def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(capsys):
+    args = ("--param", K, "0.25", "0.5", "--param", SEED, "1", "2", "--duration", "0.3", "--quiet")
+    code, rows, err = sweep_main(capsys, *args, "--jobs", "2")
+    assert code == 0, err
+    assert sorted((int(r["run"]), r[K], r[SEED]) for r in rows) == [
+        (0, "0.25", "1"), (1, "0.25", "2"), (2, "0.5", "1"), (3, "0.5", "2")]  # the last --param varies fastest
+    assert {r["outcome"] for r in rows} == {"ok"}
+    assert "4 runs" in err and "4 ok" in err
+    code_1, rows_1, _ = sweep_main(capsys, *args, "--jobs", "1")
+    assert code_1 == 0 and without_wall(rows_1) == without_wall(rows)
+    by_run = {int(r["run"]): r for r in rows}
+    assert by_run[0]["force_error_rms_window_N"] != by_run[1]["force_error_rms_window_N"]  # the seed reaches the tissue
+    direct = study.summarize(engine.run(make_plan("paper", "adaptive", duration=0.3, changes={
+        "adaptive_force_controller": {"k": 0.5}, "tissue_sim": {"seed": 2}}).values, 0.3))
+    assert float(by_run[3]["force_error_rms_window_N"]) == direct.rms_error
+    assert float(by_run[3]["theta_hat_3"]) == direct.theta_hat[2]
+
+
+def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
+    code, rows, err = sweep_main(capsys, "--param", "control_rate", "500.0", "--duration", "0.3", "--quiet")
+    assert code == 0, err
+    assert rows[0]["control_rate"] == "500.0" and rows[0]["outcome"] == "ok"
+    plan = make_plan("paper", "adaptive", changes={n: {"control_rate": 500.0} for n in (
+        "d2m2_plant", "tissue_sim", "force_filter", "adaptive_force_controller")}, duration=0.3)
+    direct = study.summarize(engine.run(plan.values, 0.3))
+    assert float(rows[0]["force_error_rms_window_N"]) == direct.rms_error
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--param", "nobody.k", "1.0"), "no node of the suite is called 'nobody'"),
+    (("--param", "adaptive_force_controller.kk", "1.0"), "has no parameter 'kk'"),
+    (("--param", K, "fast"), "k='fast' is not a number"),
+    (("--param", SEED, "1.5"), "seed='1.5' is not an integer"),
+    (("--param", K, "0.5", "-1.0"), "--param adaptive_force_controller.k: k=-1.0 is outside [0.0, 100.0]"),
+    (("--param", K, "nan"), "must be finite"),
+    (("--param", "adaptive_force_controller.regressor", "printed"), "is not one of ['reference', 'sliding']"),
+    (("--param", "d2m2_plant.control_rate", "500.0"), "give it without a node, --param control_rate"),
+    (("--param", "seed", "1"), "give 'seed' as NODE.seed (tissue_sim.seed)"),
+    (("--param", "d2m2_plant.duration", "1.0"), "the run length is --duration"),
+    (("--param", "adaptive_force_controller.stale_periods", "1", "100"), "it acts in real time only"),
+    (("--param", "force_filter.autostart", "true", "false"), "the engine has no lifecycle"),
+    (("--param", "frame_id", "map"), "it names the messages' frame only"),
+    (("--param", "d2m2_plant.command_timeout", "0.1"), "the node pipeline's wall-clock watchdog"),
+    (("--param", SEED, "1", "--duration", "0.0004"), "a run needs at least one period"),
+    (("--param", SEED, "1", "--window", "0"), "--window must be > 0"),
+    (("--param", "tissue_sim.motion_csv", "/no/such.csv"),
+     "motion_csv: cannot read motion CSV /no/such.csv: [Errno 2] No such file or directory: '/no/such.csv' "
+     "(node tissue_sim, with the values given on the command line)"),
+    (("--param", "d2m2_plant.initial_tip_position", "0.4"), "is a list: set it in a scenario file"),
+    (("--param", K, "1.0", "--param", K, "2.0"), "given twice"),
+    (("--param", K), "--param needs a name and at least one value"),
+    (("--param", "adaptive_force_controller.L1", "1.0", "--controller", "fixed"), "the fixed controller has L1"),
+    (("--param", K, "1.0", "--jobs", "0"), "--jobs must be >= 1"),
+    (("--param", K, "1.0", "--scenario", "no_such_scenario"), "unknown scenario 'no_such_scenario'"),
+])
+def test_bad_arguments_are_refused_before_any_run(capsys, args, message):
+    code, rows, err = sweep_main(capsys, *args)
+    assert code == 2
+    assert message in err and "Traceback" not in err
+    assert "paper.yaml" not in err  # a command-line value is not blamed on the scenario file
+    assert rows == []  # not even a header: nothing ran
+
+
+def test_a_run_that_raises_is_a_row_with_outcome_error_and_the_study_goes_on(capsys, tmp_path):
+    scenario = tmp_path / "out_of_reach.yaml"
+    text = (CONFIG / "paper.yaml").read_text()
+    scenario.write_text(text.replace("initial_tip_position: [0.4, 0.0, 0.15]", "initial_tip_position: [0.9, 0.0, 0.9]"))
+    code, rows, err = sweep_main(capsys, "--scenario", str(scenario), "--param", SEED, "1", "2", "--duration", "0.3")
+    assert code == 1
+    assert [r["outcome"] for r in rows] == ["error", "error"]
+    assert all("IK did not converge" in r["detail"] for r in rows)
+    assert "kb_sweep: error in run 0: ValueError: working_pose" in err and "Traceback" not in err
+
+
+def _started_sweep(procs, n_runs: int, group_ended):
+    """kb_sweep of n_runs 5 s runs on one worker, in a process group of its own (as a shell job)."""
+    proc = procs.start([BIN / "kb_sweep", "--param", SEED, *map(str, range(1, n_runs + 1)), "--duration", "5",
+                        "--jobs", "1"], start_new_session=True)
+    group_ended(proc.pid)
+    header = proc.stdout.readline()
+    assert header.startswith("run,scenario,controller,duration_s,window_s,tissue_sim.seed,outcome")
+    first = proc.stdout.readline()  # the first run's row: the second run is in progress
+    assert first.startswith("0,paper,adaptive,5.0,5.0,1,ok,")
+    return proc, header + first
+
+
+def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ended):
+    proc, out = _started_sweep(procs, 6, group_ended)
+    os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C: the sweep and its worker
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    rows = list(csv.DictReader(io.StringIO(out + rest)))
+    assert [r["run"] for r in rows] == ["0", "1"]  # the run in progress finished and was written
+    assert all(r["outcome"] == "ok" and r["wall_s"] for r in rows)
+    assert "stopped by SIGINT: 2 of 6 runs written" in err and "Traceback" not in err
+
+
+def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows(procs, group_ended):
+    proc, out = _started_sweep(procs, 4, group_ended)
+    workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
+    os.kill(workers[0], signal.SIGKILL)
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    assert "kb_sweep: error: a worker process died during run" in err and "Traceback" not in err
+    rows = list(csv.DictReader(io.StringIO(out + rest)))
+    assert rows[0]["run"] == "0" and rows[0]["outcome"] == "ok"
+
+
+def test_negative_values_in_any_notation_are_values_not_options(capsys):
+    code, rows, err = sweep_main(capsys, "--param", "force_reference.offset", "-1e-1", "-.5", "--duration", "0.01",
+                                 "--quiet")
+    assert code == 0, err
+    assert sorted(r["force_reference.offset"] for r in rows) == ["-0.1", "-0.5"]
+    assert {r["scenario"] for r in rows} == {"paper"} and {r["duration_s"] for r in rows} == {"0.01"}
+
+
+def test_a_run_shorter_than_the_window_is_said_to_cover_the_whole_run(capsys):
+    code, rows, err = sweep_main(capsys, "--param", SEED, "1", "--duration", "0.2", "--window", "0.1")
+    assert code == 0 and "note" not in err
+    code, rows, err = sweep_main(capsys, "--param", SEED, "1", "--duration", "0.2")
+    assert code == 0 and "runs of 0.2 s are shorter than the 10 s window" in err
+    assert rows[0]["window_s"] == "0.2"  # the window the figures cover
+
+
+def test_a_stop_signal_after_the_last_run_has_started_is_no_stop():
+    results = []
+    for key, value in study.spread(abs, {0: (-1,)}, 1):
+        os.kill(os.getpid(), signal.SIGINT)  # while the caller handles the last result
+        results.append((key, value))
+    assert results == [(0, 1)]
+
+
+def test_a_stop_signal_starts_no_other_run_and_yields_those_in_progress():
+    results = []
+    with pytest.raises(study.Stopped) as stop:
+        for key, value in study.spread(abs, {i: (-i,) for i in range(5)}, 1):
+            if not results:
+                os.kill(os.getpid(), signal.SIGTERM)
+            results.append((key, value))
+    assert stop.value.signum == signal.SIGTERM
+    assert results == [(0, 0), (1, 1)]  # run 1 had started when run 0 was handed over
+
+
+def test_sigterm_writes_the_run_in_progress_and_leaves_no_worker(procs, group_ended):
+    proc, out = _started_sweep(procs, 6, group_ended)
+    workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
+    proc.send_signal(signal.SIGTERM)  # as a batch scheduler sends it: to kb_sweep alone
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert [r["run"] for r in csv.DictReader(io.StringIO(out + rest))] == ["0", "1"]
+    assert "stopped by SIGTERM: 2 of 6 runs written" in err
+    wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end")
+
+
+def test_a_killed_sweep_leaves_no_worker(procs, group_ended):
+    proc, _ = _started_sweep(procs, 4, group_ended)
+    workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
+    proc.kill()
+    proc.wait(30)
+    wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end with it")
+
+
+def test_a_closed_stdout_stops_the_study_quietly(procs, group_ended):
+    proc, _ = _started_sweep(procs, 4, group_ended)
+    proc.stdout.close()  # as `kb_sweep ... | head -2` does after two lines
+    err = proc.stderr.read()
+    assert proc.wait(60) == 141, err
+    assert "kb_sweep: stdout was closed" in err and "Traceback" not in err
+
+
+def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_seeded(capsys):
+    args = ("--sample", "tissue_sim.heart_frequency", "0.8", "2.0", "--sample", "d2m2_plant.command_delay", "0", "2",
+            "--param", SEED, "1", "2", "--runs", "3", "--sample-seed", "5", "--controller", "adaptive", "fixed",
+            "--duration", "0.05", "--quiet")
+    code, rows, err = sweep_main(capsys, *args, "--jobs", "2")
+    assert code == 0, err
+    assert len(rows) == 2 * 3 * 2 and {r["outcome"] for r in rows} == {"ok"}
+    heart, delay = "tissue_sim.heart_frequency (sampled)", "d2m2_plant.command_delay (sampled)"
+    by_run = {int(r["run"]): r for r in rows}
+    for i in range(0, 12, 2):  # each draw with both controllers, the same values
+        a, f = by_run[i], by_run[i + 1]
+        assert (a["controller"], f["controller"]) == ("adaptive", "fixed") and (a[heart], a[delay]) == (f[heart], f[delay])
+        assert 0.8 <= float(a[heart]) <= 2.0 and a[delay] in ("0", "1", "2")
+    assert len({by_run[i][heart] for i in by_run}) == 6
+    _, again, _ = sweep_main(capsys, *args, "--jobs", "1")
+    assert without_wall(again) == without_wall(rows)  # the same study whatever the workers
+    _, other, _ = sweep_main(capsys, *args[:-5], "--sample-seed", "6", *args[-4:], "--jobs", "1")
+    assert {r[heart] for r in other} != {r[heart] for r in rows}
+    plan = make_plan("paper", "fixed", duration=0.05, changes={
+        "tissue_sim": {"heart_frequency": float(by_run[3][heart]), "seed": int(by_run[3][SEED])},
+        "d2m2_plant": {"command_delay": int(by_run[3][delay])}})
+    assert float(by_run[3]["force_error_rms_window_N"]) == study.summarize(engine.run(plan.values, 0.05)).rms_error
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--sample", "tissue_sim.model", "a", "b"), "only a number can be sampled"),
+    (("--sample", K, "2.0", "1.0"), "LO 2.0 is above HI 1.0"),
+    (("--sample", K, "0.0", "1000.0"), "outside [0.0, 100.0]"),
+    (("--sample", K, "0.1", "1.0", "--param", K, "0.5"), "given twice"),
+    (("--sample", K, "0.1", "1.0", "--runs", "0"), "--runs must be >= 1"),
+    (("--duration", "1.0",), "give at least one --param or --sample")])
+def test_bad_samples_are_refused_before_any_run(capsys, args, message):
+    code, rows, err = sweep_main(capsys, *args)
+    assert code == 2 and message in err and "Traceback" not in err and rows == []
+
+
+def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
+    args = ("--param", "adaptive_force_controller.force_limit", "1.0", "--duration", "1.0", "--quiet")
+    _, whole, _ = sweep_main(capsys, *args)
+    _, ended, _ = sweep_main(capsys, *args, "--end-at-safe-stop")
+    assert whole[0]["outcome"] == ended[0]["outcome"] == "safe stop"
+    assert whole[0]["safe_stop_at_s"] == ended[0]["safe_stop_at_s"] and float(ended[0]["safe_stop_at_s"]) < 1.0
+    values = make_plan("paper", "adaptive", duration=1.0,
+                       changes={"adaptive_force_controller": {"force_limit": 1.0}}).values
+    loop = engine.Loop(values)
+    trace = engine.run(values, 1.0, until=lambda: loop.controller.safety.stopped, loop=loop)
+    assert trace.t[-1] == trace.safe_stop_at == float(ended[0]["safe_stop_at_s"])  # no period after the latch

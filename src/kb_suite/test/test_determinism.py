@@ -1,0 +1,91 @@
+"""Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine."""
+import numpy as np
+import pytest
+
+from bag_io import read_raw, read_topics
+from conftest import CONFIG
+from kb_suite import engine
+from kb_common import topics
+from kb_suite.suite import loop_topics
+from kb_suite.scenario import make_plan
+
+DURATION = 0.6
+
+
+def forces(bag, topic):
+    return np.array([m.wrench.force.z for _, m in read_topics(bag, {topic})[topic]])
+
+
+def run(procs, bag, seed):
+    result = procs.run("kb_run", "--duration", DURATION, "--seed", seed, "--bag", bag, "--quiet")
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+def test_same_seed_same_values_other_seed_other_noise(procs, tmp_path):
+    a, b, c = (run(procs, tmp_path / name, seed) for name, seed in (("a", 3), ("b", 3), ("c", 4)))
+    for topic in ("/tissue/contact_wrench", "/force_sensor/wrench_raw", "/d2m2/wrench_command"):
+        assert np.array_equal(forces(a, topic), forces(b, topic)), topic
+    assert not np.array_equal(forces(a, "/force_sensor/wrench_raw"), forces(c, "/force_sensor/wrench_raw"))
+
+
+def test_the_in_process_engine_gives_the_pipelines_contact_force(procs, tmp_path):
+    bag = run(procs, tmp_path / "pipeline", 5)
+    plan = make_plan("paper", "adaptive", duration=DURATION, seed=5)
+    trace = engine.run(plan.values, DURATION)
+    pipeline = forces(bag, "/tissue/contact_wrench")
+    assert pipeline.shape == trace.f_e.shape
+    assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6
+    assert np.max(np.abs(pipeline)) > 0.1  # the comparison is not between two zero series
+
+
+def test_kb_run_inprocess_writes_the_pipelines_topics_and_values(procs, tmp_path):
+    nodes = run(procs, tmp_path / "nodes", 6)
+    result = procs.run("kb_run", "--engine", "inprocess", "--duration", DURATION, "--seed", 6,
+                       "--bag", tmp_path / "inprocess")
+    assert result.returncode == 0, result.stderr
+    a, b = read_topics(nodes), read_topics(tmp_path / "inprocess")
+    for topic in set(a) - {"/parameter_events", "/diagnostics"}:
+        assert len(a[topic]) == len(b[topic]), topic
+    for topic in ("/tissue/contact_wrench", "/d2m2/wrench_command", "/force_sensor/wrench_filtered"):
+        stamps_a = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in a[topic]]
+        stamps_b = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in b[topic]]
+        assert stamps_a == stamps_b, topic
+        assert np.max(np.abs(forces(nodes, topic) - forces(tmp_path / "inprocess", topic))) <= 1e-6, topic
+
+
+def test_the_composed_process_gives_the_same_bag_as_the_in_process_engine(procs, tmp_path):
+    composed = procs.run("kb_run", "--engine", "composed", "--duration", DURATION, "--seed", 7,
+                         "--bag", tmp_path / "composed", "--quiet")
+    assert composed.returncode == 0, composed.stderr
+    assert "started kb_composed" not in composed.stdout  # --quiet
+    inprocess = procs.run("kb_run", "--engine", "inprocess", "--duration", DURATION, "--seed", 7,
+                          "--bag", tmp_path / "inprocess")
+    assert inprocess.returncode == 0, inprocess.stderr
+    for topic, _ in loop_topics():  # the same messages to the last byte (the engine's writer process encodes them)
+        a, b = read_raw(tmp_path / "composed", topic), read_raw(tmp_path / "inprocess", topic)
+        assert len(a) == len(b) == round(DURATION * 1000), topic
+        assert [data for _, data in a] == [data for _, data in b], topic
+
+
+WORLD = {"tissue_sim": "    model: hunt_crossley\n    tracking_rate: 100.0\n    tracking_noise: 1.0e-4\n"
+                       "    tracking_delay: 0.005\n",
+         "d2m2_plant": "    command_delay: 1\n", "force_reference": "    profile: steps\n"}
+
+
+def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path):
+    """Another tissue model, an inexact tracker (the controller's own filter), a delay, steps of Fd."""
+    text = (CONFIG / "paper.yaml").read_text()
+    for node, lines in WORLD.items():
+        text = text.replace(f"{node}:\n  ros__parameters:\n", f"{node}:\n  ros__parameters:\n{lines}")
+    scenario = tmp_path / "world.yaml"
+    scenario.write_text(text)
+    result = procs.run("kb_run", "--scenario", scenario, "--duration", DURATION, "--bag", tmp_path / "nodes", "--quiet")
+    assert result.returncode == 0, result.stderr
+    trace = engine.run(make_plan(str(scenario), "adaptive", duration=DURATION).values, DURATION)
+    pipeline = forces(tmp_path / "nodes", "/tissue/contact_wrench")
+    assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6 and np.max(pipeline) > 0.1
+    default = engine.run(make_plan("paper", "adaptive", duration=DURATION).values, DURATION)
+    assert np.max(np.abs(trace.f_e - default.f_e)) > 1e-3  # the world reached the loop
+    tracked = read_topics(tmp_path / "nodes", {topics.TRACKER_POSE})[topics.TRACKER_POSE]
+    assert len(tracked) == pipeline.size and np.max(np.abs(np.diff([m.pose.position.z for _, m in tracked]))) > 0

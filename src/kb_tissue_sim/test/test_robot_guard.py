@@ -1,0 +1,72 @@
+"""The robot's own limits (kb_tissue_sim.robot_guard): whatever is commanded, the true contact force
+stays below 8.5 N; a command above the robot's wrench limit is clipped and counted."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from kb_suite import engine
+from kb_suite.scenario import make_plan
+from kb_common.spec import ConfigError
+from kb_tissue_sim import config as world
+from kb_tissue_sim.robot_guard import GuardLimits, RobotGuard
+
+HARD_LIMIT = 8.5  # N: the guard's contact_force_limit (8.2 N) plus its documented margin (docs/SAFETY.md)
+
+
+def plant_and_tissue(**plant):
+    plan = make_plan("paper", "adaptive", duration=1.0)
+    plan.values["d2m2_plant"].update(plant)
+    return world.make_plant(plan.values["d2m2_plant"]), world.make_tissue(plan.values["tissue_sim"])
+
+
+def drive(plant, tissue, command, seconds: float):
+    """The plant and tissue alone, every period commanded `command` (no controller at all); the true Fe."""
+    forces = []
+    for i in range(round(seconds / plant.period)):
+        contact = tissue.update(i * plant.period, plant.tool.p, plant.tool.v_lin)
+        forces.append(contact.force[2])
+        plant.advance(np.asarray(command, float), contact.force)
+    return np.array(forces)
+
+
+@pytest.mark.parametrize("force_z", [-500.0, -40.0, -15.0, 500.0])
+def test_a_forged_command_cannot_push_the_tissue_past_the_hard_limit(force_z):
+    plant, tissue = plant_and_tissue()
+    fe = drive(plant, tissue, (0.0, 0.0, force_z, 0.0, 0.0, 0.0), 1.5)
+    assert fe.max() <= HARD_LIMIT
+    guard = plant.guard
+    assert guard.stopped and "above the robot's limit" in guard.reason
+    assert fe[-1] < 0.5 and not guard.retracting  # retracted out of the tissue, then holding
+    z = plant.tool.p[2]
+    assert abs(plant.tool.v_lin[2]) < 1e-3 and z == pytest.approx(guard._hold[2], abs=1e-3)
+
+
+def test_a_command_above_the_robots_wrench_limit_is_clipped_and_counted():
+    guard = RobotGuard(GuardLimits(max_force=40.0, max_torque=10.0, contact_force_limit=8.2, horizon=0.02, max_speed=0.25,
+                                   release_force=0.5, retract_speed=0.05, clearance=0.02))
+    still = SimpleNamespace(v_lin=np.zeros(3))
+    w = guard.command(np.array([0.0, 30.0, -40.0, 0.0, 0.0, 20.0]), np.zeros(3), 0.0, None, None, None, still)
+    assert np.linalg.norm(w[:3]) == pytest.approx(40.0) and np.linalg.norm(w[3:]) == pytest.approx(10.0)
+    assert w[2] / w[1] == pytest.approx(-40.0 / 30.0)  # the direction is kept
+    assert guard.clipped == 1 and not guard.stopped
+    same = np.array([0.0, 0.0, -20.0, 0.1, 0.0, 0.0])
+    assert np.array_equal(guard.command(same, np.zeros(3), 0.001, None, None, None, still), same)
+    assert guard.clipped == 1
+
+
+def test_the_guard_never_acts_in_the_paper_scenario():
+    plan = make_plan("paper", "adaptive", duration=12.0)
+    loop = engine.Loop(plan.values)
+    trace = engine.run(plan.values, 12.0, loop=loop)
+    assert not loop.plant.guard.stopped and loop.plant.guard.clipped == 0
+    assert trace.safe_stop_at is None
+
+
+def test_the_robots_limits_are_read_only_and_checked():
+    specs = {p.name: p for p in world.PLANT_PARAMS}
+    for name in ("max_force", "max_torque", "contact_force_limit", "guard_horizon", "max_speed", "guard_release_force",
+                 "guard_retract_speed", "guard_clearance"):
+        assert specs[name].read_only, name
+    with pytest.raises(ConfigError, match="guard_release_force must be below contact_force_limit"):
+        make_plan("paper", "adaptive", changes={"d2m2_plant": {"guard_release_force": 9.0}})
