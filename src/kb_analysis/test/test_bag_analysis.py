@@ -1,6 +1,6 @@
 """kb_bag_analyze: metrics on synthetic bags known by hand, figures, report, comparison, bad input.
 
-The bags are written with rosbags (test/bag_fixtures.py): 20 s at 100 Hz, force error 0.1 N for
+The bags are written with rosbags (testing/bag_fixtures.py): 20 s at 100 Hz, force error 0.1 N for
 t < 10 s, 0.01 N afterwards except one sample of -0.04 N at t = 15 s; |u| peaks at 12.5 m/s².
 The "stopped" bag has the nodes' /diagnostics with the controller's safe stop at t = 12.5 s, after
 which the error is -2 N (the retract).
