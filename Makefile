@@ -19,7 +19,7 @@ demo: $(STAMP)
 	$(VENV)/bin/kb_demo
 
 test: $(STAMP)
-	$(PY) -m pytest test
+	$(PY) -m pytest
 
 bench: $(STAMP)
 	$(VENV)/bin/kb_bench
