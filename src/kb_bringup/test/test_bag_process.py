@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bag_io import custom_data, read_raw
-from conftest import wait_for
+from conftest import ROOT, wait_for
 from kb_bringup import bag_process
 from kb_bringup.bag_process import BagError, BagProcess
 from kb_common import msgs
@@ -75,7 +75,7 @@ def test_a_writer_process_that_dies_is_a_clear_error(tmp_path):
 
 PARENT = textwrap.dedent("""
     import os, signal, sys, time
-    sys.path.insert(0, {test_dir!r})
+    sys.path[:0] = [{test_dir!r}, {support_dir!r}, {root!r}]
     from test_bag_process import TOPICS, messages
     from kb_bringup import bag_process
     bag = bag_process.BagProcess({path!r}, TOPICS, {{}})
@@ -102,7 +102,8 @@ def ended(pid: int) -> bool:
     ("time.sleep(2 * bag_process.FLUSH_S)", 100),  # the last write comes after FLUSH_S: all are handed over
 ])
 def test_the_bag_is_closed_with_what_was_handed_over_when_its_parent_is_killed(tmp_path, handover, kept):
-    script = PARENT.format(test_dir=os.path.dirname(__file__), path=str(tmp_path / "bag"), handover=handover)
+    script = PARENT.format(test_dir=os.path.dirname(__file__), support_dir=str(ROOT / "testing"), root=str(ROOT),
+                           path=str(tmp_path / "bag"), handover=handover)
     parent = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert parent.returncode == -signal.SIGKILL, parent.stderr
     writer_pid = int(parent.stdout.split()[0])
