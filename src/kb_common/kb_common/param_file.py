@@ -90,6 +90,8 @@ def load(path: str) -> dict[str, dict]:
                               " with a mapping of parameters")
         sections[str(node)] = _flatten(body["ros__parameters"])
     return sections
+
+
 def _flatten(params: dict, prefix: str = "") -> dict:
     flat = {}
     for key, value in params.items():
