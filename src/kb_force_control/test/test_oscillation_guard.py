@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import CONFIG
 from kb_suite import engine
 from kb_suite.scenario import make_plan
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
@@ -45,8 +46,15 @@ def test_bad_settings_are_refused(kw):
         GuardSettings(**{**SETTINGS.__dict__, **kw})
 
 
+# The robot's own limits and guard (kb_tissue_sim.robot_guard: the command clip, the force and speed
+# trips) act on the printed run before the controller's oscillation guard has stepped k far: out of
+# the way here, so that the controller's guard is what these tests see.
+ROBOT_GUARD_OFF = {"contact_force_limit": 100.0, "max_speed": 10.0, "max_force": 10000.0, "max_torque": 10000.0}
+
+
 def printed_run(duration, **controller):
-    plan = make_plan("paper_printed", "adaptive", duration=duration, changes={"adaptive_force_controller": controller})
+    plan = make_plan("paper_printed", "adaptive", duration=duration,
+                     changes={"adaptive_force_controller": controller, "d2m2_plant": ROBOT_GUARD_OFF})
     loop = engine.Loop(plan.values)
     return engine.run(plan.values, duration, loop=loop), loop.controller
 
@@ -71,8 +79,10 @@ def test_the_paper_scenario_never_trips_the_guard():
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_each_gain_step_is_on_diagnostics_and_in_the_bag(procs, tmp_path, engine):
     from bag_io import read_topics
-    bag = tmp_path / "printed"
-    result = procs.run("kb_run", "--scenario", "paper_printed", "--duration", "0.4", "--engine", engine,
+    bag, scenario = tmp_path / "printed", tmp_path / "printed.yaml"
+    scenario.write_text((CONFIG / "paper_printed.yaml").read_text().replace(
+        "    duration: 45.0\n", "    duration: 45.0\n" + "".join(f"    {k}: {v}\n" for k, v in ROBOT_GUARD_OFF.items())))
+    result = procs.run("kb_run", "--scenario", scenario, "--duration", "0.4", "--engine", engine,
                        "--bag", bag, "--quiet")
     assert result.returncode == 0, result.stderr  # no safe stop: the guard caught the oscillation
     guard = [kv.value for _, m in read_topics(bag, {"/diagnostics"})["/diagnostics"] for s in m.status
