@@ -238,13 +238,17 @@ def test_bad_samples_are_refused_before_any_run(capsys, args, message):
 
 
 def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
-    args = ("--param", "adaptive_force_controller.force_limit", "1.0", "--duration", "1.0", "--quiet")
+    # a guard threshold below the paper run's 3-4 m/s² and no gain step: the safe stop at once (a force
+    # limit below Fd's peak is refused)
+    stop_soon = {"guard_threshold": 0.5, "guard_steps": 0}
+    args = (*(a for k, v in stop_soon.items() for a in ("--param", f"adaptive_force_controller.{k}", str(v))),
+            "--duration", "1.0", "--quiet")
     _, whole, _ = sweep_main(capsys, *args)
     _, ended, _ = sweep_main(capsys, *args, "--end-at-safe-stop")
     assert whole[0]["outcome"] == ended[0]["outcome"] == "safe stop"
     assert whole[0]["safe_stop_at_s"] == ended[0]["safe_stop_at_s"] and float(ended[0]["safe_stop_at_s"]) < 1.0
     values = make_plan("paper", "adaptive", duration=1.0,
-                       changes={"adaptive_force_controller": {"force_limit": 1.0}}).values
+                       changes={"adaptive_force_controller": stop_soon}).values
     loop = engine.Loop(values)
     trace = engine.run(values, 1.0, until=lambda: loop.controller.safety.stopped, loop=loop)
     assert trace.t[-1] == trace.safe_stop_at == float(ended[0]["safe_stop_at_s"])  # no period after the latch

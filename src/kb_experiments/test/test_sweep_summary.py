@@ -127,10 +127,13 @@ def test_a_closed_stdout_ends_it_quietly(study_csv):
 
 @pytest.fixture(scope="module")
 def monte_carlo_csv(tmp_path_factory) -> str:
-    """A 6-run Monte Carlo study from the command line: 3 draws, both controllers, one run unstable."""
+    """A 6-run Monte Carlo study from the command line: 3 draws, both controllers; a low oscillation
+    guard threshold (no gain step: guard_steps 0) ends some in the safe stop (a force limit below Fd's
+    peak is refused)."""
     path = tmp_path_factory.mktemp("mc") / "mc.csv"
     out = subprocess.run([str(BIN / "kb_sweep"), "--sample", "tissue_sim.heart_frequency", "0.8", "2.0",
-                          "--sample", "adaptive_force_controller.force_limit", "0.5", "8.0", "--runs", "3",
+                          "--sample", "adaptive_force_controller.guard_threshold", "0.5", "8.0", "--runs", "3",
+                          "--param", "adaptive_force_controller.guard_steps", "0",
                           "--controller", "adaptive", "fixed", "--duration", "0.3", "--quiet"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
@@ -140,11 +143,11 @@ def monte_carlo_csv(tmp_path_factory) -> str:
 
 def test_a_monte_carlo_map_is_a_png_per_pair_and_the_threshold_a_share(capsys, monte_carlo_csv, tmp_path):
     code, groups, err = summarize(capsys, monte_carlo_csv, "--threshold", "2.5", "--map", "tissue_sim.heart_frequency",
-                                  "adaptive_force_controller.force_limit (sampled)", "--out", str(tmp_path / "maps"))
+                                  "adaptive_force_controller.guard_threshold (sampled)", "--out", str(tmp_path / "maps"))
     assert code == 0, err
     runs = rows_of(monte_carlo_csv)
     assert len(runs) == 6 and {r["outcome"] for r in runs} >= {"ok", "safe stop"}  # some runs are marked
-    png = tmp_path / "maps" / "map_tissue_sim.heart_frequency__adaptive_force_controller.force_limit__sampled_.png"
+    png = tmp_path / "maps" / "map_tissue_sim.heart_frequency__adaptive_force_controller.guard_threshold__sampled_.png"
     assert f"wrote {png}" in err and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [g["controller"] for g in groups] == ["adaptive", "fixed"]  # the sampled columns are no groups
     for g in groups:
