@@ -98,7 +98,7 @@ def test_param_list_get_set_describe(procs):
 
 def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     start_controller(procs)
-    ok(kb(procs, "kb_param", "set", CTRL, "k", "2"))
+    ok(kb(procs, "kb_param", "set", CTRL, "k", "0.8"))  # 2 tripped the robot's speed guard at the start of the run below
     ok(kb(procs, "kb_param", "set", CTRL, "L3", "2.5"))
     path = tmp_path / "dump.yaml"
     ok(kb(procs, "kb_param", "dump", CTRL, "--output", path))
@@ -106,7 +106,7 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     assert printed == path.read_text()
     doc = yaml.safe_load(printed)
     params = doc[f"/{CTRL}"]["ros__parameters"]
-    assert params["k"] == 2.0 and params["L3"] == 2.5 and params["theta_hat_0"] == [0.04, 0.5, 50.0]
+    assert params["k"] == 0.8 and params["L3"] == 2.5 and params["theta_hat_0"] == [0.04, 0.5, 50.0]
     assert "start_type_description_service" not in params and "use_sim_time" in params
 
     # The same node name in a domain of its own, started from the dump.
@@ -123,7 +123,7 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     # ... and is a scenario for kb_run: tune live, dump, run again.
     run = procs.run("kb_run", "--scenario", path, "--engine", "inprocess", "--duration", "0.1", "--bag", tmp_path / "b")
     assert run.returncode == 0, run.stderr
-    assert custom_data(tmp_path / "b")["kb.parameters"][CTRL]["k"] == 2.0
+    assert custom_data(tmp_path / "b")["kb.parameters"][CTRL]["k"] == 0.8
     path.write_text(printed.replace("use_sim_time: false", "use_sim_time: true"))
     run = procs.run("kb_run", "--scenario", path, "--engine", "inprocess", "--duration", "0.1", "--bag", tmp_path / "c")
     assert run.returncode == 2 and "use_sim_time=True is not supported" in run.stderr, run.stderr
