@@ -73,6 +73,13 @@ def summarize_run(values: dict, duration: float, window: float = LAST_S,
     return summary, time.monotonic() - t0
 
 
+def summarize_block(runs: list) -> list[tuple[Summary, float]]:
+    """A block of runs, each the arguments of summarize_run (values, duration, window,
+    end_at_safe_stop): their (Summary, wall s) in order, one run after the other (the unit of
+    work a study hands to a worker process or a cluster's task)."""
+    return [summarize_run(*run) for run in runs]
+
+
 POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs
 
 
