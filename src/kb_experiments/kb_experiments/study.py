@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kb_suite import engine
+from kb_suite import batch_engine, engine
 from kb_bringup.processes import STOP_SIGNALS, die_with_parent, stop_signals
 
 LAST_S = 10.0  # s, the default window of the error figures (the whole run if it is shorter)
@@ -38,16 +38,35 @@ def summarize(trace: engine.Trace, window: float = LAST_S) -> Summary:
         return Summary("fault", trace.fault)
     overall = dict(max_abs_f_e=float(np.abs(trace.f_e).max()), max_abs_u=float(np.abs(trace.u).max()),
                    theta_hat=tuple(float(x) for x in trace.theta_hat[-1]))
-    if trace.fault:
-        return Summary("fault", trace.fault, **overall)
-    if trace.safe_stop_at is not None:
-        return Summary("safe stop", trace.safe_stop_reason, safe_stop_at=trace.safe_stop_at, **overall)
-    if trace.guard_stop:  # the robot's own guard stopped it (kb_tissue_sim.robot_guard): not an ok run
-        return Summary("safe stop", trace.guard_stop, **overall)
+
+    def errors():
+        err = trace.error[trace.t > trace.t[-1] - window]
+        return dict(rms_error=float(np.sqrt(np.mean(err**2))), peak_error=float(np.abs(err).max()))
+    return _judged(trace, overall, errors)
+
+
+def summarize_end(end) -> Summary:
+    """The Summary of a batched run's end (kb_suite.batch_summary.RunEnd), by summarize's rules."""
+    if end.error:
+        return Summary("error", end.error)
+    if end.periods == 0:
+        return Summary("fault", end.fault)
+    overall = dict(max_abs_f_e=end.max_abs_f_e, max_abs_u=end.max_abs_u, theta_hat=end.theta_hat)
+    return _judged(end, overall, lambda: dict(rms_error=end.rms_error, peak_error=end.peak_error))
+
+
+def _judged(run, overall: dict, errors) -> Summary:
+    """The outcome of a run that recorded periods (a Trace or a RunEnd): overall, its figures over
+    the run; errors() those over the window (only an ok run has them)."""
+    if run.fault:
+        return Summary("fault", run.fault, **overall)
+    if run.safe_stop_at is not None:
+        return Summary("safe stop", run.safe_stop_reason, safe_stop_at=run.safe_stop_at, **overall)
+    if run.guard_stop:  # the robot's own guard stopped it (kb_tissue_sim.robot_guard): not an ok run
+        return Summary("safe stop", run.guard_stop, **overall)
     if not math.isfinite(overall["max_abs_f_e"]) or overall["max_abs_f_e"] > UNSTABLE_N:
         return Summary("unstable", f"max |Fe| {overall['max_abs_f_e']:.3g} N", **overall)
-    err = trace.error[trace.t > trace.t[-1] - window]
-    return Summary("ok", rms_error=float(np.sqrt(np.mean(err**2))), peak_error=float(np.abs(err).max()), **overall)
+    return Summary("ok", **errors(), **overall)
 
 
 def window_note(tool: str, duration: float, window: float = LAST_S) -> str | None:
@@ -73,11 +92,26 @@ def summarize_run(values: dict, duration: float, window: float = LAST_S,
     return summary, time.monotonic() - t0
 
 
-def summarize_block(runs: list) -> list[tuple[Summary, float]]:
+ENGINES = ("batch", "inprocess")
+
+
+def summarize_block(runs: list, engine: str = "batch") -> list[tuple[Summary, float]]:
     """A block of runs, each the arguments of summarize_run (values, duration, window,
-    end_at_safe_stop): their (Summary, wall s) in order, one run after the other (the unit of
-    work a study hands to a worker process or a cluster's task)."""
-    return [summarize_run(*run) for run in runs]
+    end_at_safe_stop): their (Summary, wall s) in order (the unit of work a study hands to a worker
+    process or a cluster's task). engine "inprocess": one run after the other; "batch": the runs of
+    each structure advanced together (kb_suite.batch_engine), each run's wall its block's / N."""
+    if engine == "inprocess":
+        return [summarize_run(*run) for run in runs]
+    out = [None] * len(runs)
+    for positions in batch_engine.blocks(runs, len(runs)):
+        t0 = time.monotonic()
+        duration, end_at_safe_stop = runs[positions[0]][1], runs[positions[0]][3]
+        ends = batch_engine.run_block([runs[i][0] for i in positions], duration, [runs[i][2] for i in positions],
+                                      end_at_safe_stop)
+        wall = (time.monotonic() - t0) / len(positions)
+        for i, end in zip(positions, ends):
+            out[i] = (summarize_end(end), wall)
+    return out
 
 
 POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs

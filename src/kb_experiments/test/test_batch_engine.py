@@ -1,0 +1,115 @@
+"""The batched engine: each run of a block ends as the single-run engine's run would, whatever the
+others do (ok, safe stop, robot guard stop, filter fault, error, unstable), in its own structure's block."""
+import math
+
+import numpy as np
+import pytest
+
+from kb_experiments import study
+from kb_suite import batch_engine
+from kb_suite.batch_summary import RunEnd
+from kb_suite.scenario import make_plan
+from kb_tissue_sim import tissue_models
+from kb_tissue_sim.tissue_models.kelvin_boltzmann import KelvinBoltzmann
+
+DURATION = 0.3
+STOP_SOON = {"guard_threshold": 0.5, "guard_steps": 0}  # the oscillation guard's safe stop early in the run
+RUNS = {  # name: changes of the paper scenario
+    "ok": {"tissue_sim": {"seed": 3}},
+    "ok, other gains": {"adaptive_force_controller": {"k": 0.4, "a": 0.6}, "tissue_sim": {"seed": 4}},
+    "safe stop": {"adaptive_force_controller": STOP_SOON},
+    "fault": {"tissue_sim": {"sensor_dropout": [0.1, 0.2]}},  # more than max_coast readings in a row
+    "fault at the first period": {"tissue_sim": {"sensor_dropout": [0.0, 1.0]}, "force_filter": {"max_coast": 0}},
+    "coasting, no fault": {"tissue_sim": {"sensor_dropout": [0.1, 0.103]}},
+    "robot guard": {"d2m2_plant": {"contact_force_limit": 1.0, "guard_release_force": 0.4}},
+    "error": {"d2m2_plant": {"initial_tip_position": [0.9, 0.0, 0.9]}},  # out of reach: the IK raises
+}
+
+
+def values(changes, controller="adaptive"):
+    return make_plan("paper", controller, duration=DURATION, changes=changes).values
+
+
+def single(v, window=study.LAST_S, end_at_safe_stop=False):
+    return study.summarize_run(v, DURATION, window, end_at_safe_stop)[0]
+
+
+def batch(vs, window=study.LAST_S, end_at_safe_stop=False):
+    ends = batch_engine.run_block(vs, DURATION, [window] * len(vs), end_at_safe_stop)
+    return [study.summarize_end(end) for end in ends]
+
+
+def assert_same(a: study.Summary, b: study.Summary):
+    assert (a.outcome, a.detail) == (b.outcome, b.detail)
+    for x, y in zip((a.rms_error, a.peak_error, a.max_abs_f_e, a.max_abs_u, *a.theta_hat, a.safe_stop_at),
+                    (b.rms_error, b.peak_error, b.max_abs_f_e, b.max_abs_u, *b.theta_hat, b.safe_stop_at)):
+        assert (math.isnan(x) and math.isnan(y)) or x == pytest.approx(y, rel=1e-9, abs=0.0)
+
+
+@pytest.mark.parametrize("end_at_safe_stop", [False, True])
+def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
+    vs = [values(c) for c in RUNS.values()]
+    expected = [single(v, 0.1, end_at_safe_stop) for v in vs]
+    outcomes = {name: s.outcome for name, s in zip(RUNS, expected)}
+    assert outcomes == {"ok": "ok", "ok, other gains": "ok", "safe stop": "safe stop", "fault": "fault",
+                        "fault at the first period": "fault", "coasting, no fault": "ok",
+                        "robot guard": "safe stop", "error": "error"}
+    for got, want in zip(batch(vs, 0.1, end_at_safe_stop), expected):
+        assert_same(got, want)
+
+
+class Exploding(KelvinBoltzmann):
+    """Kelvin-Boltzmann tissue whose force turns NaN above 1.5 N when its alpha is above 0.06 s
+    (the marked runs only)."""
+
+    def step(self, f_e, drive_0, drive_1, dt):
+        return math.nan if self.alpha > 0.06 and f_e > 1.5 else super().step(f_e, drive_0, drive_1, dt)
+
+
+def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch):
+    """A NaN force is no limit's trip: the controller's non-finite command latches the safe stop
+    (with NaN figures); the "unstable" outcome a finite force above 100 N would give is the robot
+    guard's stop first (its limit is at most 100 N), so no parameter reaches it: the rule is below."""
+    monkeypatch.setitem(tissue_models.CLASSES, "kelvin_boltzmann", Exploding)
+    changes = {"force_filter": {"max_coast": 1000}}
+    vs = [values({**changes, "tissue_sim": {"alpha": alpha, "seed": 2}}) for alpha in (0.0567, 0.07, 0.0567)]
+    expected = [single(v) for v in vs]
+    assert [s.outcome for s in expected] == ["ok", "safe stop", "ok"]
+    assert math.isnan(expected[1].max_abs_f_e)
+    for got, want in zip(batch(vs), expected):
+        assert_same(got, want)
+
+
+def test_a_batched_run_is_judged_by_the_single_runs_rules():
+    theta = (0.1, 0.2, 0.3)
+    assert study.summarize_end(RunEnd(3, max_abs_f_e=150.0, max_abs_u=1.0, theta_hat=theta)) == study.Summary(
+        "unstable", "max |Fe| 150 N", max_abs_f_e=150.0, max_abs_u=1.0, theta_hat=theta)
+    assert study.summarize_end(RunEnd(0, fault="force_filter at t = 0.000 s: x")) == study.Summary(
+        "fault", "force_filter at t = 0.000 s: x")
+    assert study.summarize_end(RunEnd(3, error="ValueError: y", fault="z")) == study.Summary("error", "ValueError: y")
+    ok = study.summarize_end(RunEnd(3, max_abs_f_e=1.0, max_abs_u=2.0, theta_hat=theta, rms_error=0.5, peak_error=0.7))
+    assert (ok.outcome, ok.rms_error, ok.peak_error) == ("ok", 0.5, 0.7)
+
+
+def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
+    paper = values({})
+    runs = [(values(c, controller), DURATION, 10.0, False) for c, controller in (
+        ({"tissue_sim": {"seed": 1}}, "adaptive"), ({"tissue_sim": {"model": "maxwell"}}, "adaptive"),
+        ({"tissue_sim": {"seed": 2}}, "adaptive"), ({"tissue_sim": {"seed": 3}}, "fixed"),
+        ({"d2m2_plant": {"command_delay": 2}}, "adaptive"), ({"tissue_sim": {"seed": 5}}, "adaptive"))]
+    assert batch_engine.structure(paper) == batch_engine.structure(runs[0][0])
+    assert batch_engine.blocks(runs, 2) == [[0, 2], [3, 5], [1], [4]]  # the fixed controller: other gains only
+    got = study.summarize_block(runs)
+    for (summary, wall), run in zip(got, runs):
+        assert_same(summary, single(run[0], run[2]))
+        assert wall > 0
+
+
+def test_keep_drops_runs_and_keeps_the_others_in_the_order_given():
+    vs = [values({"tissue_sim": {"seed": s}}) for s in (1, 2, 3)]
+    loops = [batch_engine.engine.Loop(v) for v in vs]
+    loop = batch_engine.BatchLoop(loops, vs)
+    before = loop.plant.q
+    loop.keep(np.array([2, 0]))
+    assert np.array_equal(loop.plant.q, before[[2, 0]])
+    assert [p is q for p, q in zip(loop.plant.objects, (loops[2].plant, loops[0].plant))] == [True, True]
