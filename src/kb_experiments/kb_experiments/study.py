@@ -114,6 +114,27 @@ def summarize_block(runs: list, engine: str = "batch") -> list[tuple[Summary, fl
     return out
 
 
+BLOCK = 1000  # runs: the largest block a worker advances at once by default (docs/STUDIES.md: its memory)
+
+
+def spread_runs(tasks: dict, jobs: int, engine: str = "batch", block: int = BLOCK):
+    """spread of summarize_run over tasks (key: summarize_run's arguments), yielding (key, (Summary,
+    wall s)) as runs end; engine "batch": the runs of one structure in blocks of at most `block`
+    (each structure in at least `jobs` blocks), each block one worker's task, its rows as it ends."""
+    if engine == "inprocess":
+        yield from spread(summarize_run, tasks, jobs)
+        return
+    keys = list(tasks)
+    groups = batch_engine.blocks([tasks[k] for k in keys], block, jobs)
+    blocks = spread(summarize_block, {b: ([tasks[keys[i]] for i in g],) for b, g in enumerate(groups)}, jobs)
+    try:
+        for b, results in blocks:
+            for i, result in zip(groups[b], results):
+                yield keys[i], result
+    finally:
+        blocks.close()  # a study that stops early lets the blocks in progress end
+
+
 POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs
 
 

@@ -2,7 +2,8 @@
 
     kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
              [--sample-seed S] [--scenario paper] [--controller adaptive [fixed]]
-             [--duration S] [--window 10] [--jobs N] [--quiet] > study.csv
+             [--duration S] [--window 10] [--jobs N] [--engine batch|inprocess] [--block N]
+             [--quiet] > study.csv
 
 Runs every combination of the given values (a grid, the last --param varying fastest;
 `--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
@@ -20,7 +21,8 @@ Output: one CSV row per run on stdout, written as each run ends (so in the order
 the swept parameters (the --param ones, then the --sample ones, named `NODE.NAME (sampled)`), outcome, detail, force_error_rms_window_N and force_error_peak_window_N
 (Fe - Fd over the run's last window_s, the whole run if it is shorter), max_abs_f_e_N (the true
 contact force; the safe stop acts on the filtered one), max_abs_u_m_s2 (u_limit, 50 by default,
-when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s.
+when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s (--engine batch: the run's block's wall
+time / its runs).
 Outcomes: ok; safe stop (detail: the reason; no error figures); fault (the force filter ended
 the run); unstable (|Fe| above 100 N or not finite); error (the run raised; detail says what).
 
@@ -182,6 +184,13 @@ def parse_args(argv):
                    help="end a run when its safe stop latches (max_abs_* then cover the run up to the stop)")
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--engine", choices=study.ENGINES, default="batch",
+                   help="batch (default): each worker advances a block of runs of one structure together, "
+                        "each run's row that of the in-process engine but its wall_s, the block's wall / its runs; "
+                        "inprocess: one run after the other")
+    p.add_argument("--block", type=int, default=study.BLOCK,
+                   help="--engine batch: at most this many runs per block (default: %(default)s, or fewer so "
+                        "that every worker has a block)")
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
@@ -193,6 +202,8 @@ def parse_args(argv):
         p.error("give at least one --param or --sample")
     if args.runs < 1:
         p.error("--runs must be >= 1")
+    if args.block < 1:
+        p.error("--block must be >= 1")
     return args
 
 
@@ -238,7 +249,7 @@ def main(argv=None) -> int:
     fixed = [args.scenario, repr(duration), repr(min(args.window, duration))]
     out = csv.writer(sys.stdout, lineterminator="\n")
     counts, t0 = {}, time.monotonic()
-    runs = study.spread(study.summarize_run, tasks, args.jobs)
+    runs = study.spread_runs(tasks, args.jobs, args.engine, args.block)
     try:
         out.writerow(header(names))
         sys.stdout.flush()

@@ -1,12 +1,15 @@
 """The batched engine: each run of a block ends as the single-run engine's run would, whatever the
 others do (ok, safe stop, robot guard stop, filter fault, error, unstable), in its own structure's block."""
+import csv
+import io
 import math
 
 import numpy as np
 import pytest
 
-from kb_experiments import study
-from kb_suite import batch_engine
+from conftest import CONFIG
+from kb_experiments import study, sweep
+from kb_suite import batch_engine, batch_twins
 from kb_suite.batch_summary import RunEnd
 from kb_suite.scenario import make_plan
 from kb_tissue_sim import tissue_models
@@ -34,8 +37,8 @@ def single(v, window=study.LAST_S, end_at_safe_stop=False):
     return study.summarize_run(v, DURATION, window, end_at_safe_stop)[0]
 
 
-def batch(vs, window=study.LAST_S, end_at_safe_stop=False):
-    ends = batch_engine.run_block(vs, DURATION, [window] * len(vs), end_at_safe_stop)
+def batch(vs, window=study.LAST_S, end_at_safe_stop=False, twins=batch_twins.TWINS):
+    ends = batch_engine.run_block(vs, DURATION, [window] * len(vs), end_at_safe_stop, twins)
     return [study.summarize_end(end) for end in ends]
 
 
@@ -76,7 +79,8 @@ def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch)
     expected = [single(v) for v in vs]
     assert [s.outcome for s in expected] == ["ok", "safe stop", "ok"]
     assert math.isnan(expected[1].max_abs_f_e)
-    for got, want in zip(batch(vs), expected):
+    per_run_tissue = {k: v for k, v in batch_twins.TWINS.items() if k != "tissue"}  # its own model: as the single
+    for got, want in zip(batch(vs, twins=per_run_tissue), expected):
         assert_same(got, want)
 
 
@@ -108,8 +112,32 @@ def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
 def test_keep_drops_runs_and_keeps_the_others_in_the_order_given():
     vs = [values({"tissue_sim": {"seed": s}}) for s in (1, 2, 3)]
     loops = [batch_engine.engine.Loop(v) for v in vs]
-    loop = batch_engine.BatchLoop(loops, vs)
+    loop = batch_engine.BatchLoop(loops, twins={})
     before = loop.plant.q
     loop.keep(np.array([2, 0]))
     assert np.array_equal(loop.plant.q, before[[2, 0]])
     assert [p is q for p, q in zip(loop.plant.objects, (loops[2].plant, loops[0].plant))] == [True, True]
+
+
+def _sweep(capsys, *args) -> list:
+    assert sweep.main([*args, "--quiet"]) == 0
+    return sorted(csv.DictReader(io.StringIO(capsys.readouterr().out)), key=lambda r: int(r["run"]))
+
+
+def test_kb_sweep_gives_the_in_process_rows_through_the_batch(capsys, tmp_path):
+    """A grid of every outcome but error over two workers, its blocks cut small: the same rows."""
+    scenario = tmp_path / "dropout.yaml"
+    text = (CONFIG / "paper.yaml").read_text()
+    scenario.write_text(text.replace("tissue_sim:\n  ros__parameters:\n",
+                                     "tissue_sim:\n  ros__parameters:\n    sensor_dropout: [0.25, 1.0]\n"))
+    args = ("--scenario", str(scenario), "--param", "adaptive_force_controller.guard_threshold", "0.5", "8.0",
+            "--param", "d2m2_plant.contact_force_limit", "1.0", "8.2", "--param", "force_filter.max_coast", "5", "100",
+            "--duration", str(DURATION), "--jobs", "2")
+    batched = _sweep(capsys, *args, "--block", "3")
+    single_rows = _sweep(capsys, *args, "--engine", "inprocess")
+    assert {r["outcome"] for r in single_rows} == {"ok", "safe stop", "fault"}
+    for got, want in zip(batched, single_rows):
+        assert got.keys() == want.keys()
+        for name in set(got) - {"wall_s"}:
+            a, b = got[name], want[name]
+            assert a == b or float(a) == pytest.approx(float(b), rel=1e-9, abs=0.0), name

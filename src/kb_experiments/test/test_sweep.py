@@ -45,8 +45,8 @@ def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(cap
     assert by_run[0]["force_error_rms_window_N"] != by_run[1]["force_error_rms_window_N"]  # the seed reaches the tissue
     direct = study.summarize(engine.run(make_plan("paper", "adaptive", duration=0.3, changes={
         "adaptive_force_controller": {"k": 0.5}, "tissue_sim": {"seed": 2}}).values, 0.3))
-    assert float(by_run[3]["force_error_rms_window_N"]) == direct.rms_error
-    assert float(by_run[3]["theta_hat_3"]) == direct.theta_hat[2]
+    assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)  # the batch
+    assert float(by_run[3]["theta_hat_3"]) == pytest.approx(direct.theta_hat[2], rel=1e-9)
 
 
 def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
@@ -56,7 +56,7 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     plan = make_plan("paper", "adaptive", changes={n: {"control_rate": 500.0} for n in (
         "d2m2_plant", "tissue_sim", "force_filter", "adaptive_force_controller")}, duration=0.3)
     direct = study.summarize(engine.run(plan.values, 0.3))
-    assert float(rows[0]["force_error_rms_window_N"]) == direct.rms_error
+    assert float(rows[0]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
 
 
 @pytest.mark.parametrize("args, message", [
@@ -106,9 +106,9 @@ def test_a_run_that_raises_is_a_row_with_outcome_error_and_the_study_goes_on(cap
 
 
 def _started_sweep(procs, n_runs: int, group_ended):
-    """kb_sweep of n_runs 5 s runs on one worker, in a process group of its own (as a shell job)."""
+    """kb_sweep of n_runs 5 s runs on one worker, one run a block, in a process group of its own (as a shell job)."""
     proc = procs.start([BIN / "kb_sweep", "--param", SEED, *map(str, range(1, n_runs + 1)), "--duration", "5",
-                        "--jobs", "1"], start_new_session=True)
+                        "--jobs", "1", "--block", "1"], start_new_session=True)
     group_ended(proc.pid)
     header = proc.stdout.readline()
     assert header.startswith("run,scenario,controller,duration_s,window_s,tissue_sim.seed,outcome")
@@ -222,7 +222,8 @@ def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_s
     plan = make_plan("paper", "fixed", duration=0.05, changes={
         "tissue_sim": {"heart_frequency": float(by_run[3][heart]), "seed": int(by_run[3][SEED])},
         "d2m2_plant": {"command_delay": int(by_run[3][delay])}})
-    assert float(by_run[3]["force_error_rms_window_N"]) == study.summarize(engine.run(plan.values, 0.05)).rms_error
+    direct = study.summarize(engine.run(plan.values, 0.05))
+    assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
 
 
 @pytest.mark.parametrize("args, message", [

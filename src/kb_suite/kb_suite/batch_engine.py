@@ -33,13 +33,17 @@ def structure(values: dict) -> tuple:
     return tuple(key)
 
 
-def blocks(runs: list, size: int) -> list[list[int]]:
+def blocks(runs: list, size: int, parts: int = 1) -> list[list[int]]:
     """The positions of runs (values, duration, window, end_at_safe_stop) grouped by structure and
-    duration, in run order, at most `size` per block."""
+    duration, in run order: each group in at least `parts` blocks (one per worker) of at most `size`."""
     groups = {}
     for i, (values, duration, _, end_at_safe_stop) in enumerate(runs):
         groups.setdefault((structure(values), duration, end_at_safe_stop), []).append(i)
-    return [g[k:k + size] for g in groups.values() for k in range(0, len(g), size)]
+    out = []
+    for g in groups.values():
+        n = min(size, -(-len(g) // parts))
+        out += [g[k:k + n] for k in range(0, len(g), n)]
+    return out
 
 
 class BatchMeasurement:
@@ -53,9 +57,9 @@ class BatchMeasurement:
 class BatchLoop:
     """The runs of `loops` (engine.Loop each, all of one structure) as one block."""
 
-    def __init__(self, loops: list, values: list):
+    def __init__(self, loops: list, twins: dict = batch_twins.TWINS):
         self.failed = per_run.Failures()
-        self.parts = batch_twins.build(loops, values, self.failed)
+        self.parts = batch_twins.build(loops, self.failed, twins)
         self.period = loops[0].period
 
     def __getattr__(self, name):
@@ -103,7 +107,8 @@ class Block:
                 i, safe_stop_at=float(stop_time[i]) if stopped else None,
                 safe_stop_reason=reasons[i], guard_stop=guard[i], **how(i))
         idx = np.setdiff1d(np.arange(len(self.places)), positions)
-        self.loop.keep(idx)
+        if len(idx):  # else the block is over: its loop is left as it is
+            self.loop.keep(idx)
         self.running.keep(idx)
         self.places = self.places[idx]
 
@@ -120,9 +125,11 @@ class Block:
         return np.flatnonzero(~gone)
 
 
-def run_block(values: list, duration: float, windows: list, end_at_safe_stop: bool = False) -> list[RunEnd]:
+def run_block(values: list, duration: float, windows: list, end_at_safe_stop: bool = False,
+              twins: dict = batch_twins.TWINS) -> list[RunEnd]:
     """Runs of one structure (values: their parameters) for duration s each: their RunEnd in order.
-    windows: each run's error window, s."""
+    windows: each run's error window, s; twins: the batched twins to use (batch_twins.TWINS), PerRun
+    for the other parts."""
     ends, loops, places = {}, [], []
     for place, v in enumerate(values):
         try:
@@ -131,15 +138,15 @@ def run_block(values: list, duration: float, windows: list, end_at_safe_stop: bo
         except Exception as err:  # noqa: BLE001 - the run's outcome "error", as study.summarize_run words it
             ends[place] = RunEnd(0, error=f"{type(err).__name__}: {err}")
     if loops:
-        ends.update(_advance(loops, [values[p] for p in places], places, duration, windows, end_at_safe_stop))
+        ends.update(_advance(loops, values[places[0]], places, duration, windows, end_at_safe_stop, twins))
     return [ends[p] for p in range(len(values))]
 
 
-def _advance(loops, values, places, duration, windows, end_at_safe_stop) -> dict:
-    step_ns = period_ns(values[0]["d2m2_plant"]["control_rate"])
+def _advance(loops, values, places, duration, windows, end_at_safe_stop, twins) -> dict:
+    step_ns = period_ns(values["d2m2_plant"]["control_rate"])
     n = round(duration * 1e9 / step_ns)
     t_last = seconds((n - 1) * step_ns)
-    block = Block(BatchLoop(loops, values), Running(len(loops), [t_last - windows[p] for p in places]), places)
+    block = Block(BatchLoop(loops, twins), Running(len(loops), [t_last - windows[p] for p in places]), places)
     loop = block.loop
     for k in range(n):
         if end_at_safe_stop:

@@ -34,17 +34,23 @@ def step(model, data, state, tau_cmd, f_contact_world, dt, substeps=1):
     fid = tool_frame_id(model)
     tau = np.asarray(tau_cmd, dtype=float)
     f = np.asarray(f_contact_world, dtype=float)
+    q, v = rk4(lambda q, v: _qddot(model, data, fid, q, v, tau, f, model.damping), state.q, state.v, dt, substeps)
+    return PlantState(q=q, v=v)
+
+
+def rk4(qddot, q, v, dt, substeps):
+    """(q, v) after dt [s] of `substeps` RK4 steps of q̈ = qddot(q, v); elementwise, so q and v may
+    be one run's (nv,) or a block's (N, nv) (kb_tissue_sim.batch.plant)."""
     h = dt / substeps
-    q, v = state.q.copy(), state.v.copy()
-    args = (tau, f, model.damping)
+    q, v = q.copy(), v.copy()
     for _ in range(substeps):
-        a1 = _qddot(model, data, fid, q, v, *args)
+        a1 = qddot(q, v)
         v2 = v + 0.5 * h * a1
-        a2 = _qddot(model, data, fid, q + 0.5 * h * v, v2, *args)
+        a2 = qddot(q + 0.5 * h * v, v2)
         v3 = v + 0.5 * h * a2
-        a3 = _qddot(model, data, fid, q + 0.5 * h * v2, v3, *args)
+        a3 = qddot(q + 0.5 * h * v2, v3)
         v4 = v + h * a3
-        a4 = _qddot(model, data, fid, q + h * v3, v4, *args)
+        a4 = qddot(q + h * v3, v4)
         q += (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
         v += (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return PlantState(q=q, v=v)
+    return q, v

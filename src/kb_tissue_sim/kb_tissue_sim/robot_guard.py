@@ -40,6 +40,15 @@ def _clip_norm(x: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
     return (x * (limit / norm), True) if norm > limit else (x, False)
 
 
+def speed_reason(speed: float, limits: GuardLimits) -> str:
+    return f"tool speed {speed:.3f} m/s above the robot's limit {limits.max_speed:g} m/s"
+
+
+def force_reason(f_e: float, rate: float, predicted: float, limits: GuardLimits) -> str:
+    return (f"true contact force {f_e:.3f} N rising at {rate:.1f} N/s: predicted {predicted:.3f} N in "
+            f"{limits.horizon:g} s, above the robot's limit {limits.contact_force_limit:g} N")
+
+
 class RobotGuard:
     """command(wrench, f_contact, t, model, data, state, tool) -> the wrench the robot applies."""
 
@@ -75,7 +84,7 @@ class RobotGuard:
             self.clipped += 1
             wrench = np.concatenate((force, torque))
         if self.stopped:  # the guard's own command: only the joints' effort limits (Plant) bound it
-            return self._stop_wrench(f_e, model, data, state, tool)
+            return self.stop_wrench(f_e, model, data, state, tool)
         return wrench
 
     def _check(self, t: float, f_e: float, tool):
@@ -83,15 +92,14 @@ class RobotGuard:
         tool moving into the tissue goes on pushing while it brakes), and on the tool's speed."""
         speed = float(np.sqrt(tool.v_lin @ tool.v_lin))
         if speed > self.limits.max_speed:
-            self.trip(t, f"tool speed {speed:.3f} m/s above the robot's limit {self.limits.max_speed:g} m/s")
+            self.trip(t, speed_reason(speed, self.limits))
         rate = 0.0 if self._last is None or t <= self._last[0] else (f_e - self._last[1]) / (t - self._last[0])
         self._last = (t, f_e)
         predicted = f_e + self.limits.horizon * max(rate, 0.0)
         if predicted > self.limits.contact_force_limit:
-            self.trip(t, f"true contact force {f_e:.3f} N rising at {rate:.1f} N/s: predicted {predicted:.3f} N in "
-                         f"{self.limits.horizon:g} s, above the robot's limit {self.limits.contact_force_limit:g} N")
+            self.trip(t, force_reason(f_e, rate, predicted, self.limits))
 
-    def _stop_wrench(self, f_e: float, model, data, state, tool) -> np.ndarray:
+    def stop_wrench(self, f_e: float, model, data, state, tool) -> np.ndarray:
         """Fa = Mx·u + bias on the robot's own model (eq. 3-5): retract, then hold; the tissue's
         push is not cancelled, it helps the retract."""
         lim = self.limits

@@ -4,15 +4,16 @@ from __future__ import annotations
 import math
 
 
-def lag_step(f: float, drive_0: float, drive_1: float, dt: float, tau: float) -> float:
+def lag_step(f: float, drive_0: float, drive_1: float, dt: float, tau: float, exp=math.exp, maximum=max) -> float:
     """F after dt: exact solution of tau·Ḟ + F = g(t) for g linear from drive_0 to drive_1 over dt.
 
-    Clamped at 0: the tool leaving the tissue feels no force (unilateral contact).
+    Clamped at 0: the tool leaving the tissue feels no force (unilateral contact). exp, maximum:
+    np.exp, np.maximum for arrays over runs (kb_tissue_sim.batch.tissue).
     """
-    decay = math.exp(-dt / tau)
+    decay = exp(-dt / tau)
     slope_lag = tau * (drive_1 - drive_0) / dt
     f_next = drive_1 - slope_lag + (f - drive_0 + slope_lag) * decay
-    return max(f_next, 0.0)
+    return maximum(f_next, 0.0)
 
 
 def positive(model: str, **values) -> None:

@@ -54,4 +54,9 @@ class KelvinBoltzmann:
 
     def step(self, f_e: float, drive_0: float, drive_1: float, dt: float) -> float:
         """Fe after dt: exact solution of α·Ḟe + Fe = g(t) for g linear from drive_0 to drive_1, >= 0."""
-        return lag_step(f_e, drive_0, drive_1, dt, self.alpha)
+        return lag_step(f_e, drive_0, drive_1, dt, self.relaxation_time)
+
+    @property
+    def relaxation_time(self) -> float:
+        """s, the lag's time constant α (eq. 6)."""
+        return self.alpha

@@ -37,4 +37,9 @@ class Maxwell:
         return self.damping * x_c_dot
 
     def step(self, f: float, drive_0: float, drive_1: float, dt: float) -> float:
-        return lag_step(f, drive_0, drive_1, dt, self.damping / self.stiffness)
+        return lag_step(f, drive_0, drive_1, dt, self.relaxation_time)
+
+    @property
+    def relaxation_time(self) -> float:
+        """s, the lag's time constant b/k."""
+        return self.damping / self.stiffness

@@ -1,0 +1,118 @@
+"""tissue.TissueContact over runs: the motion, the five tissue models, the sensor's noise and
+dropout in numpy over N; an inexact tracker (rare in studies) stays each run's own Tracker.
+
+Each run's noise comes from its own Generator, drawn CHUNK periods at a time: the same numbers, in
+the same order, as one draw of 3 a period (a Generator's uniform fills an array draw by draw).
+"""
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+
+from kb_common.stamps import NS
+from kb_suite.batch_perrun import BatchContact
+from kb_tissue_sim.motion import MotionSample, PhysiologicalMotion
+from kb_tissue_sim.tissue_models.first_order import lag_step
+from kb_tissue_sim.tissue_models.memoryless import Memoryless
+
+CHUNK = 1000  # periods of noise drawn at once per run (24 kB a run)
+
+
+class _Stacked:
+    """A tissue model's parameters as (N,) arrays, on an instance of its class (the runs' models are
+    checked already, one by one), so that its own drive and force give the N values at once."""
+
+    def __new__(cls, models: list):
+        kind = type(models[0])
+        obj = object.__new__(kind)
+        for f in fields(kind):
+            object.__setattr__(obj, f.name, np.array([getattr(m, f.name) for m in models]))
+        return obj
+
+
+def _drive(model, x_c, x_c_dot):
+    if isinstance(model, Memoryless):  # 0 out of contact, as Memoryless.drive
+        inside = x_c > 0.0
+        return np.where(inside, model.force(np.where(inside, x_c, 0.0), x_c_dot), 0.0)
+    return model.drive(x_c, x_c_dot)
+
+
+def _step(model, f, drive_0, drive_1, dt):
+    if isinstance(model, Memoryless):
+        return np.maximum(drive_1, 0.0)
+    return lag_step(f, drive_0, drive_1, dt, model.relaxation_time, np.exp, np.maximum)
+
+
+class TissueBatch:
+    """update(t, tool_p (N,3), tool_v (N,3)) -> BatchContact, as TissueContact.update for each run."""
+
+    def __init__(self, contacts: list):
+        self.contacts = list(contacts)  # each run's TissueContact: its generator, tracker, motion
+        self._arrays()
+        self._noise = np.empty((len(contacts), 0, 3))
+        self._rest = None  # (N, 3) m, the tool tips at first contact
+        self._last = None  # (t, drive (N,), Fe (N,))
+
+    def _arrays(self):
+        c = self.contacts
+        self.model = _Stacked([x.tissue for x in c])
+        self.amplitude = np.array([x.noise_amplitude for x in c])
+        self.dropout = np.array([x.dropout for x in c], float).reshape(len(c), 2)
+        self.exact = all(x.tracker.exact for x in c)
+        self.synthetic = isinstance(c[0].motion, PhysiologicalMotion)
+        if self.synthetic:
+            w, amp, phase, sin_0 = (np.array(t) for t in zip(*(x.motion._terms for x in c)))
+            self.motion_terms = (w, amp, phase, sin_0, amp * w, amp * (w * w))
+
+    def keep(self, idx):
+        idx = np.asarray(idx, int)
+        self.contacts = [self.contacts[i] for i in idx]
+        self._arrays()
+        self._noise = self._noise[idx]
+        if self._rest is not None:
+            self._rest = self._rest[idx]
+            t, drive, f_e = self._last
+            self._last = (t, drive[idx], f_e[idx])
+
+    def _motion(self, t: float) -> tuple:
+        """PhysiologicalMotion.sample over runs; a replayed motion is the block's one file (a str: structure)."""
+        if not self.synthetic:
+            m = self.contacts[0].motion.sample(t)
+            n = len(self.contacts)
+            return tuple(np.broadcast_to(x, (n, 3)) for x in (m.position, m.velocity, m.acceleration))
+        w, amp, phase, sin_0, amp_w, amp_w2 = self.motion_terms
+        arg = w * t + phase
+        sin, cos = np.sin(arg), np.cos(arg)
+        return (amp * (sin - sin_0)).sum(axis=1), (amp_w * cos).sum(axis=1), -(amp_w2 * sin).sum(axis=1)
+
+    def _draw_noise(self) -> np.ndarray:
+        if not self._noise.shape[1]:
+            self._noise = np.array([c._rng.uniform(-a, a, (CHUNK, 3)) for c, a in zip(self.contacts, self.amplitude)])
+        noise, self._noise = self._noise[:, 0], self._noise[:, 1:]
+        return noise
+
+    def update(self, t: float, tool_p: np.ndarray, tool_v: np.ndarray) -> BatchContact:
+        if self._rest is None:
+            self._rest = np.array(tool_p, float)
+        position, velocity, acceleration = self._motion(t)
+        x_c = self._rest[:, 2] + position[:, 2] - tool_p[:, 2]  # eq. 1: xc = x + xt
+        x_c_dot = velocity[:, 2] - tool_v[:, 2]
+        drive = _drive(self.model, x_c, x_c_dot)
+        if self._last is None:
+            f_e = np.zeros(len(x_c))  # first contact
+        else:
+            t0, drive_0, f_0 = self._last
+            f_e = _step(self.model, f_0, drive_0, drive, t - t0)
+        self._last = (t, drive, f_e)
+        force = np.zeros((len(f_e), 3))
+        force[:, 2] = f_e
+        measured = force + self._draw_noise()
+        measured[(self.dropout[:, 0] <= t) & (t < self.dropout[:, 1])] = np.nan
+        tissue = (self._rest + position, velocity, acceleration)
+        if self.exact:
+            return BatchContact(force, measured, *tissue)
+        ns = round(t * NS)
+        tracked = [c.tracker.update(ns, MotionSample(*(x[i] for x in tissue))) for i, c in enumerate(self.contacts)]
+        return BatchContact(force, measured, *(np.array([getattr(m, f) for m in tracked])
+                                               for f in ("position", "velocity", "acceleration")))
