@@ -30,7 +30,10 @@ def _runs(law, rng, **structure):
             "u_limit": [50.0, 2.0][i % 3 == 0], "wrench_limit": [60.0, 8.0][i % 4 == 1],
             "guard_threshold": [8.0, 0.5][i % 5 == 2], "guard_steps": int(rng.integers(0, 3)),
             "guard_hold": rng.uniform(0, 0.02), "model_mass_scale": rng.uniform(0.9, 1.1),
-            "tracking_kp": rng.uniform(100, 500), "axis_kd": rng.uniform(20, 60)}))
+            "tracking_kp": rng.uniform(100, 500), "axis_kd": rng.uniform(20, 60),
+            # kb_identified: its fit and its scheduled k within these short runs
+            "id_warmup": rng.uniform(0.02, 0.15), "id_filter_time": rng.uniform(0.002, 0.01),
+            "id_forgetting_time": rng.uniform(0.2, 5.0), "pole_target": rng.uniform(50, 300)}))
     return vs
 
 
@@ -115,9 +118,10 @@ def test_closed_loop_with_a_toy_plant(law, structure):
     assert "tracking" in modes and "safe stop: holding" in modes  # some runs retracted and hold, others go on
 
 
-def test_the_per_run_law_adapter_equals_the_vectorised_law():
+@pytest.mark.parametrize("law", ["kb_adaptive", "kb_identified"])
+def test_the_per_run_law_adapter_equals_the_vectorised_law(law):
     rng = np.random.default_rng(13)
-    vs = _runs("kb_adaptive", rng)
+    vs = _runs(law, rng)
     twins, per_run = Twins(vs), ControllerBatch(vs, per_run_law=True)
     for i in range(100):
         m = _measurement(rng, N, np.column_stack([np.zeros((N, 2)), rng.uniform(0, 9, N)]))

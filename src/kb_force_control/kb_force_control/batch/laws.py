@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kb_force_control.batch.identified import IdentifiedLawBatch
 from kb_force_control.batch.kb_adaptive import AdaptiveLawBatch
 from kb_force_control.force_law import ForceInputs
 from kb_force_control.laws import PAPER_LAWS, make_law
@@ -35,7 +36,7 @@ class PerRunLaws:
         return u, theta
 
 
-VECTORISED = {law: AdaptiveLawBatch for law in PAPER_LAWS}
+VECTORISED = {**{law: AdaptiveLawBatch for law in PAPER_LAWS}, "kb_identified": IdentifiedLawBatch}
 
 
 def make_law_batch(vs: list, per_run: bool = False):
