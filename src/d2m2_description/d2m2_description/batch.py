@@ -34,6 +34,13 @@ class ToolBatch:
                                                                    self.Jdot_qdot)))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis (3): np.cross's own axis handling costs more than the products here."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def _turned(R: np.ndarray, axis: int, angle: np.ndarray) -> np.ndarray:
     """R (N,3,3) times the rotation by angle (N,) rad about the local axis 0, 1 or 2: two columns
     mix (a 3x3 product per run would cost more than all the rest)."""
@@ -63,8 +70,9 @@ class Chain:
         frame = model.frames[tool_frame_id(model)]
         self.tool = (frame.placement.rotation.copy(), frame.placement.translation.copy())
 
-    def joints(self, q: np.ndarray):
-        """Each joint's world axis and origin, (nv, N, 3) each, and the tool's R (N,3,3), p (N,3)."""
+    def joints(self, q: np.ndarray, bodies: list | None = None):
+        """Each joint's world axis and origin, (nv, N, 3) each, and the tool's R (N,3,3), p (N,3);
+        each link's rotation (N,3,3) appended to `bodies` if given."""
         n = q.shape[0]
         R, p = np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
         axes, origins = [], []
@@ -73,20 +81,22 @@ class Chain:
             R = _turned(R if R_fixed is None else R @ R_fixed, axis, q[:, k])
             axes.append(R[:, :, axis])
             origins.append(p)
+            if bodies is not None:
+                bodies.append(R)
         R_tool, p_tool = self.tool
         return np.array(axes), np.array(origins), R @ R_tool, p + R @ p_tool
 
     def jacobian(self, axes, origins, p_tool) -> np.ndarray:
         """(N, 6, nv) LOCAL_WORLD_ALIGNED Jacobian of the tool point: (z_i × (p − p_i); z_i) per joint."""
         J = np.empty((p_tool.shape[0], 6, self.nv))
-        J[:, :3] = np.cross(axes, p_tool - origins).transpose(1, 2, 0)
+        J[:, :3] = _cross(axes, p_tool - origins).transpose(1, 2, 0)
         J[:, 3:] = axes.transpose(1, 2, 0)
         return J
 
     def linear_jacobian(self, q: np.ndarray) -> np.ndarray:
         """(N, 3, nv): the tool point's linear rows of the Jacobian at q (N, nv)."""
         axes, origins, _, p = self.joints(q)
-        return np.cross(axes, p - origins).transpose(1, 2, 0)
+        return _cross(axes, p - origins).transpose(1, 2, 0)
 
     def tool_kinematics(self, q: np.ndarray, v: np.ndarray, drift: bool = True) -> ToolBatch:
         """model.tool_kinematics for each run: q, v (N, nv); drift False: without J̇q̇ (a fifth of the cost)."""
@@ -105,20 +115,27 @@ class Chain:
         v_origin = np.zeros_like(v_tool)
         for i in range(self.nv):
             if i:
-                v_origin = v_origin + np.cross(omega[i - 1], origins[i] - origins[i - 1])
-            z_dot = np.cross(omega[i], axes[i])
-            drift[:, :3] += v[:, i, None] * (np.cross(z_dot, p_tool - origins[i]) + np.cross(axes[i], v_tool - v_origin))
+                v_origin = v_origin + _cross(omega[i - 1], origins[i] - origins[i - 1])
+            z_dot = _cross(omega[i], axes[i])
+            drift[:, :3] += v[:, i, None] * (_cross(z_dot, p_tool - origins[i]) + _cross(axes[i], v_tool - v_origin))
             drift[:, 3:] += v[:, i, None] * z_dot
         return drift
 
 
 class Dynamics:
-    """model.forward_dynamics over runs through Pinocchio's abaInParallel (one thread: a study's
-    workers are the cores' processes)."""
+    """Eq. 2's terms over runs: q̈ through Pinocchio's abaInParallel, h through rneaInParallel (one
+    call each for the N runs, on a ModelPool; one thread: a study's workers are the cores'
+    processes), M by the composite rigid bodies in numpy on the Chain. scale: each run's
+    mass_scale (load_model's): M and h are linear in the masses and inertias."""
 
     def __init__(self, model):
         self.pool = pin.ModelPool(model, 1)
         self.damping = model.damping.copy()
+        self.chain = Chain(model)
+        inertias = [model.inertias[i] for i in range(1, model.njoints)]
+        self.mass = np.array([x.mass for x in inertias])  # kg, link i (after joint i)
+        self.lever = np.array([x.lever for x in inertias])  # m, its centre of mass in its frame
+        self.inertia = np.array([x.inertia for x in inertias])  # kg·m², about it
 
     def forward(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ (N, nv) of eq. 2 with viscous friction −damping·q̇, for q, v, tau (N, nv)."""
@@ -126,3 +143,31 @@ class Dynamics:
         a = np.empty_like(vc)
         pin.abaInParallel(1, self.pool, qc, vc, np.ascontiguousarray((tau - self.damping * v).T), a)
         return a.T
+
+    def terms(self, q: np.ndarray, v: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """model.dynamics_terms for each run: M (N, nv, nv) and h = C(q,q̇)q̇ + g(q) (N, nv)."""
+        qc, vc = np.ascontiguousarray(q.T), np.ascontiguousarray(v.T)
+        h = np.empty_like(vc)
+        pin.rneaInParallel(1, self.pool, qc, vc, np.zeros_like(vc), h)
+        return scale[:, None, None] * self.mass_matrix(q), scale[:, None] * h.T
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) (N, nv, nv): M_ij = S_iᵀ·Ic_j·S_j for i <= j, with S_j = (z_j; p_j × z_j) joint j's
+        motion (Plücker, about the world origin) and Ic_j the inertia of links j..n (suffix sums)."""
+        bodies = []
+        axes, origins, _, _ = self.chain.joints(q, bodies)
+        R = np.array(bodies)  # (nv, N, 3, 3)
+        m = self.mass[:, None, None]
+        c = origins + np.einsum("bnij,bj->bni", R, self.lever)  # centres of mass, world
+        inertia = np.einsum("bnij,bjk,bnlk->bnil", R, self.inertia, R)  # about them, world axes
+        cc = np.einsum("bni,bnj->bnij", c, c)
+        about_origin = inertia + m[..., None] * (np.einsum("bnii->bn", cc)[..., None, None] * np.eye(3) - cc)
+        first = m * c  # first moments m·c
+        suffix = [np.flip(np.cumsum(np.flip(x, 0), 0), 0) for x in (about_origin, first)]
+        mass = np.flip(np.cumsum(np.flip(self.mass)))[:, None, None]
+        v_o = _cross(origins, axes)  # the world origin's velocity per unit rate of joint j
+        momentum = mass * v_o + _cross(axes, suffix[1])  # of links j..n, (nv, N, 3)
+        moment = np.einsum("jnik,jnk->jni", suffix[0], axes) + _cross(suffix[1], v_o)
+        A = np.einsum("ink,jnk->nij", axes, moment) + np.einsum("ink,jnk->nij", v_o, momentum)  # S_iᵀ·Ic_j·S_j
+        upper = np.triu(np.ones((self.chain.nv,) * 2, bool))
+        return np.where(upper, A, A.transpose(0, 2, 1))

@@ -112,7 +112,7 @@ def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
 def test_keep_drops_runs_and_keeps_the_others_in_the_order_given():
     vs = [values({"tissue_sim": {"seed": s}}) for s in (1, 2, 3)]
     loops = [batch_engine.engine.Loop(v) for v in vs]
-    loop = batch_engine.BatchLoop(loops, twins={})
+    loop = batch_engine.BatchLoop(loops, vs, twins={})
     before = loop.plant.q
     loop.keep(np.array([2, 0]))
     assert np.array_equal(loop.plant.q, before[[2, 0]])

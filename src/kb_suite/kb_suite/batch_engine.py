@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from kb_common.stamps import period_ns, seconds
+from kb_force_control.batch import BatchMeasurement
 from kb_suite import batch_perrun as per_run
 from kb_suite import batch_twins, engine
 from kb_suite.batch_summary import RunEnd, Running
@@ -19,15 +20,19 @@ from kb_suite.batch_summary import RunEnd, Running
 # numeric parameters a block shares besides the structure: the lock-step period, and integers that
 # change array shapes or loop counts
 SHARED = {"d2m2_plant": ("control_rate", "substeps", "command_delay"), "force_reference": ("random.components",)}
+ZERO_OR_NOT = {"adaptive_force_controller": ("tissue_filter_bandwidth",)}  # 0: a pass-through, else an observer
 
 
 def structure(values: dict) -> tuple:
-    """What the runs of one block share: every str and bool parameter, every list's length, SHARED."""
+    """What the runs of one block share: every str and bool parameter, every list's length, SHARED,
+    whether each of ZERO_OR_NOT is 0."""
     key = []
     for node, params in sorted(values.items()):
         for name, value in sorted(params.items()):
             if isinstance(value, (str, bool)) or name in SHARED.get(node, ()):
                 key.append((node, name, value))
+            elif name in ZERO_OR_NOT.get(node, ()):
+                key.append((node, name, value == 0))
             elif isinstance(value, (list, tuple)):
                 key.append((node, name, len(value)))
     return tuple(key)
@@ -46,20 +51,12 @@ def blocks(runs: list, size: int, parts: int = 1) -> list[list[int]]:
     return out
 
 
-class BatchMeasurement:
-    """What the controller reads, (N, ...) arrays (kb_force_control.cartesian.Measurement's fields)."""
-
-    def __init__(self, q, v, tissue_p, tissue_v, tissue_a, force, force_rate, reference):
-        self.q, self.v, self.tissue_p, self.tissue_v, self.tissue_a = q, v, tissue_p, tissue_v, tissue_a
-        self.force, self.force_rate, self.reference = force, force_rate, reference
-
-
 class BatchLoop:
     """The runs of `loops` (engine.Loop each, all of one structure) as one block."""
 
-    def __init__(self, loops: list, twins: dict = batch_twins.TWINS):
+    def __init__(self, loops: list, values: list, twins: dict = batch_twins.TWINS):
         self.failed = per_run.Failures()
-        self.parts = batch_twins.build(loops, self.failed, twins)
+        self.parts = batch_twins.build(loops, values, self.failed, twins)
         self.period = loops[0].period
 
     def __getattr__(self, name):
@@ -138,15 +135,15 @@ def run_block(values: list, duration: float, windows: list, end_at_safe_stop: bo
         except Exception as err:  # noqa: BLE001 - the run's outcome "error", as study.summarize_run words it
             ends[place] = RunEnd(0, error=f"{type(err).__name__}: {err}")
     if loops:
-        ends.update(_advance(loops, values[places[0]], places, duration, windows, end_at_safe_stop, twins))
+        ends.update(_advance(loops, [values[p] for p in places], places, duration, windows, end_at_safe_stop, twins))
     return [ends[p] for p in range(len(values))]
 
 
 def _advance(loops, values, places, duration, windows, end_at_safe_stop, twins) -> dict:
-    step_ns = period_ns(values["d2m2_plant"]["control_rate"])
+    step_ns = period_ns(values[0]["d2m2_plant"]["control_rate"])
     n = round(duration * 1e9 / step_ns)
     t_last = seconds((n - 1) * step_ns)
-    block = Block(BatchLoop(loops, twins), Running(len(loops), [t_last - windows[p] for p in places]), places)
+    block = Block(BatchLoop(loops, values, twins), Running(len(loops), [t_last - windows[p] for p in places]), places)
     loop = block.loop
     for k in range(n):
         if end_at_safe_stop:

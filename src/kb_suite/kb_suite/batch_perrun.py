@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb_force_control.batch import BatchCommand
 from kb_force_control.kalman import SensorFault
 
 NAN3 = np.full(3, np.nan)
@@ -75,13 +76,6 @@ class PerRunTissueFilter(PerRun):
     def update(self, p, v, a):
         out = self.each(lambda i, f: f.update(p[i], v[i], a[i]), (NAN3,) * 3)
         return tuple(np.array(x) for x in zip(*out))
-
-
-@dataclass(frozen=True)
-class BatchCommand:
-    wrench: np.ndarray  # (N, 6)
-    u_task: np.ndarray  # (N, 5)
-    theta_hat: np.ndarray  # (N, 3)
 
 
 class PerRunController(PerRun):

@@ -2,6 +2,10 @@
 tested equal to the single objects) where one exists, else PerRun over the loops' own objects."""
 from __future__ import annotations
 
+from kb_force_control.batch.controller import make_controller_batch
+from kb_force_control.batch.kalman import make_filter_batch
+from kb_force_control.batch.reference import make_reference_batch
+from kb_force_control.batch.tissue_filter import make_tissue_filter_batch
 from kb_suite import batch_perrun as per_run
 from kb_tissue_sim.batch.plant import PlantBatch
 from kb_tissue_sim.batch.tissue import TissueBatch
@@ -10,11 +14,30 @@ from kb_tissue_sim.batch.tissue import TissueBatch
 PER_RUN = {"plant": per_run.PerRunPlant, "tissue": per_run.PerRunTissue, "filter": per_run.PerRunFilter,
            "reference": per_run.PerRunReference, "controller": per_run.PerRunController,
            "tissue_filter": per_run.PerRunTissueFilter}
-# part -> batched twin, built from the runs' single objects
-TWINS = {"plant": PlantBatch, "tissue": TissueBatch}
 
 
-def build(loops: list, failed: per_run.Failures, twins: dict = TWINS) -> dict:
-    """The block's parts, by name, of the runs of `loops` (engine.Loop, one per run)."""
-    return {name: (twins[name]([getattr(loop, name) for loop in loops]) if name in twins else
-                   adapter([getattr(loop, name) for loop in loops], failed)) for name, adapter in PER_RUN.items()}
+def _of_objects(twin):
+    """A twin built from the runs' single objects (the world's: their initial pose and generators)."""
+    return lambda objects, values: twin(objects)
+
+
+def _of_values(builder, node: str):
+    """A twin built from the runs' parameters of `node` (the control side's builders)."""
+    return lambda objects, values: builder([v[node] for v in values])
+
+
+# part -> batched twin: twin(the runs' single objects of that part, the runs' parameters)
+TWINS = {"plant": _of_objects(PlantBatch), "tissue": _of_objects(TissueBatch),
+         "filter": _of_values(make_filter_batch, "force_filter"),
+         "reference": _of_values(make_reference_batch, "force_reference"),
+         "controller": _of_values(make_controller_batch, "adaptive_force_controller"),
+         "tissue_filter": _of_values(make_tissue_filter_batch, "adaptive_force_controller")}
+
+
+def build(loops: list, values: list, failed: per_run.Failures, twins: dict = TWINS) -> dict:
+    """The block's parts, by name, of the runs of `loops` (engine.Loop, one per run; values: their parameters)."""
+    parts = {}
+    for name, adapter in PER_RUN.items():
+        objects = [getattr(loop, name) for loop in loops]
+        parts[name] = twins[name](objects, values) if name in twins else adapter(objects, failed)
+    return parts

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from d2m2_description.batch import Chain, Dynamics
-from d2m2_description.model import forward_dynamics, load_model, tool_kinematics, working_pose
+from d2m2_description.model import dynamics_terms, forward_dynamics, load_model, tool_kinematics, working_pose
 from kb_suite.scenario import make_plan
 from kb_tissue_sim import config as world
 from kb_tissue_sim.batch.plant import PlantBatch
@@ -28,12 +28,17 @@ def test_batched_kinematics_and_dynamics_are_pinocchios():
     rng = np.random.default_rng(1)
     q = working_pose(model, data, np.array([0.4, 0.0, 0.15])) + 0.3 * rng.standard_normal((20, 5))
     v, tau = rng.standard_normal((20, 5)), rng.standard_normal((20, 5))
-    tools, qddot = Chain(model).tool_kinematics(q, v), Dynamics(model).forward(q, v, tau)
+    scale = rng.uniform(0.5, 2.0, 20)  # the controller's model_mass_scale
+    dynamics = Dynamics(model)
+    tools, qddot, (M, h) = Chain(model).tool_kinematics(q, v), dynamics.forward(q, v, tau), dynamics.terms(q, v, scale)
     for i in range(20):
         one = tool_kinematics(model, data, q[i], v[i])
         for name in ("p", "R", "v_lin", "omega", "J", "Jdot_qdot"):
             close(getattr(tools, name)[i], getattr(one, name), 1e-14)
         close(qddot[i], forward_dynamics(model, data, q[i], v[i], tau[i]), 1e-13)
+        scaled = load_model(mass_scale=scale[i])
+        for got, want in zip((M[i], h[i]), dynamics_terms(scaled, scaled.createData(), q[i], v[i])):
+            close(got, want, 1e-14)
 
 
 def plant_values(**changes):

@@ -1,12 +1,13 @@
-"""The controller's model terms over N runs: Pinocchio per run (each run's own model: its
-model_mass_scale), eq. 3's operational space as numpy stacks (N, 5, 5)."""
+"""The controller's model terms over N runs: d2m2_description.batch's kinematics and M, h (each
+run's model_mass_scale scaling them), eq. 3's operational space as numpy stacks (N, 5, 5)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from d2m2_description.model import TASK_ROWS, dynamics_terms, operational_space, tool_kinematics
+from d2m2_description.batch import Dynamics
+from d2m2_description.model import TASK_ROWS, operational_space
 
 ROWS = np.array(TASK_ROWS)
 
@@ -22,18 +23,13 @@ class BatchTool:
     bias: np.ndarray  # (N, 5)
 
 
-def tool_terms(models: list, datas: list, q: np.ndarray, v: np.ndarray) -> BatchTool:
-    n = len(models)
-    M, h = np.empty((n, 5, 5)), np.empty((n, 5))
-    p, R, v_lin, omega = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
-    J, drift = np.empty((n, len(ROWS), 5)), np.empty((n, len(ROWS)))
-    for i, (model, data) in enumerate(zip(models, datas)):
-        M[i], h[i] = dynamics_terms(model, data, q[i], v[i])
-        tool = tool_kinematics(model, data, q[i], v[i])
-        p[i], R[i], v_lin[i], omega[i] = tool.p, tool.R, tool.v_lin, tool.omega
-        J[i], drift[i] = tool.J[ROWS], tool.Jdot_qdot[ROWS]
-    Mx, bias = operational_space_batch(M, h, J, drift)
-    return BatchTool(p, R, v_lin, omega, Mx, bias)
+def tool_terms(dynamics: Dynamics, scale: np.ndarray, q: np.ndarray, v: np.ndarray) -> BatchTool:
+    """The tool and eq. 3's terms of each run's model (dynamics: d2m2_description.batch over the
+    unscaled model; scale: each run's model_mass_scale)."""
+    M, h = dynamics.terms(q, v, scale)
+    tool = dynamics.chain.tool_kinematics(q, v)
+    Mx, bias = operational_space_batch(M, h, tool.J[:, ROWS], tool.Jdot_qdot[:, ROWS])
+    return BatchTool(tool.p, tool.R, tool.v_lin, tool.omega, Mx, bias)
 
 
 def operational_space_batch(M, h, J, Jdot_qdot):
