@@ -99,15 +99,22 @@ def summarize_block(runs: list, engine: str = "batch") -> list[tuple[Summary, fl
     """A block of runs, each the arguments of summarize_run (values, duration, window,
     end_at_safe_stop): their (Summary, wall s) in order (the unit of work a study hands to a worker
     process or a cluster's task). engine "inprocess": one run after the other; "batch": the runs of
-    each structure advanced together (kb_suite.batch_engine), each run's wall its block's / N."""
+    each structure advanced together (kb_suite.batch_engine), each run's wall its block's / N; a
+    block whose batched twin raises (a vectorised step cannot end one run alone) is run again run
+    by run, so each run still gets the single engine's outcome."""
     if engine == "inprocess":
         return [summarize_run(*run) for run in runs]
     out = [None] * len(runs)
     for positions in batch_engine.blocks(runs, len(runs)):
         t0 = time.monotonic()
         duration, end_at_safe_stop = runs[positions[0]][1], runs[positions[0]][3]
-        ends = batch_engine.run_block([runs[i][0] for i in positions], duration, [runs[i][2] for i in positions],
-                                      end_at_safe_stop)
+        try:
+            ends = batch_engine.run_block([runs[i][0] for i in positions], duration, [runs[i][2] for i in positions],
+                                          end_at_safe_stop)
+        except Exception:  # noqa: BLE001 - a twin raised for the block (one run's singular matrix): run by run
+            for i in positions:
+                out[i] = summarize_run(*runs[i])
+            continue
         wall = (time.monotonic() - t0) / len(positions)
         for i, end in zip(positions, ends):
             out[i] = (summarize_end(end), wall)

@@ -109,6 +109,33 @@ def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
         assert wall > 0
 
 
+PLANT = batch_twins.TWINS["plant"]
+
+
+class Raising:
+    """A plant twin that raises in its tenth period, for the whole block (as a vectorised solve would)."""
+
+    def __init__(self, objects, values):
+        self.twin, self.periods = PLANT(objects, values), 0
+
+    def __getattr__(self, name):
+        return getattr(self.twin, name)
+
+    def advance(self, wrench, f_contact):
+        self.periods += 1
+        if self.periods == 10:
+            raise np.linalg.LinAlgError("not positive definite")
+        self.twin.advance(wrench, f_contact)
+
+
+def test_a_block_whose_twin_raises_is_run_again_run_by_run(monkeypatch):
+    runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2)]
+    expected = [single(run[0]) for run in runs]
+    monkeypatch.setitem(batch_twins.TWINS, "plant", Raising)
+    for (got, _), want in zip(study.summarize_block(runs), expected):
+        assert_same(got, want)
+
+
 def test_keep_drops_runs_and_keeps_the_others_in_the_order_given():
     vs = [values({"tissue_sim": {"seed": s}}) for s in (1, 2, 3)]
     loops = [batch_engine.engine.Loop(v) for v in vs]
