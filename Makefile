@@ -23,6 +23,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/kb_bench
+	$(VENV)/bin/kb_bench_batch
 
 clean:
 	rm -rf $(VENV) bags/demo_*

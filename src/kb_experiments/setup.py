@@ -17,6 +17,7 @@ setup(
         "console_scripts": [
             "kb_demo = kb_experiments.demo:main",
             "kb_bench = kb_experiments.bench:main",
+            "kb_bench_batch = kb_experiments.bench_batch:main",
             "kb_ablation = kb_experiments.ablation:main",
             "kb_sweep = kb_experiments.sweep:main",
             "kb_sweep_summary = kb_experiments.sweep_summary:main",

@@ -85,6 +85,8 @@ def report(args, runs, failed, engines, pings, substep_dfe: float, floor_us: np.
         f"{time.strftime('%Y-%m-%d')}.", f"Machine: {machine()}.", "",
         f"The paper scenario (config/paper.yaml), adaptive, 1 kHz, {args.duration:g} s simulated per run. "
         "Median (min, max) over the repeats.", "",
+        "The batched engine of parameter studies (kb_sweep --engine batch) has its own: "
+        "[BENCHMARKS_BATCH.md](BENCHMARKS_BATCH.md) (`kb_bench_batch`, also run by `make bench`).", "",
         "## Real-time factor (simulated s per wall s; 1.0 is real time)", "",
         "| mode | real-time factor |", "|---|---|",
     ]

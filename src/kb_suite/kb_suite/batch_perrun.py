@@ -9,12 +9,11 @@ of the period. Every adapter has keep(idx): only those runs, in that order.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from kb_force_control.batch import BatchCommand
 from kb_force_control.kalman import SensorFault
+from kb_tissue_sim.batch import BatchContact
 
 NAN3 = np.full(3, np.nan)
 
@@ -102,20 +101,6 @@ class PerRunController(PerRun):
     @property
     def stop_reason(self) -> list:
         return [c.safety.reason for c in self.objects]
-
-
-@dataclass(frozen=True)
-class BatchContact:
-    force: np.ndarray  # (N, 3) true force of the tissue on the tool, N
-    measured: np.ndarray  # (N, 3) the sensor's reading (NaN in a dropout)
-    tracked_p: np.ndarray  # (N, 3) what the tracker reports: position, m
-    tracked_v: np.ndarray  # (N, 3) m/s
-    tracked_a: np.ndarray  # (N, 3) m/s²
-
-    def take(self, idx) -> "BatchContact":
-        """Only the runs idx, in that order."""
-        return BatchContact(*(x[idx] for x in (self.force, self.measured, self.tracked_p, self.tracked_v,
-                                               self.tracked_a)))
 
 
 class PerRunTissue(PerRun):

@@ -7,8 +7,8 @@ from d2m2_description.batch import Chain, Dynamics
 from d2m2_description.model import dynamics_terms, forward_dynamics, load_model, tool_kinematics, working_pose
 from kb_suite.scenario import make_plan
 from kb_tissue_sim import config as world
-from kb_tissue_sim.batch.plant import PlantBatch
-from kb_tissue_sim.batch.tissue import TissueBatch
+from kb_tissue_sim.batch.plant import make_plant_batch
+from kb_tissue_sim.batch.tissue import make_tissue_batch
 from kb_tissue_sim.tissue_models import NAMES
 
 REL = 1e-9
@@ -53,7 +53,7 @@ def test_the_plant_batch_moves_as_its_single_plants_guard_stops_and_keep_include
     vs = [plant_values(command_delay=delay, contact_force_limit=lim, initial_tip_position=[0.4, y, 0.15])
           for lim, y in ((8.2, 0.0), (2.0, 0.01), (8.2, -0.01), (5.0, 0.02))]
     singles = [world.make_plant(v) for v in vs]
-    batch = PlantBatch([world.make_plant(v) for v in vs])
+    batch = make_plant_batch(vs)
     rng = np.random.default_rng(2)
     for k in range(200):
         if k == 120:
@@ -86,7 +86,7 @@ def test_the_tissue_batch_senses_as_its_single_contacts(model, tracker):
     vs = [tissue_values(model, seed=s, noise_amplitude=a, sensor_dropout=d, heart_frequency=hz, **tracker)
           for s, a, d, hz in ((1, 0.01, [0.0, 0.0], 1.2), (2, 0.0, [0.05, 0.08], 1.0), (3, 0.1, [0.0, 0.0], 1.4))]
     singles = [world.make_tissue(v) for v in vs]
-    batch = TissueBatch([world.make_tissue(v) for v in vs])
+    batch = make_tissue_batch(vs)
     rng = np.random.default_rng(3)
     p = np.array([[0.4, 0.0, 0.15]] * 3) + 0.01 * rng.standard_normal((3, 3))
     for k in range(1500):  # past one CHUNK of noise
@@ -112,7 +112,7 @@ def test_a_replayed_motion_is_the_blocks_one_file(tmp_path):
     csv.write_text("".join(f"{x},{0.001 * np.sin(3 * x)},0.0,{0.002 * np.sin(2 * x)}\n" for x in t))
     vs = [tissue_values("kelvin_boltzmann", motion_csv=str(csv), seed=s) for s in (1, 2)]
     singles = [world.make_tissue(v) for v in vs]
-    batch = TissueBatch([world.make_tissue(v) for v in vs])
+    batch = make_tissue_batch(vs)
     p, zero = np.array([[0.4, 0.0, 0.15]] * 2), np.zeros((2, 3))
     for k in range(300):
         got = batch.update(k * 1e-3, p, zero)

@@ -1,3 +1,24 @@
 """Batched twins of the simulated world (issue 17, the batch contract in docs/STUDIES.md): the plant
 with its robot guard and command delay, and the tissue contact, each over a leading run axis N,
-tested equal to N single objects (kb_tissue_sim/test/test_batch_world.py)."""
+tested equal to N single objects (kb_tissue_sim/test/test_batch_world.py). Builders:
+plant.make_plant_batch(vs), tissue.make_tissue_batch(vs), the runs' dicts of d2m2_plant and
+tissue_sim; BatchContact is what the tissue gives a period."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class BatchContact:
+    force: np.ndarray  # (N, 3) true force of the tissue on the tool, N
+    measured: np.ndarray  # (N, 3) the sensor's reading (NaN in a dropout)
+    tracked_p: np.ndarray  # (N, 3) what the tracker reports: position, m
+    tracked_v: np.ndarray  # (N, 3) m/s
+    tracked_a: np.ndarray  # (N, 3) m/s²
+
+    def take(self, idx) -> "BatchContact":
+        """Only the runs idx, in that order."""
+        return BatchContact(*(x[idx] for x in (self.force, self.measured, self.tracked_p, self.tracked_v,
+                                               self.tracked_a)))

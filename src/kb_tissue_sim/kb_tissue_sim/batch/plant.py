@@ -7,6 +7,7 @@ from collections import deque
 import numpy as np
 
 from d2m2_description.batch import Chain, Dynamics
+from kb_tissue_sim import config
 from kb_tissue_sim.batch.guard import GuardBatch
 from kb_tissue_sim.dynamics import rk4
 
@@ -63,3 +64,8 @@ class PlantBatch:
         def qddot(q, v):
             return self.dynamics.forward(q, v, tau + np.einsum("nji,nj->ni", self.chain.linear_jacobian(q), f))
         self.q, self.v = rk4(qddot, self.q, self.v, self.period, self.substeps)
+
+
+def make_plant_batch(vs: list) -> PlantBatch:
+    """The d2m2_plant dicts of N runs, of one structure (substeps, command_delay, control_rate)."""
+    return PlantBatch([config.make_plant(v) for v in vs])

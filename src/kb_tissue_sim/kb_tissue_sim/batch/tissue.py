@@ -11,7 +11,8 @@ from dataclasses import fields
 import numpy as np
 
 from kb_common.stamps import NS
-from kb_suite.batch_perrun import BatchContact
+from kb_tissue_sim import config
+from kb_tissue_sim.batch import BatchContact
 from kb_tissue_sim.motion import MotionSample, PhysiologicalMotion
 from kb_tissue_sim.tissue_models.first_order import lag_step
 from kb_tissue_sim.tissue_models.memoryless import Memoryless
@@ -116,3 +117,8 @@ class TissueBatch:
         tracked = [c.tracker.update(ns, MotionSample(*(x[i] for x in tissue))) for i, c in enumerate(self.contacts)]
         return BatchContact(force, measured, *(np.array([getattr(m, f) for m in tracked])
                                                for f in ("position", "velocity", "acceleration")))
+
+
+def make_tissue_batch(vs: list) -> TissueBatch:
+    """The tissue_sim dicts of N runs, of one structure (model, motion file, tracker exact or not)."""
+    return TissueBatch([config.make_tissue(v) for v in vs])
