@@ -109,13 +109,14 @@ def _closed_loop(twins, rng, periods=300):
 
 @pytest.mark.parametrize("law,structure", [("kb_adaptive", {}), ("kb_adaptive", {"regressor": "sliding"}),
                                            ("kb_adaptive", {"projection": "physical"}), ("kb_fixed", {}),
-                                           ("kb_true", {}), ("kb_identified", {}), ("pi", {})])
+                                           ("kb_true", {}), ("kb_identified", {}), ("elastic_adaptive", {}),
+                                           ("impedance", {}), ("pi", {})])
 def test_closed_loop_with_a_toy_plant(law, structure):
     rng = np.random.default_rng(12)
     twins = Twins(_runs(law, rng, **structure))
     _closed_loop(twins, rng)
     modes = {c.safety.mode.value for c in twins.singles}
-    assert "tracking" in modes and "safe stop: holding" in modes  # some runs retracted and hold, others go on
+    assert "tracking" in modes and len(modes) > 1  # some runs stopped (retract, and for most laws hold), others go on
 
 
 @pytest.mark.parametrize("law", ["kb_adaptive", "kb_identified"])

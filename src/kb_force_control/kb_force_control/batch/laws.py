@@ -6,6 +6,7 @@ import numpy as np
 
 from kb_force_control.batch.identified import IdentifiedLawBatch
 from kb_force_control.batch.kb_adaptive import AdaptiveLawBatch
+from kb_force_control.batch.other_laws import AdmittanceBatch, ElasticLawBatch, PIBatch
 from kb_force_control.force_law import ForceInputs
 from kb_force_control.laws import PAPER_LAWS, make_law
 
@@ -36,7 +37,8 @@ class PerRunLaws:
         return u, theta
 
 
-VECTORISED = {**{law: AdaptiveLawBatch for law in PAPER_LAWS}, "kb_identified": IdentifiedLawBatch}
+VECTORISED = {**{law: AdaptiveLawBatch for law in PAPER_LAWS}, "kb_identified": IdentifiedLawBatch,
+              "elastic_adaptive": ElasticLawBatch, "pi": PIBatch, "impedance": AdmittanceBatch}
 
 
 def make_law_batch(vs: list, per_run: bool = False):
