@@ -13,7 +13,7 @@ import numpy as np
 from d2m2_description.model import TOOL_DOWN, load_model
 from kb_force_control import config
 from kb_force_control.batch import BatchCommand, BatchMeasurement
-from kb_force_control.batch.dynamics import ROWS, BatchTool, ModelTerms
+from kb_force_control.batch.dynamics import ROWS, BatchTool, tool_terms
 from kb_force_control.batch.guard import GuardBatch
 from kb_force_control.batch.laws import make_law_batch
 from kb_force_control.batch.safety import SafetyBatch
@@ -24,7 +24,8 @@ NON_FINITE = "the force law gave a non-finite command"
 
 class ControllerBatch:
     def __init__(self, vs: list, per_run_law: bool = False):
-        self.model = ModelTerms([load_model(mass_scale=v["model_mass_scale"]) for v in vs])
+        self.models = [load_model(mass_scale=v["model_mass_scale"]) for v in vs]
+        self.datas = [model.createData() for model in self.models]
         self.law = make_law_batch(vs, per_run_law)
         gains = [config.tracking_gains(v) for v in vs]
         self.gains = np.array([(g.kp, g.kd, g.kp_axis, g.kd_axis) for g in gains], float)  # (N, 4)
@@ -33,8 +34,9 @@ class ControllerBatch:
 
     def keep(self, idx):
         idx = np.asarray(idx, int)
+        self.models, self.datas = [self.models[i] for i in idx], [self.datas[i] for i in idx]
         self.gains = self.gains[idx]
-        for part in (self.model, self.law, self.safety, self.guard):
+        for part in (self.law, self.safety, self.guard):
             part.keep(idx)
 
     @property
@@ -50,7 +52,7 @@ class ControllerBatch:
         return self.safety.reason
 
     def update(self, t: float, m: BatchMeasurement, period: float) -> BatchCommand:
-        tool = self.model.terms(m.q, m.v)
+        tool = tool_terms(self.models, self.datas, m.q, m.v)
         self.safety.check_force(t, m.force[:, 2])
         tracking = ~self.safety.stopped
         with np.errstate(all="ignore"):
