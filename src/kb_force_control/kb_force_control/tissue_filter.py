@@ -33,9 +33,13 @@ class TissueMotionFilter:
         if self._state is None:
             self._state = (np.array(p, float), np.zeros(3), np.zeros(3))
             return self._state
-        p_hat, v_hat, a_hat = self._state
-        w, dt = self.omega, self.period
-        e = p - p_hat
-        self._state = (p_hat + dt * (v_hat + 3 * w * e), v_hat + dt * (a_hat + 3 * w * w * e),
-                       a_hat + dt * (w ** 3 * e))
+        self._state = observer_step(self._state, p, self.omega, self.period)
         return self._state
+
+
+def observer_step(state: tuple, p, w, dt) -> tuple:
+    """One forward-Euler step of the observer: state (p̂, v̂, â) and p (m) of one run (3,) or of N
+    runs (N, 3), with w (rad/s) and dt (s) broadcasting against them (the batched twin's)."""
+    p_hat, v_hat, a_hat = state
+    e = p - p_hat
+    return (p_hat + dt * (v_hat + 3 * w * e), v_hat + dt * (a_hat + 3 * w * w * e), a_hat + dt * (w ** 3 * e))

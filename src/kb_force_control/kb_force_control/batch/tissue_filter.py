@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from kb_force_control import config
+from kb_force_control.tissue_filter import observer_step
 
 
 class TissueFilterBatch:
@@ -30,11 +31,7 @@ class TissueFilterBatch:
         if self._state is None:
             self._state = (np.array(p, float), np.zeros(p.shape), np.zeros(p.shape))
             return self._state
-        p_hat, v_hat, a_hat = self._state
-        w, dt = self.omega, self.period
-        e = p - p_hat
-        self._state = (p_hat + dt * (v_hat + 3 * w * e), v_hat + dt * (a_hat + 3 * w * w * e),
-                       a_hat + dt * (w ** 3 * e))
+        self._state = observer_step(self._state, p, self.omega, self.period)
         return self._state
 
 
