@@ -82,7 +82,10 @@ class ControllerBatch:
         kp, kd = self.gains[:, :1], self.gains[:, 1:2]
         track_xy = m.tissue_a[:, :2] + kd * (m.tissue_v[:, :2] - tool.v_lin[:, :2]) + kp * (
             m.tissue_p[:, :2] - tool.p[:, :2])
-        u_task = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, track_xy)
+        if tracking.all():  # no safe stop to compute (it changes the state of stopped runs only)
+            u_task = np.empty((len(tracking), 5))
+        else:
+            u_task = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, track_xy)
         u_task[:, :2] = np.where(tracking[:, None], track_xy, u_task[:, :2])
         u_task[:, 2] = np.where(tracking, -u_force, u_task[:, 2])
         u_task[:, 3:] = self._axis_acceleration(tool)
