@@ -32,7 +32,3 @@ class BatchCommand:
     u_task: np.ndarray  # (N, 5) task acceleration
     theta_hat: np.ndarray  # (N, 3) the estimates used this period
 
-
-def stack(vs: list, key: str) -> np.ndarray:
-    """The runs' values of one numeric parameter as an (N,) or (N, k) float array."""
-    return np.array([v[key] for v in vs], float)
