@@ -168,3 +168,11 @@ def test_kb_sweep_gives_the_in_process_rows_through_the_batch(capsys, tmp_path):
         for name in set(got) - {"wall_s"}:
             a, b = got[name], want[name]
             assert a == b or float(a) == pytest.approx(float(b), rel=1e-9, abs=0.0), name
+
+
+@pytest.mark.parametrize("args, message", [(("--block", "0"), "--block must be >= 1"),
+                                           (("--engine", "gpu"), "invalid choice: 'gpu'")])
+def test_kb_sweep_refuses_a_bad_engine_or_block_before_any_run(capsys, args, message):
+    with pytest.raises(SystemExit) as exc:
+        sweep.main(["--param", "tissue_sim.seed", "1", *args])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
