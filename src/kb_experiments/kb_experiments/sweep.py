@@ -2,7 +2,7 @@
 
     kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
              [--sample-seed S] [--scenario paper] [--controller adaptive [fixed]]
-             [--duration S] [--window 10] [--jobs N] [--quiet] > study.csv
+             [--duration S] [--window 10] [--jobs N | --scheduler tcp://HOST:PORT [--block N]] [--quiet] > study.csv
 
 Runs every combination of the given values (a grid, the last --param varying fastest;
 `--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
@@ -24,8 +24,14 @@ when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s.
 Outcomes: ok; safe stop (detail: the reason; no error figures); fault (the force filter ended
 the run); unstable (|Fe| above 100 N or not finite); error (the run raised; detail says what).
 
-Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written. Exit status:
-0; 1 if a run raised or a worker died; 2 for bad arguments; 130 / 143 when stopped by Ctrl-C /
+--scheduler: the same study on a Dask cluster (docs/STUDIES.md), its runs cut into blocks of --block
+runs, each a task handed out when a worker thread is free; the rows come as blocks end. A block whose
+worker dies is run again (once, if the scheduler has allowed-failures 1), then its runs end `error`.
+
+Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written (on a cluster:
+the blocks running are cancelled). Exit status:
+0; 1 if a run raised or a worker died (a cluster: or the scheduler was lost); 2 for bad arguments
+or an unreachable --scheduler; 130 / 143 when stopped by Ctrl-C /
 SIGTERM; 141 if stdout was closed (e.g. `| head`).
 """
 from __future__ import annotations
@@ -182,6 +188,10 @@ def parse_args(argv):
                    help="end a run when its safe stop latches (max_abs_* then cover the run up to the stop)")
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the study on a Dask cluster: its scheduler's "
+                   "tcp://HOST:PORT (docs/STUDIES.md); unreachable within 5 s: exit 2")
+    p.add_argument("--block", type=int, help="runs per cluster task (default: two blocks per worker thread, "
+                   "at most 100 runs)")
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
@@ -193,6 +203,8 @@ def parse_args(argv):
         p.error("give at least one --param or --sample")
     if args.runs < 1:
         p.error("--runs must be >= 1")
+    if args.block is not None and args.block < 1:
+        p.error("--block must be >= 1")
     return args
 
 
@@ -224,11 +236,24 @@ def row(i: int, fixed: list, shown: tuple, s: study.Summary, wall: float) -> lis
             *("" if math.isnan(x) else repr(x) for x in figures), f"{wall:.3f}"]
 
 
+def study_runs(args, tasks: dict):
+    """(run, (Summary, wall s)) as runs end: over --jobs worker processes, or the --scheduler's cluster
+    (cluster.Unreachable, a ConfigError, if nothing answers there)."""
+    if not args.scheduler:
+        return study.spread(study.summarize_run, tasks, args.jobs)
+    from kb_experiments import cluster  # distributed takes seconds to import: only for a cluster study
+    client = cluster.connect(args.scheduler)
+    for line in [] if args.quiet else cluster.notes(client):
+        print(line, file=sys.stderr)
+    return cluster.spread(client, tasks, args.block)
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
         names, tasks, shown = plans(args)
-    except ConfigError as err:
+        runs = study_runs(args, tasks)
+    except ConfigError as err:  # a bad argument, or the --scheduler unreachable
         print(f"kb_sweep: error: {err}", file=sys.stderr)
         return 2
     duration = tasks[0][1]
@@ -238,7 +263,6 @@ def main(argv=None) -> int:
     fixed = [args.scenario, repr(duration), repr(min(args.window, duration))]
     out = csv.writer(sys.stdout, lineterminator="\n")
     counts, t0 = {}, time.monotonic()
-    runs = study.spread(study.summarize_run, tasks, args.jobs)
     try:
         out.writerow(header(names))
         sys.stdout.flush()
@@ -261,7 +285,8 @@ def main(argv=None) -> int:
     finally:
         runs.close()  # a study that stops early lets the runs in progress end
     tally = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
-    print(f"kb_sweep: {len(tasks)} runs in {time.monotonic() - t0:.1f} s wall on {args.jobs} worker(s): {tally}",
+    print(f"kb_sweep: {len(tasks)} runs in {time.monotonic() - t0:.1f} s wall on "
+          f"{f'the cluster at {args.scheduler}' if args.scheduler else f'{args.jobs} worker(s)'}: {tally}",
           file=sys.stderr)
     return 1 if counts.get("error") else 0
 
