@@ -86,8 +86,8 @@ def _results(future, n: int) -> list:
         raise SchedulerLost()
     err = future.exception()
     if isinstance(err, KilledWorker):
-        detail = (f"the Dask worker running its block died, {err.allowed_failures + 1} time(s) "
-                  f"(the last: {err.last_worker.address})")
+        detail = (f"the Dask worker running its block died, on each of its {err.allowed_failures + 1} "
+                  f"attempt(s) (the last: {err.last_worker.address})")
     else:
         detail = f"its block failed twice on the cluster: {type(err).__name__}: {err}"
     return [(study.Summary("error", detail), math.nan)] * n

@@ -157,8 +157,8 @@ def test_a_block_whose_worker_dies_past_the_retries_gives_its_runs_outcome_error
     assert code == 1 and "Traceback" not in err
     assert sorted(int(r["run"]) for r in rows) == list(range(RUNS))  # a row for every run
     lost = [r for r in rows if r["outcome"] == "error"]
-    assert len(lost) == 2 and all(re.fullmatch(r"the Dask worker running its block died, 1 time\(s\) "
-                                               r"\(the last: tcp://127\.0\.0\.1:\d+\)", r["detail"]) for r in lost)
+    died = r"the Dask worker running its block died, on each of its 1 attempt\(s\) \(the last: tcp://127\.0\.0\.1:\d+\)"
+    assert len(lost) == 2 and all(re.fullmatch(died, r["detail"]) for r in lost)  # the killed worker's block
     assert all(r["force_error_rms_window_N"] == "" for r in lost)
     ok = without_wall(r for r in rows if r["outcome"] == "ok")
     assert len(ok) == RUNS - 2 and set(ok) <= set(local_rows)
