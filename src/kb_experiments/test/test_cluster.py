@@ -17,9 +17,9 @@ from distributed import Client
 from conftest import BIN, stop, wait_for
 from kb_experiments import sweep
 
-STUDY = ("--param", "tissue_sim.seed", "1", "2", "3", "4", "--param", "adaptive_force_controller.k", "0.25", "0.5",
-         "--duration", "0.3", "--quiet")  # 8 runs of 0.3 s simulated
-RUNS = 8
+STUDY = ("--param", "tissue_sim.seed", "1", "2", "3", "--param", "adaptive_force_controller.k", "0.25", "0.5",
+         "--duration", "0.3")  # 6 runs of 0.3 s simulated
+RUNS = 6
 WORKER_START_S = 60.0  # s, how long a new worker may take to join (a generous bound on a loaded machine)
 
 
@@ -90,7 +90,7 @@ class Cluster:
 @pytest.fixture(scope="module")
 def local_rows():
     """The study through the local pool (made before this process has a Dask client: the pool forks)."""
-    code, rows, err = sweep_run(*STUDY, "--jobs", "2")
+    code, rows, err = sweep_run(*STUDY, "--jobs", "2", "--quiet")
     assert code == 0 and len(rows) == RUNS, err
     return without_wall(rows)
 
@@ -117,7 +117,7 @@ def study_while(cluster, action, *args) -> tuple[int, list, str, list]:
     thread = threading.Thread(target=watch)
     thread.start()
     try:
-        return (*sweep_run(*STUDY, "--scheduler", cluster.address, *args), got)
+        return (*sweep_run(*STUDY, "--scheduler", cluster.address, "--block", "2", *args), got)
     finally:
         ended.set()
         thread.join()
@@ -125,9 +125,10 @@ def study_while(cluster, action, *args) -> tuple[int, list, str, list]:
 
 def test_a_study_on_the_cluster_gives_the_local_rows(cluster, local_rows):
     cluster.workers_up(2)
-    code, rows, err = sweep_run(*STUDY, "--scheduler", cluster.address, "--block", "3")
+    code, rows, err = sweep_run(*STUDY, "--scheduler", cluster.address, "--block", "4")
     assert code == 0, err
-    assert without_wall(rows) == local_rows  # every column but the wall time, blocks of 3, 3 and 2 runs
+    assert without_wall(rows) == local_rows  # every column but the wall time, blocks of 4 and 2 runs
+    assert f"kb_sweep: scheduler {cluster.address}: 2 worker thread(s)\n" in err and "note: a block" not in err
     assert all(float(r["wall_s"]) > 0 for r in rows)
 
 
@@ -140,7 +141,7 @@ def _kill_busy(cluster):
 
 def test_a_block_whose_worker_is_killed_is_run_again_elsewhere(cluster, local_rows):
     cluster.workers_up(2)
-    code, rows, err, killed = study_while(cluster, lambda: _kill_busy(cluster), "--block", "2")
+    code, rows, err, killed = study_while(cluster, lambda: _kill_busy(cluster), "--quiet")
     assert killed, "no worker was seen running a block"
     assert code == 0, err
     assert without_wall(rows) == local_rows  # the killed worker's block ran again on the other one
@@ -150,7 +151,7 @@ def test_a_block_whose_worker_dies_past_the_retries_gives_its_runs_outcome_error
     cluster.workers_up(2)
     cluster.allowed_failures(0)  # the first loss is the last (1, kb_sweep's advice: the second)
     try:
-        code, rows, err, killed = study_while(cluster, lambda: _kill_busy(cluster), "--block", "2")
+        code, rows, err, killed = study_while(cluster, lambda: _kill_busy(cluster))
     finally:
         cluster.allowed_failures(1)
     assert killed, "no worker was seen running a block"
@@ -163,16 +164,17 @@ def test_a_block_whose_worker_dies_past_the_retries_gives_its_runs_outcome_error
     ok = without_wall(r for r in rows if r["outcome"] == "ok")
     assert len(ok) == RUNS - 2 and set(ok) <= set(local_rows)
     assert re.search(r"kb_sweep: error in run \d: the Dask worker running its block died", err)
+    assert "note: a block whose worker dies is run again 0 time(s)" in err  # what the scheduler was told
 
 
 def test_ctrl_c_cancels_the_blocks_not_yet_ended(cluster):
     cluster.workers_up(1)
 
-    def ctrl_c():  # while a block runs: three others wait, so the study is still going on
+    def ctrl_c():  # while a block runs: two others wait, so the study is still going on
         if cluster.busy_worker():
             os.kill(os.getpid(), signal.SIGINT)
             return True
-    code, rows, err, sent = study_while(cluster, ctrl_c, "--block", "2")
+    code, rows, err, sent = study_while(cluster, ctrl_c, "--quiet")
     assert sent and code == 130, err
     assert re.search(rf"kb_sweep: stopped by SIGINT: {len(rows)} of {RUNS} runs written", err), err
     assert len(rows) < RUNS and "Traceback" not in err
@@ -185,5 +187,5 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(procs):
     assert proc.stderr.splitlines() == [f"kb_sweep: error: no Dask scheduler answered at {proc.args[-1]} within "
                                         "5 s (is it started, its port open in the firewall?)"]
     assert proc.stdout == ""
-    code, _, err = sweep_run(*STUDY, "--scheduler", "host:port")
+    code, _, err = sweep_run(*STUDY, "--scheduler", "host:port", "--quiet")
     assert code == 2 and err == "kb_sweep: error: --scheduler 'host:port' is not an address tcp://HOST:PORT\n"
