@@ -19,11 +19,11 @@ from distributed import Client, wait
 from distributed.scheduler import KilledWorker
 
 from kb_experiments import study
+from kb_suite import batch_engine
 from kb_bringup.processes import stop_signals
 from kb_common.spec import ConfigError
 
 CONNECT_S = 5.0  # s, how long kb_sweep tries to reach the scheduler before it gives up
-BLOCK_MAX = 100  # runs, the largest block the default cuts (kb_sweep --block sets any size)
 ADDRESS = re.compile(r"^(tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")  # [IPv6] or a name
 
 
@@ -61,13 +61,6 @@ def notes(client: Client) -> list[str]:
     return said
 
 
-def blocks(keys: list, size: int | None, threads: int) -> list[list]:
-    """The runs cut into blocks in run order; size None: two blocks per worker thread (the load
-    evens out when blocks differ in length), at most BLOCK_MAX runs each."""
-    size = size or min(BLOCK_MAX, max(1, math.ceil(len(keys) / (2 * max(threads, 1)))))
-    return [keys[i:i + size] for i in range(0, len(keys), size)]
-
-
 class SchedulerLost(study.WorkerDied):
     """The client lost the scheduler (it stopped, or the network went): every task is gone."""
 
@@ -93,20 +86,21 @@ def _results(future, n: int) -> list:
     return [(study.Summary("error", detail), math.nan)] * n
 
 
-def spread(client: Client, tasks: dict, size: int | None, **options):
+def spread(client: Client, tasks: dict, size: int, **options):
     """As study.spread, over the cluster: yield (key, (Summary, wall s)) for each run of tasks
-    (summarize_run's arguments), block by block as each block's task ends (options go to
-    summarize_block). A block is handed to the cluster only when a worker thread is free (so a
-    worker holds only the block it runs: the scheduler counts a worker's loss against each block
-    it holds). Ctrl-C or SIGTERM hands out no other block, cancels those running and raises
+    (summarize_run's arguments), block by block (runs of one structure, at most `size`, at
+    least one block per worker thread) as each block's task ends (options go to summarize_block).
+    A block is handed to the cluster only when a worker thread is free (so a worker holds only the
+    block it runs: the scheduler counts a worker's loss against each block it holds). Ctrl-C or SIGTERM hands out no other block, cancels those running and raises
     Stopped; SchedulerLost if the client loses the scheduler. The client is closed at the end."""
-    stop, running = [], {}
-    todo = iter(blocks(list(tasks), size, threads(client)))
+    stop, running, order = [], {}, list(tasks)
+    cut = batch_engine.blocks([tasks[k] for k in order], size, max(threads(client), 1))  # as for --jobs
+    todo = iter([[order[i] for i in block] for block in cut])
 
     def hand_out():
-        for keys in itertools.islice(todo, max(threads(client), 1) - len(running)):
-            running[client.submit(study.summarize_block, [tasks[k] for k in keys], pure=False, retries=1,
-                                  **options)] = keys
+        for block in itertools.islice(todo, max(threads(client), 1) - len(running)):
+            running[client.submit(study.summarize_block, [tasks[k] for k in block], pure=False, retries=1,
+                                  **options)] = block
     with stop_signals(stop.append):
         try:
             hand_out()

@@ -2,7 +2,8 @@
 
     kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
              [--sample-seed S] [--scenario paper] [--controller adaptive [fixed]]
-             [--duration S] [--window 10] [--jobs N | --scheduler tcp://HOST:PORT [--block N]] [--quiet] > study.csv
+             [--duration S] [--window 10] [--jobs N | --scheduler tcp://HOST:PORT] [--engine batch|inprocess]
+             [--block N] [--quiet] > study.csv
 
 Runs every combination of the given values (a grid, the last --param varying fastest;
 `--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
@@ -20,12 +21,13 @@ Output: one CSV row per run on stdout, written as each run ends (so in the order
 the swept parameters (the --param ones, then the --sample ones, named `NODE.NAME (sampled)`), outcome, detail, force_error_rms_window_N and force_error_peak_window_N
 (Fe - Fd over the run's last window_s, the whole run if it is shorter), max_abs_f_e_N (the true
 contact force; the safe stop acts on the filtered one), max_abs_u_m_s2 (u_limit, 50 by default,
-when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s.
+when saturated), theta_hat_1..3 at the end, safe_stop_at_s, wall_s (--engine batch: the run's block's wall
+time / its runs).
 Outcomes: ok; safe stop (detail: the reason; no error figures); fault (the force filter ended
 the run); unstable (|Fe| above 100 N or not finite); error (the run raised; detail says what).
 
---scheduler: the same study on a Dask cluster (docs/STUDIES.md), its runs cut into blocks of --block
-runs, each a task handed out when a worker thread is free; the rows come as blocks end. A block whose
+--scheduler: the same study on a Dask cluster (docs/STUDIES.md), its runs cut into blocks as for
+--jobs, each a task handed out when a worker thread is free; the rows come as blocks end. A block whose
 worker dies is run again (once, if the scheduler has allowed-failures 1), then its runs end `error`.
 
 Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written (on a cluster:
@@ -190,8 +192,13 @@ def parse_args(argv):
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the study on a Dask cluster: its scheduler's "
                    "tcp://HOST:PORT (docs/STUDIES.md); unreachable within 5 s: exit 2")
-    p.add_argument("--block", type=int, help="runs per cluster task (default: two blocks per worker thread, "
-                   "at most 100 runs)")
+    p.add_argument("--engine", choices=study.ENGINES, default="batch",
+                   help="batch (default): each worker advances a block of runs of one structure together, "
+                        "each run's row that of the in-process engine but its wall_s, the block's wall / its runs; "
+                        "inprocess: one run after the other")
+    p.add_argument("--block", type=int, default=study.BLOCK,
+                   help="--engine batch: at most this many runs per block (default: %(default)s, or fewer so "
+                        "that every worker, or every worker thread of a --scheduler's cluster, has a block)")
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
@@ -203,7 +210,7 @@ def parse_args(argv):
         p.error("give at least one --param or --sample")
     if args.runs < 1:
         p.error("--runs must be >= 1")
-    if args.block is not None and args.block < 1:
+    if args.block < 1:
         p.error("--block must be >= 1")
     return args
 
@@ -240,12 +247,12 @@ def study_runs(args, tasks: dict):
     """(run, (Summary, wall s)) as runs end: over --jobs worker processes, or the --scheduler's cluster
     (cluster.Unreachable, a ConfigError, if nothing answers there)."""
     if not args.scheduler:
-        return study.spread(study.summarize_run, tasks, args.jobs)
+        return study.spread_runs(tasks, args.jobs, args.engine, args.block)
     from kb_experiments import cluster  # distributed takes seconds to import: only for a cluster study
     client = cluster.connect(args.scheduler)
     for line in [] if args.quiet else cluster.notes(client):
         print(line, file=sys.stderr)
-    return cluster.spread(client, tasks, args.block)
+    return cluster.spread(client, tasks, args.block, engine=args.engine)
 
 
 def main(argv=None) -> int:
