@@ -68,14 +68,13 @@ def blocks(keys: list, size: int | None, threads: int) -> list[list]:
     return [keys[i:i + size] for i in range(0, len(keys), size)]
 
 
-class SchedulerLost(study.WorkerDied):
-    """The client lost the scheduler (it stopped, or the network went): every task is gone."""
-
-    def __init__(self):
-        super().__init__("lost the connection to the Dask scheduler (did it stop?); its tasks are gone")
-        # the client's reconnection, cut short by close(), would log a traceback: this says it in one line
-        for name in ("distributed.client", "distributed.utils"):
-            logging.getLogger(name).setLevel(logging.CRITICAL)
+def _scheduler_lost() -> study.WorkerDied:
+    """The study's end when the client loses the scheduler (it stopped, or the network went): every
+    task is gone. The client's reconnection, cut short by close(), would log a traceback: silenced,
+    as this says it in one line."""
+    for name in ("distributed.client", "distributed.utils"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    return study.WorkerDied("lost the connection to the Dask scheduler (did it stop?); its tasks are gone")
 
 
 def _results(future, n: int) -> list:
@@ -83,7 +82,7 @@ def _results(future, n: int) -> list:
     if future.status == "finished":
         return future.result()
     if future.status == "cancelled":  # not by kb_sweep: the client lost the scheduler
-        raise SchedulerLost()
+        raise _scheduler_lost()
     err = future.exception()
     if isinstance(err, KilledWorker):
         detail = (f"the Dask worker running its block died, on each of its {err.allowed_failures + 1} "
@@ -99,7 +98,7 @@ def spread(client: Client, tasks: dict, size: int | None, **options):
     summarize_block). A block is handed to the cluster only when a worker thread is free (so a
     worker holds only the block it runs: the scheduler counts a worker's loss against each block
     it holds). Ctrl-C or SIGTERM hands out no other block, cancels those running and raises
-    Stopped; SchedulerLost if the client loses the scheduler. The client is closed at the end."""
+    Stopped; WorkerDied if the client loses the scheduler. The client is closed at the end."""
     stop, running = [], {}
     todo = iter(blocks(list(tasks), size, threads(client)))
 
@@ -116,7 +115,7 @@ def spread(client: Client, tasks: dict, size: int | None, **options):
                 except TimeoutError:
                     continue
                 except CancelledError:  # the client lost the scheduler: it cancels every future
-                    raise SchedulerLost() from None
+                    raise _scheduler_lost() from None
                 for future in done:
                     keys = running.pop(future)
                     results = _results(future, len(keys))

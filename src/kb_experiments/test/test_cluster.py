@@ -1,8 +1,9 @@
 """kb_sweep --scheduler: a study on a local Dask cluster (a `dask scheduler`, `dask worker`s with
 --nthreads 1, each ended by PID) gives the local path's rows; a worker killed during a study has its
-block retried, or its runs end `error`; Ctrl-C cancels the tasks; an unreachable scheduler is one line."""
+block retried, or its runs end `error`; Ctrl-C cancels the tasks; a lost or an unreachable scheduler is one line."""
 import contextlib
 import csv
+import functools
 import io
 import os
 import re
@@ -51,7 +52,11 @@ class Cluster:
         env = dict(os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="1")
         self._start("scheduler", ["scheduler", "--host", "127.0.0.1", "--port", self.address.rsplit(":", 1)[1],
                                   "--no-dashboard"], env)
-        self.client = Client(self.address, timeout=WORKER_START_S, set_as_default=False)
+
+    @functools.cached_property
+    def client(self) -> Client:
+        """The test's own client (kb_sweep has its own): to watch and steer the cluster."""
+        return Client(self.address, timeout=WORKER_START_S, set_as_default=False)
 
     def _start(self, name, argv, env=None) -> subprocess.Popen:
         with open(self.logs / f"{name}.log", "w") as log:
@@ -82,7 +87,8 @@ class Cluster:
         return self.client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks))
 
     def end(self):
-        self.client.close()
+        if "client" in self.__dict__:
+            self.client.close()
         for proc in reversed(self.started):  # the workers, then the scheduler
             stop(proc)
 
@@ -179,6 +185,25 @@ def test_ctrl_c_cancels_the_blocks_not_yet_ended(cluster):
     assert re.search(rf"kb_sweep: stopped by SIGINT: {len(rows)} of {RUNS} runs written", err), err
     assert len(rows) < RUNS and "Traceback" not in err
     wait_for(lambda: cluster.tasks() == 0, 30, "the scheduler to forget the study's tasks")
+
+
+def test_a_lost_scheduler_ends_the_study_in_one_line_with_the_rows_written(procs, tmp_path):
+    lone = Cluster(tmp_path)
+    try:
+        lone.workers_up(1)
+        seeds = map(str, range(1, 21))  # 20 runs of one a block: far more than run before the scheduler is killed
+        proc = procs.start([BIN / "kb_sweep", "--param", "tissue_sim.seed", *seeds, "--duration", "0.3", "--quiet",
+                            "--block", "1", "--scheduler", lone.address])
+        head = proc.stdout.readline() + proc.stdout.readline()  # the header, then the first run's row
+        os.kill(lone.started[0].pid, signal.SIGKILL)  # the scheduler
+        rest, err = proc.communicate(timeout=120)
+    finally:
+        lone.end()
+    rows = list(csv.DictReader(io.StringIO(head + rest)))
+    assert proc.returncode == 1 and 1 <= len(rows) < 20, err
+    assert err.splitlines()[-1] == ("kb_sweep: error: lost the connection to the Dask scheduler (did it stop?); "
+                                    f"its tasks are gone; {len(rows)} of 20 runs written")
+    assert "Traceback" not in err and all(r["outcome"] == "ok" for r in rows)
 
 
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(procs):
