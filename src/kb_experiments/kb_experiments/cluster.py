@@ -61,14 +61,13 @@ def notes(client: Client) -> list[str]:
     return said
 
 
-class SchedulerLost(study.WorkerDied):
-    """The client lost the scheduler (it stopped, or the network went): every task is gone."""
-
-    def __init__(self):
-        super().__init__("lost the connection to the Dask scheduler (did it stop?); its tasks are gone")
-        # the client's reconnection, cut short by close(), would log a traceback: this says it in one line
-        for name in ("distributed.client", "distributed.utils"):
-            logging.getLogger(name).setLevel(logging.CRITICAL)
+def _scheduler_lost() -> study.WorkerDied:
+    """The study's end when the client loses the scheduler (it stopped, or the network went): every
+    task is gone. The client's reconnection, cut short by close(), would log a traceback: silenced,
+    as this says it in one line."""
+    for name in ("distributed.client", "distributed.utils"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    return study.WorkerDied("lost the connection to the Dask scheduler (did it stop?); its tasks are gone")
 
 
 def _results(future, n: int) -> list:
@@ -76,7 +75,7 @@ def _results(future, n: int) -> list:
     if future.status == "finished":
         return future.result()
     if future.status == "cancelled":  # not by kb_sweep: the client lost the scheduler
-        raise SchedulerLost()
+        raise _scheduler_lost()
     err = future.exception()
     if isinstance(err, KilledWorker):
         detail = (f"the Dask worker running its block died, on each of its {err.allowed_failures + 1} "
@@ -91,8 +90,9 @@ def spread(client: Client, tasks: dict, size: int, **options):
     (summarize_run's arguments), block by block (runs of one structure, at most `size`, at
     least one block per worker thread) as each block's task ends (options go to summarize_block).
     A block is handed to the cluster only when a worker thread is free (so a worker holds only the
-    block it runs: the scheduler counts a worker's loss against each block it holds). Ctrl-C or SIGTERM hands out no other block, cancels those running and raises
-    Stopped; SchedulerLost if the client loses the scheduler. The client is closed at the end."""
+    block it runs: the scheduler counts a worker's loss against each block it holds). Ctrl-C or
+    SIGTERM hands out no other block, cancels those running and raises
+    Stopped; WorkerDied if the client loses the scheduler. The client is closed at the end."""
     stop, running, order = [], {}, list(tasks)
     cut = batch_engine.blocks([tasks[k] for k in order], size, max(threads(client), 1))  # as for --jobs
     todo = iter([[order[i] for i in block] for block in cut])
@@ -110,7 +110,7 @@ def spread(client: Client, tasks: dict, size: int, **options):
                 except TimeoutError:
                     continue
                 except CancelledError:  # the client lost the scheduler: it cancels every future
-                    raise SchedulerLost() from None
+                    raise _scheduler_lost() from None
                 for future in done:
                     keys = running.pop(future)
                     results = _results(future, len(keys))
