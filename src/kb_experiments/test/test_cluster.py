@@ -133,7 +133,7 @@ def test_a_study_on_the_cluster_gives_the_local_rows(cluster, local_rows):
     cluster.workers_up(2)
     code, rows, err = sweep_run(*STUDY, "--scheduler", cluster.address, "--block", "4")
     assert code == 0, err
-    assert without_wall(rows) == local_rows  # every column but the wall time, blocks of 4 and 2 runs
+    assert without_wall(rows) == local_rows  # every column but the wall time, in blocks of at most 4 runs
     assert f"kb_sweep: scheduler {cluster.address}: 2 worker thread(s)\n" in err and "note: a block" not in err
     assert all(float(r["wall_s"]) > 0 for r in rows)
 
