@@ -7,7 +7,6 @@ from kb_suite.suite import loop_topics
 from kb_common.graph_watch import watch_inputs
 
 PLANT = "d2m2_plant"
-ROUND_S = 0.1  # s wall: every loop topic is looked at this often (the nodes look at their inputs every 0.05 s)
 
 
 class RunSafety:
@@ -17,11 +16,9 @@ class RunSafety:
         self._say = say
 
     def watch(self, recorder):
-        """Watch every loop topic's publishers from the recorder node (its spin thread runs the timer):
-        17 topics each ROUND_S, about 20 ms of CPU per second in the process that spins the loop when
-        composed."""
-        watch_inputs(recorder, [t for t, _ in loop_topics()], on_foreign=lambda f: self._add(f.describe()),
-                     round_s=ROUND_S)
+        """Watch every loop topic's publishers from the recorder node (its spin thread runs the
+        timer): the graph is asked only when a topic's matching changes (kb_common.graph_watch)."""
+        watch_inputs(recorder, [t for t, _ in loop_topics()], on_foreign=lambda f: self._add(f.describe()))
 
     def on_status(self, status):
         """One DiagnosticStatus of /diagnostics."""
