@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 import struct
 from pathlib import Path
 from typing import Any
@@ -14,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from kb_common import topics
+from kb_common.safe_stop import PREFIX as SAFE_STOP_PREFIX, parse_safe_stop
 from .safety_findings import DiagnosticFindings
 
 
@@ -61,9 +61,6 @@ EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 DIAG_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 NOT_SERIES = (EVENT_TYPE, DIAG_TYPE)        # roles read into BagData fields, not into a Series
 CONTROLLER_STATUS = "adaptive_force_controller"
-SAFE_STOP_PREFIX = "SAFE STOP"
-# controller_node._status: f"SAFE STOP since t = {t:.3f} s: {reason}"
-_SAFE_STOP_RE = re.compile(r"SAFE STOP since t = (?P<t>\S+) s: (?P<reason>.*)\Z", re.S)
 SPECS_BY_ROLE = {s.role: s for s in TOPIC_SPECS}
 
 # Layout of the numeric columns extracted per message type.
@@ -209,9 +206,9 @@ def safe_stop_status(msg: Any, topic: str = topics.DIAGNOSTICS) -> tuple[SafeSto
         message = str(status.message)
         if name != CONTROLLER_STATUS or not message.startswith(SAFE_STOP_PREFIX):
             continue
-        match = _SAFE_STOP_RE.match(message)
-        t = _finite_float(match.group("t")) if match else None
-        reason = match.group("reason") if match else message[len(SAFE_STOP_PREFIX):].strip(" :,;")
+        line = parse_safe_stop(message)
+        t = _finite_float(line[0]) if line else None
+        reason = line[1] if line else message[len(SAFE_STOP_PREFIX):].strip(" :,;")
         reason = " ".join(reason.split()) or "not given"
         if t is not None:
             t_ns = int(round(t * 1e9))

@@ -13,6 +13,7 @@ from kb_suite import engine
 from kb_suite.scenario import make_plan
 from kb_common import msgs
 from kb_common.qos import LOOP_QOS
+from kb_common.safe_stop import parse_safe_stop
 from kb_force_control.cartesian import Measurement
 from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor
 
@@ -27,6 +28,7 @@ def test_the_safe_stop_latches_and_keeps_its_first_reason():
     s.trigger(1.3, "another reason")
     s.check_force(1.4, 0.0)
     assert s.mode is Mode.RETRACT and s.stop_time == 1.2 and "8.200 N above the limit 8 N" in s.reason
+    assert parse_safe_stop(s.summary()) == ("1.200", s.reason)  # the line kb_analysis reads back
 
 
 def test_saturation_of_accelerations():

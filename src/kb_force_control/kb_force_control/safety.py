@@ -16,6 +16,8 @@ from enum import Enum
 
 import numpy as np
 
+from kb_common.safe_stop import format_safe_stop
+
 STOP_KP = 400.0  # 1/s², position hold in the safe stop
 STOP_KD = 40.0  # 1/s, velocity tracking and damping in the safe stop
 
@@ -55,7 +57,7 @@ class SafetySupervisor:
     def summary(self) -> str:
         """The state in one line, as the controller's /diagnostics gives it."""
         if self.stopped:
-            return f"SAFE STOP since t = {self.stop_time:.3f} s: {self.reason}"
+            return format_safe_stop(self.stop_time, self.reason)
         return "tracking the force reference"
 
     def trigger(self, t: float, reason: str):
