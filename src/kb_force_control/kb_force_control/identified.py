@@ -134,6 +134,7 @@ class IdentifiedForceLaw:
         gain = P_phi / (forget + phi @ P_phi)
         self.p = np.clip(self.p + gain * (y - phi @ self.p), self._lo[::-1], self._hi[::-1])
         P = P - np.outer(gain, P_phi)
+        P = 0.5 * (P + P.T)  # rounding leaves P a little asymmetric and 1/forget grows that part: keep P symmetric
         if np.sum(np.diag(P) / self._scale) < P_TRACE_MAX:
             P = P / forget
         self.P = P

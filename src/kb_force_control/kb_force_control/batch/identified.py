@@ -70,6 +70,7 @@ class IdentifiedLawBatch:
         gain = P_phi / (forget + np.einsum("ni,ni->n", phi, P_phi))[:, None]
         p = np.minimum(np.maximum(self.p + gain * (y - np.einsum("ni,ni->n", phi, self.p))[:, None], self.lo), self.hi)
         P = P - gain[:, :, None] * P_phi[:, None, :]
+        P = 0.5 * (P + P.transpose(0, 2, 1))  # as the single law: P kept symmetric
         diag = np.einsum("nii->ni", P)
         P = np.where((np.sum(diag / self.scale, axis=1) < P_TRACE_MAX)[:, None, None], P / forget[:, None, None], P)
         self.p = np.where(fit[:, None], p, self.p)
