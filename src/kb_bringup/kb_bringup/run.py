@@ -1,7 +1,11 @@
 """kb_run: run the suite's nodes (processes, or composed here), record the run into a bag, stop cleanly.
 
-    kb_run [--scenario paper] [--controller fixed|adaptive] [--duration S] [--rate HZ]
+    kb_run [--scenario paper] [--controller fixed|adaptive|LAW] [--duration S] [--rate HZ]
            [--seed N] [--bag PATH] [--overwrite] [--realtime] [--engine nodes|composed|inprocess]
+
+Without --controller the scenario's law runs (config/paper.yaml: kb_identified, the
+stability-aware law of docs/CONTROL.md); --controller fixed / adaptive run the paper's laws
+kb_fixed / kb_adaptive (its Fig. 6 / Fig. 7 runs, make demo), any other law is given by its name.
 
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
@@ -28,7 +32,7 @@ from kb_bringup.run_setup import bag_path, ros_environment
 from kb_common.spec import ConfigError
 from kb_common.topics import PARAMETERS_KEY, RUN_KEY
 from kb_suite import engine
-from kb_suite.scenario import Plan, make_plan
+from kb_suite.scenario import CONTROLLERS, Plan, make_plan
 
 EXIT_SAFE_STOP = 3
 EXIT_FOREIGN = 4
@@ -38,8 +42,9 @@ EXIT_LATE = 5
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="kb_run", description=__doc__.split("\n\n")[0])
     p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
-    p.add_argument("--controller", choices=("fixed", "adaptive"), default="adaptive",
-                   help="fixed: L1 = L2 = L3 = 0 (default: adaptive, the scenario's gains)")
+    p.add_argument("--controller", choices=CONTROLLERS,
+                   help="fixed / adaptive: the paper's laws kb_fixed (L = 0) / kb_adaptive (eq. 10-17), with the "
+                        "scenario's gains; or a law by its name (default: the scenario's law, kb_identified in paper)")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     p.add_argument("--rate", type=float, help="control rate, Hz (default: the scenario's)")
     p.add_argument("--seed", type=int, help="sensor noise seed (default: the scenario's)")

@@ -273,9 +273,10 @@ def test_ctrl_c_or_sigterm_stops_an_in_process_run_and_closes_the_bag(procs, tmp
     assert n > 10 and len(topics["/tissue/contact_wrench"]) == len(topics["/d2m2/wrench_command"]) == n
 
 
-def during_a_run(procs, bag, duration, client_class, act):
-    """Start kb_run, and once its loop runs, act(client) with a service client of client_class."""
-    proc = procs.node("kb_run", "--duration", duration, "--bag", bag)
+def during_a_run(procs, bag, duration, client_class, act, *extra):
+    """Start kb_run (with the arguments extra), and once its loop runs, act(client) with a service
+    client of client_class."""
+    proc = procs.node("kb_run", "--duration", duration, "--bag", bag, *extra)
     started_pids(proc)
     wait_running(proc)
     rclpy.init()
@@ -297,7 +298,7 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
             client.set("adaptive_force_controller", name, 0.0)
 
     # long enough that the three sets (a service round trip each) land well before the end at any speed
-    proc = during_a_run(procs, bag, "10", ParamClient, freeze)
+    proc = during_a_run(procs, bag, "10", ParamClient, freeze, "--controller", "adaptive")  # L1..L3: eq. 15-17
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     topics = read_topics(bag, {"/adaptive_force_controller/parameter_estimates", "/parameter_events"})

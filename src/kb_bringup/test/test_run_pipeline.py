@@ -17,7 +17,7 @@ def adaptive_run(tmp_path_factory):
     procs = Procs(env)
     bag = tmp_path_factory.mktemp("run") / "adaptive"
     try:
-        result = procs.run("kb_run", "--duration", DURATION, "--bag", bag, "--seed", 7)
+        result = procs.run("kb_run", "--controller", "adaptive", "--duration", DURATION, "--bag", bag, "--seed", 7)
     finally:
         procs.end_all()
     assert result.returncode == 0, result.stderr

@@ -1,8 +1,10 @@
-"""kb_demo (`make demo`): the paper's scenario, fixed and adaptive, through all the nodes.
+"""kb_demo (`make demo`): the paper's scenario with the paper's two laws, through all the nodes.
 
     kb_demo [--duration S] [--seed N] [--engine nodes|composed|inprocess] [--out DIR]
 
-Records DIR/demo_fixed/ and DIR/demo_adaptive/ (DIR: bags/ by default; both replaced if they
+The runs are kb_run --controller fixed and --controller adaptive: the laws kb_fixed (L = 0,
+Fig. 6) and kb_adaptive (eq. 10-17, Fig. 7) by name, whatever law the scenario ships (paper.yaml's
+is kb_identified). Records DIR/demo_fixed/ and DIR/demo_adaptive/ (DIR: bags/ by default; both replaced if they
 are bags), writes the comparison report into DIR/demo_report/ and prints the paper's two results
 against the targets of the node-suite issue. --duration, --seed and --engine go to both runs
 (kb_run's options of the same names).
@@ -20,7 +22,7 @@ from kb_bringup import run
 from kb_experiments import study
 from kb_bringup.run_setup import BAGS_DIR
 
-RUNS = ("fixed", "adaptive")
+RUNS = ("fixed", "adaptive")  # kb_run --controller: the laws kb_fixed, kb_adaptive (kb_suite.scenario.PAPER_RUNS)
 
 
 def targets(fixed: dict, adaptive: dict) -> list[tuple[str, bool]]:

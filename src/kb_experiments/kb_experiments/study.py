@@ -81,11 +81,12 @@ def summarize_run(values: dict, duration: float, window: float = LAST_S,
                   end_at_safe_stop: bool = False) -> tuple[Summary, float]:
     """One engine run's Summary and its wall time (s); what the run raises becomes the outcome
     "error" (in a worker process, a traceback would only end the study). end_at_safe_stop: the
-    run ends at the period its safe stop latches (its figures cover the run up to then)."""
+    run ends at the period its safe stop latches, the controller's or the robot guard's (both
+    latch for the run; its figures cover the run up to then)."""
     t0 = time.monotonic()
     try:
         loop = engine.Loop(values)
-        until = (lambda: loop.controller.safety.stopped) if end_at_safe_stop else None
+        until = (lambda: loop.controller.safety.stopped or loop.plant.guard.stopped) if end_at_safe_stop else None
         summary = summarize(engine.run(values, duration, until=until, loop=loop), window)
     except Exception as err:  # noqa: BLE001 - reported as the run's outcome, with its type
         summary = Summary("error", f"{type(err).__name__}: {err}")

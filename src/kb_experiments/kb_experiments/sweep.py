@@ -1,13 +1,14 @@
 """kb_sweep: a parameter study through the in-process engine, one CSV row per run.
 
     kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
-             [--sample-seed S] [--scenario paper] [--controller adaptive [fixed]]
+             [--sample-seed S] [--scenario paper] [--controller C [C ...]]
              [--duration S] [--window 10] [--jobs N | --scheduler tcp://HOST:PORT] [--engine batch|inprocess]
              [--block N] [--quiet] > study.csv
 
 Runs every combination of the given values (a grid, the last --param varying fastest;
 `--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
-given (fastest of all), spread over N worker processes (default: one per core). A Monte Carlo
+given (fastest of all: fixed and adaptive are the paper's laws kb_fixed and kb_adaptive, any
+other a law by its name; without --controller the scenario's law, named in the CSV), spread over N worker processes (default: one per core). A Monte Carlo
 study adds --sample: each grid point is drawn --runs times (default 1), each draw giving every
 sampled parameter a value uniform in [LO, HI] (an integer one: each of LO..HI equally likely) from a generator
 seeded with --sample-seed (default 0), in run order, so a study is the same whatever --jobs;
@@ -50,7 +51,7 @@ import time
 import numpy as np
 
 from kb_experiments import study
-from kb_suite.scenario import make_plan
+from kb_suite.scenario import CONTROLLERS, make_plan
 from kb_experiments.study_csv import SAMPLED, header, stdout_closed
 from kb_suite.suite import NODES
 from kb_common.spec import SEQUENCES, ConfigError
@@ -181,8 +182,9 @@ def parse_args(argv):
     p.add_argument("--runs", type=int, default=1, help="runs of each grid point, each with its own samples")
     p.add_argument("--sample-seed", type=int, default=0, help="seed of the sampled values (default: 0)")
     p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
-    p.add_argument("--controller", choices=("fixed", "adaptive"), nargs="+", default=["adaptive"],
-                   help="one or both controllers (a grid axis; default: adaptive)")
+    p.add_argument("--controller", choices=CONTROLLERS, nargs="+", default=[None],
+                   help="controllers to run (a grid axis): fixed / adaptive, the paper's laws kb_fixed / "
+                        "kb_adaptive, or a law's name (default: the scenario's law)")
     p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's)")
     p.add_argument("--window", type=float, default=study.LAST_S,
                    help="final window of the error figures, s (default: %(default)g)")
@@ -231,7 +233,7 @@ def plans(args) -> tuple[list, dict, list]:
             for controller in dict.fromkeys(args.controller):  # paired: each draw with every controller
                 plan = make_plan(args.scenario, controller, duration=args.duration, changes=run_changes)
                 tasks[len(tasks)] = (plan.values, plan.duration, args.window, args.end_at_safe_stop)
-                shown.append((controller, [*values, *(v for *_, v in drawn)]))
+                shown.append((plan.controller, [*values, *(v for *_, v in drawn)]))
     return names + [n + SAMPLED for n in sampled_names], tasks, shown
 
 

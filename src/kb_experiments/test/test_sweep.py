@@ -43,7 +43,7 @@ def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(cap
     assert code_1 == 0 and without_wall(rows_1) == without_wall(rows)
     by_run = {int(r["run"]): r for r in rows}
     assert by_run[0]["force_error_rms_window_N"] != by_run[1]["force_error_rms_window_N"]  # the seed reaches the tissue
-    direct = study.summarize(engine.run(make_plan("paper", "adaptive", duration=0.3, changes={
+    direct = study.summarize(engine.run(make_plan("paper", duration=0.3, changes={
         "adaptive_force_controller": {"k": 0.5}, "tissue_sim": {"seed": 2}}).values, 0.3))
     assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)  # the batch
     assert float(by_run[3]["theta_hat_3"]) == pytest.approx(direct.theta_hat[2], rel=1e-9)
@@ -53,7 +53,7 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     code, rows, err = sweep_main(capsys, "--param", "control_rate", "500.0", "--duration", "0.3", "--quiet")
     assert code == 0, err
     assert rows[0]["control_rate"] == "500.0" and rows[0]["outcome"] == "ok"
-    plan = make_plan("paper", "adaptive", changes={n: {"control_rate": 500.0} for n in (
+    plan = make_plan("paper", changes={n: {"control_rate": 500.0} for n in (
         "d2m2_plant", "tissue_sim", "force_filter", "adaptive_force_controller")}, duration=0.3)
     direct = study.summarize(engine.run(plan.values, 0.3))
     assert float(rows[0]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
@@ -82,7 +82,7 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     (("--param", "d2m2_plant.initial_tip_position", "0.4"), "is a list: set it in a scenario file"),
     (("--param", K, "1.0", "--param", K, "2.0"), "given twice"),
     (("--param", K), "--param needs a name and at least one value"),
-    (("--param", "adaptive_force_controller.L1", "1.0", "--controller", "fixed"), "the fixed controller has L1"),
+    (("--param", "adaptive_force_controller.L1", "1.0", "--controller", "fixed"), "the fixed controller does not adapt (L1"),
     (("--param", K, "1.0", "--jobs", "0"), "--jobs must be >= 1"),
     (("--param", K, "1.0", "--scenario", "no_such_scenario"), "unknown scenario 'no_such_scenario'"),
 ])
@@ -243,13 +243,27 @@ def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
     # limit below Fd's peak is refused)
     stop_soon = {"guard_threshold": 0.5, "guard_steps": 0}
     args = (*(a for k, v in stop_soon.items() for a in ("--param", f"adaptive_force_controller.{k}", str(v))),
-            "--duration", "1.0", "--quiet")
+            "--controller", "adaptive", "--duration", "1.0", "--quiet")
     _, whole, _ = sweep_main(capsys, *args)
     _, ended, _ = sweep_main(capsys, *args, "--end-at-safe-stop")
     assert whole[0]["outcome"] == ended[0]["outcome"] == "safe stop"
     assert whole[0]["safe_stop_at_s"] == ended[0]["safe_stop_at_s"] and float(ended[0]["safe_stop_at_s"]) < 1.0
-    values = make_plan("paper", "adaptive", duration=1.0,
-                       changes={"adaptive_force_controller": stop_soon}).values
+    values = make_plan("paper", "adaptive", duration=1.0, changes={"adaptive_force_controller": stop_soon}).values
     loop = engine.Loop(values)
     trace = engine.run(values, 1.0, until=lambda: loop.controller.safety.stopped, loop=loop)
     assert trace.t[-1] == trace.safe_stop_at == float(ended[0]["safe_stop_at_s"])  # no period after the latch
+
+
+def test_end_at_safe_stop_also_ends_the_run_at_the_robot_guards_stop(capsys):
+    # Kelvin-Voigt tissue meets the tool at rest with the tissue's speed: b·ẋc at the first period,
+    # a force step the guard's rate prediction takes for a rise past its limit (t = 0.001 s)
+    args = ("--param", "tissue_sim.model", "kelvin_voigt", "--controller", "adaptive", "--duration", "0.5", "--quiet")
+    _, whole, _ = sweep_main(capsys, *args)
+    _, ended, _ = sweep_main(capsys, *args, "--end-at-safe-stop")
+    assert whole[0]["outcome"] == ended[0]["outcome"] == "safe stop"
+    assert ended[0]["detail"].startswith("ROBOT GUARD STOP since t = 0.001 s")
+    values = make_plan("paper", "adaptive", duration=0.5, changes={"tissue_sim": {"model": "kelvin_voigt"}}).values
+    loop = engine.Loop(values)
+    trace = engine.run(values, 0.5, until=lambda: loop.plant.guard.stopped, loop=loop)
+    assert trace.t.size < 10  # the trace ends at the guard's latch
+    assert float(ended[0]["theta_hat_1"]) == trace.theta_hat[-1][0] != float(whole[0]["theta_hat_1"])  # θ̂ stops there

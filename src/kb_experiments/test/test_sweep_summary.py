@@ -51,7 +51,7 @@ def test_by_default_the_seeds_are_replicates_of_each_swept_value(capsys, study_c
         assert float(g[f"{RMS}_mean"]) == pytest.approx(statistics.fmean(rms), rel=1e-15)
         assert float(g[f"{RMS}_std"]) == pytest.approx(statistics.stdev(rms), rel=1e-12)
         assert (float(g[f"{RMS}_min"]), float(g[f"{RMS}_max"])) == (min(rms), max(rms))
-        assert (g["scenario"], g["controller"], g["duration_s"]) == ("paper", "adaptive", "0.2")
+        assert (g["scenario"], g["controller"], g["duration_s"]) == ("paper", "kb_identified", "0.2")
 
 
 def test_by_names_the_groups_and_by_alone_makes_one(capsys, study_csv):

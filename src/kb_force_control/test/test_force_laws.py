@@ -70,13 +70,11 @@ def test_kb_fixed_ignores_the_adaptation_gains_and_kb_true_uses_the_true_theta()
 
 
 def test_kb_run_fills_kb_true_from_the_scenarios_tissue_unless_given():
-    plan = make_plan("paper", "adaptive", changes={"adaptive_force_controller": {"law": "kb_true"},
-                                                   "tissue_sim": {"alpha": 0.03}})
+    plan = make_plan("paper", changes={"adaptive_force_controller": {"law": "kb_true"}, "tissue_sim": {"alpha": 0.03}})
     ctrl = plan.values["adaptive_force_controller"]
     assert (ctrl["tissue_alpha"], ctrl["tissue_beta"]) == (0.03, 30.705)
     assert plan.overrides["adaptive_force_controller"]["tissue_alpha"] == 0.03  # the nodes get it too
-    plan = make_plan("paper", "adaptive", changes={"adaptive_force_controller": {"law": "kb_true",
-                                                                                 "tissue_alpha": 0.05}})
+    plan = make_plan("paper", changes={"adaptive_force_controller": {"law": "kb_true", "tissue_alpha": 0.05}})
     assert plan.values["adaptive_force_controller"]["tissue_alpha"] == 0.05
     plan = make_plan("paper", "adaptive", changes={"tissue_sim": {"alpha": 0.03}})
     assert plan.values["adaptive_force_controller"]["tissue_alpha"] == 0.0567  # other laws: untouched

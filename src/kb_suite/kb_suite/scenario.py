@@ -9,12 +9,14 @@ from kb_common import param_file
 from kb_common.spec import ConfigError, resolve
 from kb_suite.suite import CONTROLLER, NODES
 from kb_force_control.config import check_reference_limit
-from kb_force_control.laws import TRUE_TISSUE
+from kb_force_control.laws import LAW_NAMES, TRUE_TISSUE
 from kb_force_control.config import TISSUE_FILTER_HZ
 from kb_tissue_sim.config import tracker_exact
 
 CONFIG_DIR = Path(str(resources.files("kb_suite") / "config"))  # package data (setup.py)
-FIXED = {"L1": 0.0, "L2": 0.0, "L3": 0.0}
+FIXED = ("L1", "L2", "L3")  # the adaptation gains, which the paper's fixed run does not use
+PAPER_RUNS = {"fixed": "kb_fixed", "adaptive": "kb_adaptive"}  # the paper's two runs (Fig. 6, 7) by their laws
+CONTROLLERS = (*PAPER_RUNS, *LAW_NAMES)  # what a plan's controller may be besides None (the scenario's law)
 
 
 def find_scenario(name: str) -> Path:
@@ -29,7 +31,7 @@ def find_scenario(name: str) -> Path:
 @dataclass
 class Plan:
     scenario: Path
-    controller: str  # fixed | adaptive
+    controller: str  # fixed | adaptive (the paper's runs), a law's name, or the scenario's law
     overrides: dict = field(default_factory=dict)  # node -> {param: value} set by the runner
     values: dict = field(default_factory=dict)  # node -> every parameter as the node will run
     given: dict = field(default_factory=dict)  # node -> names the file or the runner set
@@ -57,10 +59,12 @@ def _check_given(node, given: dict):
             raise ConfigError(f"{reason} (node {node.name}, given on the command line)")
 
 
-def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=None, realtime=None,
+def make_plan(scenario: str, controller: str | None = None, duration=None, rate=None, seed=None, realtime=None,
               changes: dict | None = None) -> Plan:
     """The scenario's values for every node, with the run-wide arguments and `changes` (node ->
-    {parameter: value}, e.g. one point of a study) on top, each checked as the node would."""
+    {parameter: value}, e.g. one point of a study) on top, each checked as the node would.
+    controller: None runs the scenario's law; fixed / adaptive the paper's laws kb_fixed /
+    kb_adaptive (kb_run --controller, kb_demo); a law's name that law."""
     path = find_scenario(scenario)
     sections = param_file.load(str(path))
     names = {n.name for n in NODES}
@@ -72,8 +76,13 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
     unknown = sorted(set(changes) - names)
     if unknown:
         raise ConfigError(f"no node of the suite is called {', '.join(unknown)} (nodes: {', '.join(sorted(names))})")
+    if controller is not None and controller not in CONTROLLERS:
+        raise ConfigError(f"unknown controller '{controller}' (known: {', '.join(CONTROLLERS)})")
+    if controller is not None and "law" in changes.get(CONTROLLER, {}):
+        raise ConfigError(f"the law is given twice: by the controller '{controller}' and as {CONTROLLER}.law")
     if controller == "fixed" and set(changes.get(CONTROLLER, {})) & set(FIXED):
-        raise ConfigError(f"the fixed controller has {', '.join(FIXED)} = 0: use the adaptive one to change them")
+        raise ConfigError(f"the fixed controller does not adapt ({', '.join(FIXED)} unused): use the adaptive one "
+                          "to change them")
     plan = Plan(scenario=path, controller=controller)
     run_wide = {"duration": duration, "control_rate": rate, "seed": seed, "realtime": realtime}
     for node in NODES:
@@ -83,8 +92,8 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         file_values = {k: v for k, v in given.items() if k in known or k in own}
         extra = {k: v for k, v in run_wide.items() if v is not None and k in known}
         extra.update(changes.get(node.name, {}))
-        if node.name == CONTROLLER and controller == "fixed":
-            extra.update(FIXED)
+        if node.name == CONTROLLER and controller is not None:
+            extra["law"] = PAPER_RUNS.get(controller, controller)
         if node.name == CONTROLLER and "tissue_filter_bandwidth" not in {**file_values, **extra} and \
                 not tracker_exact(plan.values["tissue_sim"]):
             extra["tissue_filter_bandwidth"] = TISSUE_FILTER_HZ  # the tracker gives no derivatives: estimate them
@@ -102,6 +111,7 @@ def make_plan(scenario: str, controller: str, duration=None, rate=None, seed=Non
         plan.overrides[node.name] = extra
         plan.values[node.name] = values
         plan.given[node.name] = set(file_values) | set(extra)
+    plan.controller = controller or plan.values[CONTROLLER]["law"]
     _true_tissue_from_world(plan)
     reason = check_reference_limit(plan.values["force_reference"], plan.values[CONTROLLER])
     if reason:

@@ -16,8 +16,8 @@ def forces(bag, topic):
     return np.array([m.wrench.force.z for _, m in read_topics(bag, {topic})[topic]])
 
 
-def run(procs, bag, seed):
-    result = procs.run("kb_run", "--duration", DURATION, "--seed", seed, "--bag", bag, "--quiet")
+def run(procs, bag, seed, *extra):
+    result = procs.run("kb_run", "--duration", DURATION, "--seed", seed, "--bag", bag, "--quiet", *extra)
     assert result.returncode == 0, result.stderr
     return bag
 
@@ -30,7 +30,8 @@ def test_same_seed_same_values_other_seed_other_noise(procs, tmp_path):
 
 
 def test_the_in_process_engine_gives_the_pipelines_contact_force(procs, tmp_path):
-    bag = run(procs, tmp_path / "pipeline", 5)
+    """The paper's adaptive law (the default law, kb_identified, is compared in the world test below)."""
+    bag = run(procs, tmp_path / "pipeline", 5, "--controller", "adaptive")
     plan = make_plan("paper", "adaptive", duration=DURATION, seed=5)
     trace = engine.run(plan.values, DURATION)
     pipeline = forces(bag, "/tissue/contact_wrench")
@@ -74,7 +75,9 @@ WORLD = {"tissue_sim": "    model: hunt_crossley\n    tracking_rate: 100.0\n    
 
 
 def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path):
-    """Another tissue model, an inexact tracker (the controller's own filter), a delay, steps of Fd."""
+    """Another tissue model, an inexact tracker (the controller's own filter), a delay, steps of Fd;
+    the scenario's own law, kb_identified (in its warm-up: eq. 14 with θ̂(0) while the online fit
+    runs)."""
     text = (CONFIG / "paper.yaml").read_text()
     for node, lines in WORLD.items():
         text = text.replace(f"{node}:\n  ros__parameters:\n", f"{node}:\n  ros__parameters:\n{lines}")
@@ -82,10 +85,12 @@ def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path):
     scenario.write_text(text)
     result = procs.run("kb_run", "--scenario", scenario, "--duration", DURATION, "--bag", tmp_path / "nodes", "--quiet")
     assert result.returncode == 0, result.stderr
-    trace = engine.run(make_plan(str(scenario), "adaptive", duration=DURATION).values, DURATION)
+    plan = make_plan(str(scenario), duration=DURATION)
+    assert plan.values["adaptive_force_controller"]["law"] == "kb_identified"
+    trace = engine.run(plan.values, DURATION)
     pipeline = forces(tmp_path / "nodes", "/tissue/contact_wrench")
     assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6 and np.max(pipeline) > 0.1
-    default = engine.run(make_plan("paper", "adaptive", duration=DURATION).values, DURATION)
+    default = engine.run(make_plan("paper", duration=DURATION).values, DURATION)
     assert np.max(np.abs(trace.f_e - default.f_e)) > 1e-3  # the world reached the loop
     tracked = read_topics(tmp_path / "nodes", {topics.TRACKER_POSE})[topics.TRACKER_POSE]
     assert len(tracked) == pipeline.size and np.max(np.abs(np.diff([m.pose.position.z for _, m in tracked]))) > 0

@@ -2,7 +2,11 @@
 # Eq. 26 reference, eq. 27 tissue, θ̂(0) = (0.04, 0.5, 50), ±0.01 N sensor noise, 45 s,
 # with the departures that make a 1 kHz discrete loop with a filtered Ḟe work
 # (docs/DEPARTURES.md): k = 0.5 instead of 3, a fast Kalman filter, the reference regressor.
-# kb_run --controller fixed sets L1 = L2 = L3 = 0 (the paper's fixed-parameter run).
+# Its law is the stability-aware kb_identified (docs/CONTROL.md: α, β, γ identified online, k
+# scheduled so that the force-rate pole (θ̂2 + k)/θ̂1 is 150 rad/s), what a run without --controller
+# runs. The paper's laws use the same k, a, L and θ̂(0): kb_run --controller fixed (law kb_fixed,
+# the fixed-parameter run, Fig. 6) and --controller adaptive (law kb_adaptive, eq. 10-17, Fig. 7),
+# the two runs of make demo.
 /**:
   ros__parameters:
     control_rate: 1000.0
@@ -51,6 +55,7 @@ adaptive_force_controller:
     L3: 1.5
     theta_hat_0: [0.04, 0.5, 50.0]
     regressor: reference
+    law: kb_identified
     tracking_kp: 400.0
     tracking_kd: 40.0
     axis_kp: 400.0
