@@ -153,23 +153,41 @@ def test_live_gains_keep_the_laws_state():
     assert rule.c_hat == c and rule.gains.k == 2.0
 
 
+def non_periodic(t):
+    """Fd, Ḟd, F̈d of eq. 26's amplitudes at incommensurate frequencies: no period to learn."""
+    w, amp = (1.5, math.sqrt(2.0), math.e / 1.4), (1.2, 0.5, 0.8)
+    return (3 + sum(a * math.sin(o * t) for a, o in zip(amp, w)),
+            sum(a * o * math.cos(o * t) for a, o in zip(amp, w)),
+            -sum(a * o * o * math.sin(o * t) for a, o in zip(amp, w)))
+
+
+def noisy_600_s(rule):
+    """600 s of the 1-D loop with ±0.01 N on Fe (±3 N/s on Ḟe) and the non-periodic Fd: |Fe − Fd|, θ̂."""
+    seen = []
+    err = closed_loop(rule, seconds=600.0, dt=2e-3, noise=0.01, reference=non_periodic,
+                      on_step=lambda out: seen.append(out.theta_hat))
+    return err, np.array(seen)
+
+
 def test_the_physical_projection_keeps_theta_hat_positive_and_bounded_over_600_s():
     """Eq. 15-17 with the projection, ±0.01 N noise on Fe (±3 N/s on Ḟe), a non-periodic Fd
     (incommensurate frequencies), 600 s: θ̂ never leaves its box, the loop never diverges."""
-    v = values(projection="physical")  # the paper's L, the reference regressor
-    rule = make_law(v)
-    seen = []
-
-    def reference(t):
-        w, amp = (1.5, math.sqrt(2.0), math.e / 1.4), (1.2, 0.5, 0.8)
-        return (3 + sum(a * math.sin(o * t) for a, o in zip(amp, w)),
-                sum(a * o * math.cos(o * t) for a, o in zip(amp, w)),
-                -sum(a * o * o * math.sin(o * t) for a, o in zip(amp, w)))
-
-    err = closed_loop(rule, seconds=600.0, dt=2e-3, noise=0.01, reference=reference,
-                      on_step=lambda out: seen.append(out.theta_hat))
-    seen = np.array(seen)
+    rule = make_law(values(projection="physical"))  # the paper's L, the reference regressor
+    err, seen = noisy_600_s(rule)
     lo, hi = rule.gains.box
     assert np.all(np.isfinite(err)) and np.all(np.isfinite(seen))
     assert np.all(seen >= lo) and np.all(seen <= hi) and np.all(lo > 0)
     assert err[-50000:].max() < 0.5  # the last 100 s: still tracking
+
+
+def test_the_shipped_law_keeps_theta_hat_positive_and_bounded_over_600_s():
+    """kb_identified (config/paper.yaml's law): its θ̂ = (α̂/β̂, 1/β̂, γ̂/β̂) of the fit projected onto
+    [id_min, id_max] stays in the box that maps to, positive, over 600 s of noise and a non-periodic
+    Fd, and the loop tracks to the end."""
+    v = values(law="kb_identified")
+    err, seen = noisy_600_s(make_law(v))
+    (a_lo, b_lo, g_lo), (a_hi, b_hi, g_hi) = v["id_min"], v["id_max"]
+    lo, hi = np.array((a_lo / b_hi, 1 / b_hi, g_lo / b_hi)), np.array((a_hi / b_lo, 1 / b_lo, g_hi / b_lo))
+    assert np.all(np.isfinite(err)) and np.all(np.isfinite(seen))
+    assert np.all(seen >= lo) and np.all(seen <= hi) and np.all(lo > 0)
+    assert err[-50000:].max() < 0.1  # the last 100 s: tracking
