@@ -113,7 +113,7 @@ def _started_sweep(procs, n_runs: int, group_ended):
     header = proc.stdout.readline()
     assert header.startswith("run,scenario,controller,duration_s,window_s,tissue_sim.seed,outcome")
     first = proc.stdout.readline()  # the first run's row: the second run is in progress
-    assert first.startswith("0,paper,adaptive,5.0,5.0,1,ok,")
+    assert first.startswith("0,paper,kb_identified,5.0,5.0,1,ok,")  # the scenario's law
     return proc, header + first
 
 

@@ -4,7 +4,8 @@ BatchLoop is engine.Loop over a leading run axis: the same modules in the same o
 a batch interface (the batch contract, docs/STUDIES.md): a batched twin where one exists and is
 tested equal, else PerRun (kb_suite.batch_perrun: the single objects in a loop). run_block ends
 each run as engine.run would: a filter fault ends it before its controller runs that period (not
-recorded); end_at_safe_stop ends it before the first period after its safe stop latched; an
+recorded); end_at_safe_stop ends it before the first period after its safe stop (the
+controller's or the robot guard's) latched; an
 error (what a run's object raised) ends it at once. The others go on (keep()).
 """
 from __future__ import annotations
@@ -146,8 +147,8 @@ def _advance(loops, values, places, duration, windows, end_at_safe_stop, twins) 
     block = Block(BatchLoop(loops, values, twins), Running(len(loops), [t_last - windows[p] for p in places]), places)
     loop = block.loop
     for k in range(n):
-        if end_at_safe_stop:
-            block.end(np.flatnonzero(loop.controller.stopped))
+        if end_at_safe_stop:  # the controller's safe stop or the robot guard's (both latch), as study.summarize_run
+            block.end(np.flatnonzero(loop.controller.stopped | loop.plant.guard_stopped))
         if not len(block.places):
             break
         t = seconds(k * step_ns)

@@ -141,3 +141,7 @@ class PerRunPlant(PerRun):
     def guard_stops(self) -> list:
         """Each run's robot guard stop, as engine.run words it, or ""."""
         return [p.guard.summary() if p.guard.stopped else "" for p in self.objects]
+
+    @property
+    def guard_stopped(self) -> np.ndarray:
+        return np.array([p.guard.stopped for p in self.objects], bool)

@@ -48,6 +48,11 @@ class PlantBatch:
     def guard_stops(self) -> list:
         return [g.summary() if g.stopped else "" for g in self.guard.guards]
 
+    @property
+    def guard_stopped(self) -> np.ndarray:
+        """Each run's robot guard: latched (bool, N)."""
+        return np.array([g.stopped for g in self.guard.guards], bool)
+
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
         if self._delayed:
             self._delayed.append(wrench)
