@@ -102,7 +102,8 @@ def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
         ({"tissue_sim": {"seed": 2}}, "adaptive"), ({"tissue_sim": {"seed": 3}}, "fixed"),
         ({"d2m2_plant": {"command_delay": 2}}, "adaptive"), ({"tissue_sim": {"seed": 5}}, "adaptive"))]
     assert batch_engine.structure(paper) == batch_engine.structure(runs[0][0])
-    assert batch_engine.blocks(runs, 2) == [[0, 2], [3, 5], [1], [4]]  # the fixed controller: other gains only
+    # the fixed controller is the law kb_fixed (read-only `law`: a structure of its own), not other gains
+    assert batch_engine.blocks(runs, 2) == [[0, 2], [5], [1], [3], [4]]
     got = study.summarize_block(runs)
     for (summary, wall), run in zip(got, runs):
         assert_same(summary, single(run[0], run[2]))
