@@ -180,9 +180,6 @@ def test_the_physical_projection_keeps_theta_hat_positive_and_bounded_over_600_s
     assert err[-50000:].max() < 0.5  # the last 100 s: still tracking
 
 
-@pytest.mark.xfail(strict=True, reason="kb_identified's fit drifts (α̂ 0.18 s, β̂ 12.8, γ̂ 227 at the end): "
-                   "the scheduled k passes the stability limit and the loop diverges between 400 and 500 s "
-                   "(docs/CONTROL.md); a fix of the law turns this test into a pass")
 def test_the_shipped_law_keeps_theta_hat_positive_and_bounded_over_600_s():
     """kb_identified (config/paper.yaml's law): its θ̂ = (α̂/β̂, 1/β̂, γ̂/β̂) of the fit projected onto
     [id_min, id_max] stays in the box that maps to, positive, over 600 s of noise and a non-periodic
