@@ -8,7 +8,7 @@ from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 
 from bag_io import read_topics, stamp_ns
-from conftest import CONFIG, wait_for
+from conftest import CONFIG
 from kb_suite import engine
 from kb_suite.scenario import make_plan
 from kb_common import msgs

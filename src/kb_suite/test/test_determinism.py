@@ -1,6 +1,5 @@
 """Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine."""
 import numpy as np
-import pytest
 
 from bag_io import read_raw, read_topics
 from conftest import CONFIG
