@@ -96,25 +96,37 @@ def summarize_run(values: dict, duration: float, window: float = LAST_S,
 ENGINES = ("batch", "inprocess")
 
 
-def summarize_block(runs: list, engine: str = "batch") -> list[tuple[Summary, float]]:
+MIN_BATCH = 10  # runs: a smaller block of one structure is faster run by run (docs/BENCHMARKS_BATCH.md:
+# a block of 10 about even with the single engine, a block of 1 ten times slower)
+
+
+def _one_by_one(runs: list, positions: list, out: list):
+    for i in positions:
+        out[i] = summarize_run(*runs[i])
+
+
+def summarize_block(runs: list, engine: str = "batch", min_batch: int = 1) -> list[tuple[Summary, float]]:
     """A block of runs, each the arguments of summarize_run (values, duration, window,
     end_at_safe_stop): their (Summary, wall s) in order (the unit of work a study hands to a worker
     process or a cluster's task). engine "inprocess": one run after the other; "batch": the runs of
     each structure advanced together (kb_suite.batch_engine), each run's wall its block's / N; a
     block whose batched twin raises (a vectorised step cannot end one run alone) is run again run
-    by run, so each run still gets the single engine's outcome."""
+    by run, so each run still gets the single engine's outcome; so is a structure of fewer than
+    min_batch runs (the same rows, sooner)."""
     if engine == "inprocess":
         return [summarize_run(*run) for run in runs]
     out = [None] * len(runs)
     for positions in batch_engine.blocks(runs, len(runs)):
+        if len(positions) < min_batch:
+            _one_by_one(runs, positions, out)
+            continue
         t0 = time.monotonic()
         duration, end_at_safe_stop = runs[positions[0]][1], runs[positions[0]][3]
         try:
             ends = batch_engine.run_block([runs[i][0] for i in positions], duration, [runs[i][2] for i in positions],
                                           end_at_safe_stop)
         except Exception:  # noqa: BLE001 - a twin raised for the block (one run's singular matrix): run by run
-            for i in positions:
-                out[i] = summarize_run(*runs[i])
+            _one_by_one(runs, positions, out)
             continue
         wall = (time.monotonic() - t0) / len(positions)
         for i, end in zip(positions, ends):
@@ -125,16 +137,24 @@ def summarize_block(runs: list, engine: str = "batch") -> list[tuple[Summary, fl
 BLOCK = 1000  # runs: the largest block a worker advances at once by default (docs/STUDIES.md: its memory)
 
 
-def spread_runs(tasks: dict, jobs: int, engine: str = "batch", block: int = BLOCK):
+def block_sizes(block: int | None) -> tuple[int, int]:
+    """kb_sweep's --block: (the largest block, the smallest block batched); a block size given is
+    batched whatever its size (default: BLOCK, and a smaller structure's block run by run)."""
+    return (BLOCK, MIN_BATCH) if block is None else (block, 1)
+
+
+def spread_runs(tasks: dict, jobs: int, engine: str = "batch", block: int = BLOCK, min_batch: int = 1):
     """spread of summarize_run over tasks (key: summarize_run's arguments), yielding (key, (Summary,
     wall s)) as runs end; engine "batch": the runs of one structure in blocks of at most `block`
-    (each structure in at least `jobs` blocks), each block one worker's task, its rows as it ends."""
+    (each structure in at least `jobs` blocks), each block one worker's task, its rows as it ends;
+    min_batch: as for summarize_block."""
     if engine == "inprocess":
         yield from spread(summarize_run, tasks, jobs)
         return
     keys = list(tasks)
     groups = batch_engine.blocks([tasks[k] for k in keys], block, jobs)
-    blocks = spread(summarize_block, {b: ([tasks[keys[i]] for i in g],) for b, g in enumerate(groups)}, jobs)
+    blocks = spread(summarize_block, {b: ([tasks[keys[i]] for i in g], engine, min_batch)
+                                      for b, g in enumerate(groups)}, jobs)
     try:
         for b, results in blocks:
             for i, result in zip(groups[b], results):

@@ -198,9 +198,11 @@ def parse_args(argv):
                    help="batch (default): each worker advances a block of runs of one structure together, "
                         "each run's row that of the in-process engine but its wall_s, the block's wall / its runs; "
                         "inprocess: one run after the other")
-    p.add_argument("--block", type=int, default=study.BLOCK,
-                   help="--engine batch: at most this many runs per block (default: %(default)s, or fewer so "
-                        "that every worker, or every worker thread of a --scheduler's cluster, has a block)")
+    p.add_argument("--block", type=int,
+                   help="--engine batch: at most this many runs per block, each block batched whatever its size "
+                        f"(default: {study.BLOCK}, or fewer so that every worker, or every worker thread of a "
+                        "--scheduler's cluster, has a block; a block of fewer than "
+                        f"{study.MIN_BATCH} runs of one structure then runs run by run, which is faster there)")
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
@@ -212,7 +214,7 @@ def parse_args(argv):
         p.error("give at least one --param or --sample")
     if args.runs < 1:
         p.error("--runs must be >= 1")
-    if args.block < 1:
+    if args.block is not None and args.block < 1:
         p.error("--block must be >= 1")
     return args
 
@@ -249,12 +251,13 @@ def study_runs(args, tasks: dict):
     """(run, (Summary, wall s)) as runs end: over --jobs worker processes, or the --scheduler's cluster
     (cluster.Unreachable, a ConfigError, if nothing answers there)."""
     if not args.scheduler:
-        return study.spread_runs(tasks, args.jobs, args.engine, args.block)
+        return study.spread_runs(tasks, args.jobs, args.engine, *study.block_sizes(args.block))
     from kb_experiments import cluster  # distributed takes seconds to import: only for a cluster study
     client = cluster.connect(args.scheduler)
     for line in [] if args.quiet else cluster.notes(client):
         print(line, file=sys.stderr)
-    return cluster.spread(client, tasks, args.block, engine=args.engine)
+    block, min_batch = study.block_sizes(args.block)
+    return cluster.spread(client, tasks, block, engine=args.engine, min_batch=min_batch)
 
 
 def main(argv=None) -> int:

@@ -177,3 +177,16 @@ def test_kb_sweep_refuses_a_bad_engine_or_block_before_any_run(capsys, args, mes
     with pytest.raises(SystemExit) as exc:
         sweep.main(["--param", "tissue_sim.seed", "1", *args])
     assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_structure_of_fewer_runs_than_min_batch_runs_run_by_run_with_the_same_rows(monkeypatch):
+    runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2, 3)]
+    runs.append((values({"tissue_sim": {"model": "maxwell"}}), DURATION, 10.0, False))
+    batched, run_block = [], batch_engine.run_block
+    monkeypatch.setattr(batch_engine, "run_block", lambda vs, *a: batched.append(len(vs)) or run_block(vs, *a))
+    got = study.summarize_block(runs, min_batch=2)
+    assert batched == [3]  # the lone Maxwell run went through the single engine
+    for (summary, _), run in zip(got, runs):
+        assert_same(summary, single(run[0], run[2]))
+    # kb_sweep: without --block, a block of fewer than MIN_BATCH runs runs run by run; a --block given is batched
+    assert study.block_sizes(None) == (study.BLOCK, study.MIN_BATCH) and study.block_sizes(3) == (3, 1)

@@ -95,8 +95,9 @@ class Cluster:
 
 @pytest.fixture(scope="module")
 def local_rows():
-    """The study through the local pool (made before this process has a Dask client: the pool forks)."""
-    code, rows, err = sweep_run(*STUDY, "--jobs", "2", "--quiet")
+    """The study through the local pool (made before this process has a Dask client: the pool forks),
+    batched as the cluster's blocks are (a --block given batches a block whatever its size)."""
+    code, rows, err = sweep_run(*STUDY, "--jobs", "2", "--block", "3", "--quiet")
     assert code == 0 and len(rows) == RUNS, err
     return without_wall(rows)
 
