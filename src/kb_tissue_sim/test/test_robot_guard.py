@@ -55,6 +55,27 @@ def test_a_command_above_the_robots_wrench_limit_is_clipped_and_counted():
     assert guard.clipped == 1
 
 
+def _guard() -> RobotGuard:
+    return RobotGuard(GuardLimits(max_force=40.0, max_torque=10.0, contact_force_limit=8.2, horizon=0.02,
+                                  max_speed=0.5, release_force=0.5, retract_speed=0.05, clearance=0.02))
+
+
+def _judge(guard: RobotGuard, forces) -> list:
+    """The guard's stopped flag after each period of true contact force (N, periods of 1 ms)."""
+    still = SimpleNamespace(v_lin=np.zeros(3))
+    return [guard._check(i * 1e-3, f, still) or guard.stopped for i, f in enumerate(forces)]
+
+
+def test_a_one_period_force_step_is_not_a_rise_but_a_sustained_rise_trips_a_period_later():
+    """First contact with a damped memoryless tissue (Kelvin-Voigt, F = k·xc + b·ẋc): the force
+    steps 1.1 N in one period, then follows xc (its single-period rate predicted 22.9 N in 20 ms)."""
+    step = _guard()
+    assert not any(_judge(step, [0.0, 1.1, 1.11, 1.12, 1.13]))
+    rise = _guard()  # 300 N/s for good: 8.2 N would be passed within 20 ms of its second period
+    assert _judge(rise, [2.0 + 0.3 * i for i in range(5)]) == [False, False, True, True, True]
+    assert "rising at 300.0 N/s" in rise.reason
+
+
 def test_the_guard_never_acts_in_the_paper_scenario():
     plan = make_plan("paper", "adaptive", duration=12.0)
     loop = engine.Loop(plan.values)
