@@ -211,9 +211,13 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diagnostics(procs, tmp_path, engine):
     # a reference past the limit is refused (force_reference.force_limit); a heartbeat of 3 cm on Z,
-    # more than the robot guard's clearance, beats into the held tool: 8.0 N filtered at 0.83 s
+    # more than the robot guard's clearance, beats into the held tool: 8.0 N filtered at 0.83 s. The
+    # paper's law: its start trips the robot's speed guard at 0.011 s, and the tool is held clear
+    # before the beat comes (the default law tracks until 0.77 s, and the beat, at up to 0.23 m/s,
+    # then outruns the guard's 0.05 m/s retract: 11.7 N, docs/SAFETY.md)
     beat = [("    heart_amplitude: [0.002, 0.0007, 0.002]\n", "    heart_amplitude: [0.002, 0.0007, 0.03]\n")]
-    result, bag = kb_run_scenario(procs, tmp_path, beat, duration="2.0", extra=("--engine", engine))
+    result, bag = kb_run_scenario(procs, tmp_path, beat, duration="2.0",
+                                  extra=("--engine", engine, "--controller", "adaptive"))
     assert result.returncode == 3, result.stderr
     assert "safe stop" in result.stderr and "above the limit 8 N" in result.stderr
     topics = read_topics(bag, {"/tissue/contact_wrench", "/diagnostics"})

@@ -4,7 +4,7 @@ safety monitor on the true contact force (docs/SAFETY.md, docs/SECURITY.md). No 
 - Every commanded wrench is clipped to `max_force` (norm of the force, N) and `max_torque` (norm
   of the torque, N·m) before it becomes joint torques; `clipped` counts the periods that were.
 - When the true contact force (the tissue's on the tool, +Z), predicted `horizon` ahead from its
-  rate (sustained over two periods), passes `contact_force_limit`, when the tool moves faster than `max_speed`, or a node trips it (`trip`, e.g. a foreign publisher on the robot's inputs), the guard latches for
+  rate (the median of the last five periods'), passes `contact_force_limit`, when the tool moves faster than `max_speed`, or a node trips it (`trip`, e.g. a foreign publisher on the robot's inputs), the guard latches for
   the run and replaces every later command by its own, computed on the robot's own model: it
   retracts along the contact normal (+Z) at `retract_speed` (X, Y and the tool axis braked)
   until the contact force is below `release_force`, then holds `clearance` above that point.
@@ -40,12 +40,17 @@ def _clip_norm(x: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
     return (x * (limit / norm), True) if norm > limit else (x, False)
 
 
-def sustained_rate(rate, last_rate):
-    """The rise the prediction extrapolates, N/s: the smaller of the last two periods' rates (0 if
-    either falls). A force step of one period (first contact with a damped memoryless tissue, F =
-    b·ẋc: 1.1 N in 1 ms, 22.9 N predicted in 20 ms) is not a rise that goes on; a rise that does
-    trips one period later, 1 ms of the horizon's 20."""
-    return np.maximum(np.minimum(rate, last_rate), 0.0)
+RATE_PERIODS = 5  # the force rates the guard's prediction takes the median of
+
+
+def sustained_rate(rates):
+    """The rise the prediction extrapolates, N/s: the median of the last RATE_PERIODS periods'
+    force rates (0 if it falls). A force step of one or two periods (first contact with a damped
+    memoryless tissue, F = b·ẋc: 1.1 N in 1 ms, 22.9 N predicted in 20 ms) or a spike is not a
+    rise that goes on; a rise that goes on trips two periods later (2 ms of the horizon's 20), also
+    when the rate alternates about its trend from period to period (a tool chattering against
+    beating tissue)."""
+    return np.maximum(np.median(rates, axis=0), 0.0)
 
 
 def speed_reason(speed: float, limits: GuardLimits) -> str:
@@ -68,7 +73,7 @@ class RobotGuard:
         self.retracting = True
         self._hold = None
         self._last = None  # (t, F) of the previous period: the force rate
-        self._last_rate = 0.0  # N/s, the previous period's
+        self._rates = (0.0,) * (RATE_PERIODS - 1)  # N/s, the force rates of the periods before this one
 
     @property
     def stopped(self) -> bool:
@@ -103,8 +108,8 @@ class RobotGuard:
         if speed > self.limits.max_speed:
             self.trip(t, speed_reason(speed, self.limits))
         rate = 0.0 if self._last is None or t <= self._last[0] else (f_e - self._last[1]) / (t - self._last[0])
-        self._last, rising = (t, f_e), float(sustained_rate(rate, self._last_rate))
-        self._last_rate = rate
+        self._last, rising = (t, f_e), float(sustained_rate((rate, *self._rates)))
+        self._rates = (rate, *self._rates[:-1])
         predicted = f_e + self.limits.horizon * rising
         if predicted > self.limits.contact_force_limit:
             self.trip(t, force_reason(f_e, rising, predicted, self.limits))

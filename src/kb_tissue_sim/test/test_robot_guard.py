@@ -66,14 +66,23 @@ def _judge(guard: RobotGuard, forces) -> list:
     return [guard._check(i * 1e-3, f, still) or guard.stopped for i, f in enumerate(forces)]
 
 
-def test_a_one_period_force_step_is_not_a_rise_but_a_sustained_rise_trips_a_period_later():
+def test_a_one_period_force_step_is_not_a_rise_but_a_sustained_rise_trips_two_periods_later():
     """First contact with a damped memoryless tissue (Kelvin-Voigt, F = k·xc + b·ẋc): the force
     steps 1.1 N in one period, then follows xc (its single-period rate predicted 22.9 N in 20 ms)."""
     step = _guard()
     assert not any(_judge(step, [0.0, 1.1, 1.11, 1.12, 1.13]))
-    rise = _guard()  # 300 N/s for good: 8.2 N would be passed within 20 ms of its second period
-    assert _judge(rise, [2.0 + 0.3 * i for i in range(5)]) == [False, False, True, True, True]
+    assert not any(_judge(_guard(), [2.0, 2.0, 3.2, 3.2, 3.2]))  # a lone spike of the rate
+    rise = _guard()  # 300 N/s for good, from its first period: tripped at its third (2.9 N + 6 N predicted)
+    assert _judge(rise, [2.0 + 0.3 * i for i in range(5)]) == [False, False, False, True, True]
     assert "rising at 300.0 N/s" in rise.reason
+
+
+def test_a_rise_whose_rate_alternates_about_its_trend_trips_as_a_rise():
+    """A tool chattering against beating tissue: +200 N/s of trend, ±600 N/s period to period (the
+    rate alternates +800, −400 N/s): no two periods in a row rise, but the force does."""
+    chatter = _guard()
+    tripped = _judge(chatter, [2.0 + 0.2 * i + 0.3 * (-1) ** i for i in range(8)])
+    assert tripped == [False] * 6 + [True] * 2  # at the first period with three rises of five, at 3.5 N
 
 
 def test_the_guard_never_acts_in_the_paper_scenario():

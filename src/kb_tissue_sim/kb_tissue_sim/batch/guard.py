@@ -6,7 +6,7 @@ import numpy as np
 
 from d2m2_description.model import tool_kinematics
 from kb_tissue_sim.dynamics import PlantState
-from kb_tissue_sim.robot_guard import force_reason, speed_reason, sustained_rate
+from kb_tissue_sim.robot_guard import RATE_PERIODS, force_reason, speed_reason, sustained_rate
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
@@ -25,7 +25,7 @@ class GuardBatch:
         self._limits()
         self._last_t = np.full(len(guards), np.nan)  # s: the previous period (nan: none yet)
         self._last_f = np.zeros(len(guards))  # N
-        self._last_rate = np.zeros(len(guards))  # N/s
+        self._rates = np.zeros((RATE_PERIODS - 1, len(guards)))  # N/s, the force rates of the periods before this one
 
     def _limits(self):
         for name in ("max_force", "max_torque", "contact_force_limit", "horizon", "max_speed"):
@@ -34,7 +34,7 @@ class GuardBatch:
     def keep(self, idx):
         self.guards = [self.guards[i] for i in idx]
         self._limits()
-        self._last_t, self._last_f, self._last_rate = self._last_t[idx], self._last_f[idx], self._last_rate[idx]
+        self._last_t, self._last_f, self._rates = self._last_t[idx], self._last_f[idx], self._rates[:, idx]
 
     @property
     def stopped(self) -> np.ndarray:
@@ -59,8 +59,8 @@ class GuardBatch:
         later = t > self._last_t  # False while there is no previous period (nan)
         rate = np.where(later, (f_e - self._last_f) / np.where(later, t - self._last_t, 1.0), 0.0)
         self._last_t[:], self._last_f[:] = t, f_e
-        rising = sustained_rate(rate, self._last_rate)
-        self._last_rate = rate
+        rising = sustained_rate(np.vstack((rate, self._rates)))
+        self._rates = np.vstack((rate, self._rates[:-1]))
         predicted = f_e + self.horizon * rising
         for i in np.flatnonzero(predicted > self.contact_force_limit):
             self.guards[i].trip(t, force_reason(float(f_e[i]), float(rising[i]), float(predicted[i]),
