@@ -6,7 +6,7 @@ import numpy as np
 
 from d2m2_description.model import tool_kinematics
 from kb_tissue_sim.dynamics import PlantState
-from kb_tissue_sim.robot_guard import RATE_PERIODS, force_reason, speed_reason, sustained_rate
+from kb_tissue_sim.robot_guard import RATE_PERIODS, force_reason, speed_reason
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
@@ -59,7 +59,7 @@ class GuardBatch:
         later = t > self._last_t  # False while there is no previous period (nan)
         rate = np.where(later, (f_e - self._last_f) / np.where(later, t - self._last_t, 1.0), 0.0)
         self._last_t[:], self._last_f[:] = t, f_e
-        rising = sustained_rate(np.vstack((rate, self._rates)))
+        rising = np.maximum(np.median(np.vstack((rate, self._rates)), axis=0), 0.0)  # sustained_rate, per run
         self._rates = np.vstack((rate, self._rates[:-1]))
         predicted = f_e + self.horizon * rising
         for i in np.flatnonzero(predicted > self.contact_force_limit):
