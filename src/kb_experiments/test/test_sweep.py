@@ -3,6 +3,7 @@ raises, Ctrl-C and a worker that dies leave every finished row written and a cle
 import csv
 import io
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -255,15 +256,16 @@ def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
 
 
 def test_end_at_safe_stop_also_ends_the_run_at_the_robot_guards_stop(capsys):
-    # Kelvin-Voigt tissue meets the tool at rest with the tissue's speed: b·ẋc at the first period,
-    # a force step the guard's rate prediction takes for a rise past its limit (t = 0.001 s)
-    args = ("--param", "tissue_sim.model", "kelvin_voigt", "--controller", "adaptive", "--duration", "0.5", "--quiet")
+    # the robot's contact-force limit at 1 N: the paper run's force, rising from 0 toward Fd(0) = 3 N,
+    # trips the guard's prediction early in the run (0.122 s)
+    args = ("--param", "d2m2_plant.contact_force_limit", "1.0", "--controller", "adaptive", "--duration", "0.5",
+            "--quiet")
     _, whole, _ = sweep_main(capsys, *args)
     _, ended, _ = sweep_main(capsys, *args, "--end-at-safe-stop")
     assert whole[0]["outcome"] == ended[0]["outcome"] == "safe stop"
-    assert ended[0]["detail"].startswith("ROBOT GUARD STOP since t = 0.001 s")
-    values = make_plan("paper", "adaptive", duration=0.5, changes={"tissue_sim": {"model": "kelvin_voigt"}}).values
+    stop_at = float(re.match(r"ROBOT GUARD STOP since t = ([\d.]+) s", ended[0]["detail"]).group(1))
+    values = make_plan("paper", "adaptive", duration=0.5, changes={"d2m2_plant": {"contact_force_limit": 1.0}}).values
     loop = engine.Loop(values)
     trace = engine.run(values, 0.5, until=lambda: loop.plant.guard.stopped, loop=loop)
-    assert trace.t.size < 10  # the trace ends at the guard's latch
+    assert stop_at < 0.4 and trace.t[-1] == pytest.approx(stop_at, abs=1.5e-3)  # the trace ends at the guard's latch
     assert float(ended[0]["theta_hat_1"]) == trace.theta_hat[-1][0] != float(whole[0]["theta_hat_1"])  # θ̂ stops there
