@@ -13,7 +13,8 @@ study adds --sample: each grid point is drawn --runs times (default 1), each dra
 sampled parameter a value uniform in [LO, HI] (an integer one: each of LO..HI equally likely) from a generator
 seeded with --sample-seed (default 0), in run order, so a study is the same whatever --jobs;
 every controller runs the same draw (paired runs). A parameter that several nodes share (control_rate) is given
-without a node: `--param control_rate 1000.0 5000.0`; lists go in a scenario file. Every value is
+without a node: `--param control_rate 1000.0 5000.0`; a tissue model's parameter keeps its dotted name,
+`--sample tissue_sim.kelvin_voigt.stiffness 50 150`; lists go in a scenario file. Every value is
 checked as the node would check it before the first run starts.
 
 Output: one CSV row per run on stdout, written as each run ends (so in the order runs end;
@@ -75,8 +76,13 @@ def _param(node, name: str):
 
 
 def target(spec: str) -> tuple[list, str]:
-    """NODE.NAME (or NAME, if several nodes share it) -> (the nodes that get it, NAME)."""
-    node_name, dot, name = spec.rpartition(".")
+    """NODE.NAME (or NAME, if several nodes share it) -> (the nodes that get it, NAME).
+
+    NAME may hold dots itself (a tissue model's parameter, tissue_sim.kelvin_voigt.stiffness):
+    the node is the text before the first dot, node names having none."""
+    node_name, dot, name = spec.partition(".")
+    if not dot or (not any(n.name == node_name for n in NODES) and _owners(spec)):
+        node_name, dot, name = "", "", spec  # NAME alone, or a dotted NAME given without its node
     if name in NOT_SWEPT:
         raise ConfigError(f"{spec} cannot be swept: {NOT_SWEPT[name]}")
     owners = _owners(name)

@@ -60,6 +60,19 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     assert float(rows[0]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
 
 
+def test_a_tissue_models_dotted_parameter_is_swept_on_its_node(capsys):
+    name = "tissue_sim.kelvin_voigt.stiffness"
+    code, rows, err = sweep_main(capsys, "--param", "tissue_sim.model", "kelvin_voigt", "--param", name, "60.0", "140.0",
+                                 "--duration", "0.3", "--quiet", "--jobs", "1")
+    assert code == 0, err
+    by_run = {int(r["run"]): r for r in rows}
+    assert [by_run[i][name] for i in (0, 1)] == ["60.0", "140.0"]
+    direct = study.summarize(engine.run(make_plan("paper", duration=0.3, changes={
+        "tissue_sim": {"model": "kelvin_voigt", "kelvin_voigt.stiffness": 140.0}}).values, 0.3))
+    assert float(by_run[1]["max_abs_f_e_N"]) == pytest.approx(direct.max_abs_f_e, rel=1e-9)
+    assert by_run[0]["max_abs_f_e_N"] != by_run[1]["max_abs_f_e_N"]  # the stiffness reaches the tissue
+
+
 @pytest.mark.parametrize("args, message", [
     (("--param", "nobody.k", "1.0"), "no node of the suite is called 'nobody'"),
     (("--param", "adaptive_force_controller.kk", "1.0"), "has no parameter 'kk'"),
@@ -70,6 +83,9 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     (("--param", "adaptive_force_controller.regressor", "printed"), "is not one of ['reference', 'sliding']"),
     (("--param", "d2m2_plant.control_rate", "500.0"), "give it without a node, --param control_rate"),
     (("--param", "seed", "1"), "give 'seed' as NODE.seed (tissue_sim.seed)"),
+    (("--param", "kelvin_voigt.stiffness", "1"),
+     "give 'kelvin_voigt.stiffness' as NODE.kelvin_voigt.stiffness (tissue_sim.kelvin_voigt.stiffness)"),
+    (("--param", "tissue_sim.kelvin_voigt.stiff", "1"), "node tissue_sim has no parameter 'kelvin_voigt.stiff'"),
     (("--param", "d2m2_plant.duration", "1.0"), "the run length is --duration"),
     (("--param", "adaptive_force_controller.stale_periods", "1", "100"), "it acts in real time only"),
     (("--param", "force_filter.autostart", "true", "false"), "the engine has no lifecycle"),
