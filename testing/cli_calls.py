@@ -5,6 +5,7 @@ import re
 import subprocess
 
 from conftest import BIN
+from kb_common import topics
 
 TOOLS = ("kb_node", "kb_topic", "kb_service", "kb_param", "kb_lifecycle", "kb_bag")
 
@@ -18,6 +19,16 @@ def parallel(procs, *argvs, timeout=90.0):
         out, err = proc.communicate(timeout=timeout)
         results.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
     return results
+
+
+def start_controller(procs, *args, env=None):
+    """Start the controller and wait until its parameter services answer (kb_param list); the
+    process and the list's output."""
+    proc = procs.start([BIN / "ros2run", "kb_force_control", topics.CONTROLLER, *args], env=env or procs.env)
+    listing = procs.start([BIN / "kb_param", "list", topics.CONTROLLER, "--timeout", "20"], env=env or procs.env)
+    out, err = listing.communicate(timeout=40)
+    assert listing.returncode == 0 and proc.poll() is None, err
+    return proc, out
 
 
 def ok(result) -> str:

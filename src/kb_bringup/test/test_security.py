@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from bag_io import read_topics
+from cli_calls import parallel, start_controller
 from conftest import ROOT, wait_for
 from kb_common import topics
 from kb_common.publishers import UNKNOWN, UNNAMED_S, Publisher, PublisherWatch
@@ -97,7 +98,6 @@ def test_a_forged_filtered_force_stops_the_controller_naming_the_publisher(procs
 
 @pytest.fixture
 def controller(procs):
-    from test_cli_tools import start_controller
     return start_controller(procs)
 
 
@@ -107,11 +107,11 @@ def kb_param(procs, *args):
 
 def test_safety_limits_cannot_be_loosened_live(procs, controller):
     """Finding 2: a live raise of a safety limit is refused with a reason; lowering is allowed."""
-    from test_cli_tools import kb_parallel
     ctrl = topics.CONTROLLER
     raised = (("force_limit", "100.0"), ("wrench_limit", "10000.0"), ("u_limit", "1000.0"))
     read_only = (("release_force", "0.1"), ("retract_speed", "0.5"), ("clearance", "0.0"))
-    results = kb_parallel(procs, *(("set", ctrl, n, v, "--timeout", "20") for n, v in raised + read_only))
+    results = parallel(procs, *(("kb_param", "set", ctrl, n, v, "--timeout", "20") for n, v in raised + read_only),
+                       timeout=60.0)
     for (name, _), refused in zip(raised, results):
         assert refused.returncode == 1 and "would loosen a safety limit" in refused.stderr, (name, refused.stderr)
     for (name, _), refused in zip(read_only, results[len(raised):]):

@@ -15,6 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from bag_io import custom_data
+from cli_calls import start_controller
 from conftest import BIN, next_domain, wait_for
 from kb_ros2cli.verb import param as param_cli
 from kb_common.qos import LOOP_QOS
@@ -24,15 +25,6 @@ CTRL = "adaptive_force_controller"
 
 def kb(procs, tool, *args, timeout=30.0):
     return procs.run(tool, *args, timeout=timeout)
-
-
-def start_controller(procs, *args, env=None):
-    """Start the controller and wait until its parameter services answer (kb_param list)."""
-    proc = procs.start([BIN / "ros2run", "kb_force_control", CTRL, *args], env=env or procs.env)
-    listing = procs.start([BIN / "kb_param", "list", CTRL, "--timeout", "20"], env=env or procs.env)
-    out, err = listing.communicate(timeout=40)
-    assert listing.returncode == 0 and proc.poll() is None, err
-    return proc, out
 
 
 def kb_parallel(procs, *argvs, tool="kb_param", timeout=60.0):
