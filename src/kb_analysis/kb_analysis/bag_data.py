@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from kb_common import topics
+from kb_common.cdr_decode import stamp_ns
 from kb_common.safe_stop import PREFIX as SAFE_STOP_PREFIX, parse_safe_stop
 from .safety_findings import DiagnosticFindings
 
@@ -183,13 +184,13 @@ def fast_decode_stamped(raw: bytes | memoryview, msgtype: str) -> tuple[int, lis
         return None
     little = raw[1] == 1
     e = "<" if little else ">"
-    sec, nsec, slen = struct.unpack_from(e + "iII", raw, 4)
+    (slen,) = struct.unpack_from(e + "I", raw, 12)  # frame_id's length, after the stamp
     rel = 12 + slen                          # CDR alignment is relative to the payload (offset 4)
     rel += (-rel) % 8
     end = 4 + rel + 8 * n
     if not end <= len(raw) <= end + 7:          # allow trailing alignment padding only
         return None
-    return sec * 1_000_000_000 + nsec, list(_STRUCTS[(n, little)].unpack_from(raw, 4 + rel))
+    return stamp_ns(raw, little), list(_STRUCTS[(n, little)].unpack_from(raw, 4 + rel))
 
 
 def safe_stop_status(msg: Any, topic: str = topics.DIAGNOSTICS) -> tuple[SafeStop | None, str | None]:

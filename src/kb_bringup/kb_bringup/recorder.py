@@ -16,7 +16,6 @@ progress on /kb/recorded, which the plant waits for when the recorder falls behi
 """
 from __future__ import annotations
 
-import struct
 import threading
 import time
 from array import array
@@ -29,6 +28,7 @@ from rclpy.serialization import deserialize_message
 
 from kb_bringup.bag_process import BagProcess
 from kb_bringup.bag_writer import InlineBag
+from kb_common.cdr_decode import STAMPED_MIN, stamp_ns
 from kb_common.lockstep import ProgressPublisher, Readiness, unmatched
 from kb_common.qos import LOOP_QOS
 from kb_common import topics
@@ -39,7 +39,6 @@ QOS = {topics.PARAMETER_EVENTS: qos_profile_parameter_events, topics.DIAGNOSTICS
 # Log time from the message's own sim-time stamp, except: no stamp (Float64MultiArray), or a stamp
 # from the node's wall clock (ParameterEvent): those get the latest sim stamp seen.
 STAMPED = {"std_msgs/msg/Float64MultiArray": False, "rcl_interfaces/msg/ParameterEvent": False}
-_STAMP = struct.Struct("<iI")
 
 
 def message_class(msgtype: str):
@@ -107,11 +106,10 @@ class Recorder(Node):
         watcher = self._watchers.get(topic)
         if watcher is not None:
             watcher[1](deserialize_message(data, watcher[0]))
-        if stamped and len(data) < 4 + _STAMP.size:  # too short for a stamp (malformed): kept, as headerless
+        if stamped and len(data) < STAMPED_MIN:  # too short for a stamp (malformed): kept, as headerless
             stamped = False
         if stamped:
-            sec, nanosec = _STAMP.unpack_from(data, 4)  # after the 4-byte CDR encapsulation header
-            ns = sec * 1_000_000_000 + nanosec
+            ns = stamp_ns(data)
             if self._copy(topic, ns, data):
                 return
             stamped = self._on_grid(ns)

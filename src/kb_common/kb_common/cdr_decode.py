@@ -2,14 +2,15 @@
 
 ``decode(msgtype, data)`` returns small slotted objects with the attribute structure of the rclpy
 messages (``m.header.stamp.sec``, ``m.wrench.force.x``, ``m.name``, ...); a Point is a Vector3
-here. Malformed data raises CdrError.
+here. Malformed data raises CdrError. ``stamp_ns(data)`` reads only the header stamp, for the
+recorder's log time and the analysis's fast path.
 """
 from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
 
-from kb_common.cdr import ENCAPSULATION, STAMP, U32, CdrError
+from kb_common.cdr import ENCAPSULATION, NS, STAMP, U32, CdrError
 
 # ---- message objects (attribute structure of the rclpy messages) ----
 
@@ -240,6 +241,19 @@ _DECODERS = {t: _checked(t, r) for t, r in {
     "rosgraph_msgs/msg/Clock": _clock,
     "std_msgs/msg/Float64MultiArray": _float64_array,
 }.items()}
+
+
+# A stamped message's bytes up to the end of its header stamp: encapsulation header, int32 sec, uint32 nanosec
+STAMPED_MIN = len(ENCAPSULATION) + STAMP.size
+_STAMPS = {True: STAMP, False: struct.Struct(">iI")}  # little endian (CDR_LE, what ROS 2 sends here), big
+
+
+def stamp_ns(data, little: bool = True) -> int:
+    """The header stamp (ns) of a serialized stamped message: its body, after the 4-byte
+    encapsulation header, starts with builtin_interfaces/Time. Data shorter than STAMPED_MIN raise
+    struct.error; what a short message is, the caller says."""
+    sec, nanosec = _STAMPS[little].unpack_from(data, len(ENCAPSULATION))
+    return sec * NS + nanosec
 
 
 def decoder(msgtype: str):

@@ -311,3 +311,12 @@ def test_bad_utf8_and_unknown_type_raise():
     with pytest.raises(CdrError, match="no CDR decoder"):
         cdr_decode.decoder("std_msgs/msg/String")
     assert issubclass(CdrError, ValueError)
+
+
+def test_stamp_ns_of_every_stamped_type_in_either_byte_order():
+    for msgtype, args in CASES:
+        if msgtype != ARRAY:
+            big = bytes(TS.serialize_cdr(rosbags_msg(msgtype, args), msgtype, little_endian=False))
+            assert cdr_decode.stamp_ns(ENCODE[msgtype](*args)) == args[0] == cdr_decode.stamp_ns(big, little=False)
+    with pytest.raises(struct.error):  # the caller says what a short message is
+        cdr_decode.stamp_ns(WRENCH_BYTES[:cdr_decode.STAMPED_MIN - 1])
