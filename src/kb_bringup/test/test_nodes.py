@@ -1,4 +1,5 @@
 """Each node alone, ros2-run style: usable defaults, parameter services, strict parameter files."""
+import contextlib
 import signal
 import threading
 import time
@@ -7,10 +8,12 @@ import pytest
 import rclpy
 
 from conftest import CONFIG, wait_for
+from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient, ParamError
 from kb_suite.suite import NODES
 
 rclpy_ready = pytest.mark.usefixtures("ros_env")
+LOADED_S = 30.0  # a service round trip's limit: only a stuck node takes this long on a loaded 2-core machine
 
 
 @pytest.fixture
@@ -22,6 +25,11 @@ def client(ros_env):
     yield ParamClient(node, executor, timeout=2.0)
     node.destroy_node()
     rclpy.shutdown()
+
+
+@pytest.fixture
+def lifecycle(client):
+    return LifecycleClient(client.node, client.executor, timeout=LOADED_S)
 
 
 def dump_when_up(client, name, proc):
@@ -116,11 +124,9 @@ def test_ros2run_lists_and_refuses(procs):
 
 
 @pytest.mark.parametrize("executable", ["force_filter", "adaptive_force_controller"])
-def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
-    from kb_ros2cli.api.lifecycle_client import LifecycleClient
+def test_managed_nodes_go_through_their_lifecycle(procs, client, lifecycle, executable):
     proc = procs.node("ros2run", "kb_force_control", executable, "--ros-args", "-p", "autostart:=false")
     dump_when_up(client, executable, proc)
-    lifecycle = LifecycleClient(client.node, client.executor)
     assert lifecycle.state(executable) == "unconfigured"
     lifecycle.change(executable, "configure")
     assert lifecycle.state(executable) == "inactive"
@@ -133,11 +139,38 @@ def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
     assert lifecycle.state(executable) == "unconfigured"
 
 
-def test_autostart_activates_a_node_started_alone(procs, client):
-    from kb_ros2cli.api.lifecycle_client import LifecycleClient
+def test_autostart_activates_a_node_started_alone(procs, client, lifecycle):
     proc = procs.node("ros2run", "kb_force_control", "force_filter")
     dump_when_up(client, "force_filter", proc)
-    assert LifecycleClient(client.node, client.executor).state("force_filter") == "active"
+    assert lifecycle.state("force_filter") == "active"
+
+
+@contextlib.contextmanager
+def served_by_hand(node, answer):
+    """node's services served from a thread, not spun: answer(srv, request) is the reply to send, or
+    None to drop it (as Fast DDS does with a reply to a client whose reply reader it has not matched
+    yet); a request the node refuses by raising gets the default reply, as kb_common.lean answers."""
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            taken = [(srv, *srv.handle.service_take_request(srv.srv_type.Request)) for srv in node.services]
+            for srv, request, header in taken:
+                if header is not None:
+                    reply = answer(srv, request)
+                    if reply is not None:
+                        srv.send_response(reply, header)
+            if all(header is None for _, _, header in taken):
+                time.sleep(0.01)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+        node.destroy_node()
 
 
 def test_a_query_whose_reply_is_lost_is_asked_again(client):
@@ -147,29 +180,47 @@ def test_a_query_whose_reply_is_lost_is_asked_again(client):
     from rcl_interfaces.srv import ListParameters
 
     node = rclpy.create_node("lossy", start_parameter_services=False)
-    srv = node.create_service(ListParameters, "/lossy/list_parameters", lambda request, response: response)
-    taken, stop = [], threading.Event()
+    node.create_service(ListParameters, "/lossy/list_parameters", lambda request, response: response)
+    taken = []
 
-    def serve():  # by hand, not spun: the first request is dropped
-        while not stop.is_set():
-            request, header = srv.handle.service_take_request(ListParameters.Request)
-            if header is None:
-                time.sleep(0.01)
-                continue
-            taken.append(request)
-            if len(taken) > 1:
-                srv.send_response(ListParameters.Response(result=ListParametersResult(names=["x"])), header)
+    def answer(srv, request):
+        taken.append(request)
+        return ListParameters.Response(result=ListParametersResult(names=["x"])) if len(taken) > 1 else None
 
-    thread = threading.Thread(target=serve, daemon=True)
-    thread.start()
-    try:
+    with served_by_hand(node, answer):
         client.timeout = 6.0
         assert client.list("lossy") == ["x"]
         assert len(taken) == 2
-    finally:
-        stop.set()
-        thread.join()
-        node.destroy_node()
+
+
+def test_a_transition_whose_reply_is_lost_is_asked_once_and_seen_in_the_state(client, lifecycle):
+    """A managed node that configures but whose reply is lost (a new client on a loaded machine): the
+    client sent configure again after 2 s, the node, inactive by then, refused it, and the client
+    reported 'could not configure' (test_managed_nodes_go_through_their_lifecycle, kb_run's start).
+    It asks once and reads the transition's outcome from the node's state."""
+    from lifecycle_msgs.msg import Transition
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.lifecycle import LifecycleNode
+
+    node = LifecycleNode("lossy_lifecycle")
+    transitions = []
+
+    def answer(srv, request):
+        try:
+            reply = srv.callback(request, srv.srv_type.Response())
+        except rclpy_implementation.RCLError:  # not a transition from the node's state
+            reply = srv.srv_type.Response()
+        if srv.srv_name.endswith("/change_state"):
+            transitions.append(request.transition.id)
+            return reply if len(transitions) > 1 else None
+        return reply
+
+    with served_by_hand(node, answer):
+        lifecycle.change("lossy_lifecycle", "configure")
+        assert lifecycle.state("lossy_lifecycle") == "inactive"
+        assert transitions == [Transition.TRANSITION_CONFIGURE]
+        with pytest.raises(ParamError, match="could not configure .state: inactive"):
+            lifecycle.change("lossy_lifecycle", "configure")  # refused, and said so
 
 
 @pytest.mark.parametrize("executable", ["force_reference", "kb_composed"])

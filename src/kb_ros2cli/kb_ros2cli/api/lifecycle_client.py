@@ -14,6 +14,8 @@ TRANSITIONS = {
     "cleanup": Transition.TRANSITION_CLEANUP,
     "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
 }
+GOALS = {"configure": "inactive", "activate": "active", "deactivate": "inactive", "cleanup": "unconfigured",
+         "shutdown": "finalized"}  # the state each transition ends in when it succeeds
 SHUTDOWN_FROM = {"inactive": Transition.TRANSITION_INACTIVE_SHUTDOWN,  # else the unconfigured one
                  "active": Transition.TRANSITION_ACTIVE_SHUTDOWN}
 
@@ -26,12 +28,18 @@ class LifecycleClient(ParamClient):
 
     def change(self, target: str, transition: str):
         """Trigger a transition by name (shutdown: the one from the current state, as ros2
-        lifecycle does); raises ParamError when the node refuses or fails it."""
-        tid = TRANSITIONS[transition]
-        if transition == "shutdown":
-            tid = SHUTDOWN_FROM.get(self.state(target), tid)
+        lifecycle does); raises ParamError when the node refuses or fails it. The request is sent
+        once: sent again after a lost reply, a transition that took place is refused (a second
+        configure, from inactive). Without a reply, the node's state tells whether it took place
+        (no transition starts from its goal state: a refused one never looks done)."""
+        start, goal = self.state(target), GOALS[transition]
+        tid = SHUTDOWN_FROM.get(start, TRANSITIONS[transition]) if transition == "shutdown" else TRANSITIONS[transition]
+
+        def took_place():
+            return ChangeState.Response(success=True) if start != goal and self.state(target) == goal else None
+
         request = ChangeState.Request(transition=Transition(id=tid))
-        if not self._call(target, ChangeState, "change_state", request).success:
+        if not self._call(target, ChangeState, "change_state", request, idempotent=False, effect=took_place).success:
             raise ParamError(f"{node_path(target)} could not {transition} (state: {self.state(target)})")
 
     def transitions(self, target: str) -> list:

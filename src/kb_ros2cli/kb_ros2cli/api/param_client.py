@@ -19,7 +19,8 @@ def node_path(name: str) -> str:
 
 # An idempotent query (list, get, describe) with no answer for this long is asked again, until the
 # timeout: a request or its reply can be lost while discovery between the two is still completing
-# (seen in CI: a node up and serving, one list_parameters never answered in 20 s).
+# (seen in CI: a node up and serving, one list_parameters never answered in 20 s). Fast DDS's server
+# drops a reply when it has not matched the client's reply reader within 100 ms of sending it.
 RETRY_S = 2.0
 
 
@@ -30,25 +31,41 @@ class ParamClient:
         self.timeout = timeout
         self._clients = {}
 
-    def _call(self, target: str, srv_type, service: str, request, idempotent: bool = True):
-        """The reply to request; an idempotent one is sent again after RETRY_S without a reply (a
-        set_parameters is sent once)."""
+    def _call(self, target: str, srv_type, service: str, request, idempotent: bool = True, effect=None):
+        """The reply to request; an idempotent one is sent again after each RETRY_S without a reply.
+        One that must not be sent twice (a set, a lifecycle transition) is sent once; effect(), when
+        given, is asked after each RETRY_S without a reply: a reply it returns (the request's effect
+        seen by an idempotent query: the node's reply was lost) ends the wait."""
+        client = self._client(target, srv_type, service)
+        deadline = time.monotonic() + self.timeout
+        future = client.call_async(request)
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                client.remove_pending_request(future)
+                raise ParamError(f"node {node_path(target)} did not answer {service} within {self.timeout} s")
+            sliced = idempotent or effect is not None
+            self.executor.spin_until_future_complete(future, timeout_sec=min(left, RETRY_S) if sliced else left)
+            if future.done():
+                return future.result()
+            if effect is not None:
+                seen = effect()
+                if seen is not None:
+                    client.remove_pending_request(future)
+                    return seen
+            elif idempotent:
+                client.remove_pending_request(future)
+                future = client.call_async(request)
+
+    def _client(self, target: str, srv_type, service: str):
+        """The client of /target/service (one per service), once the service is there."""
         path = f"{node_path(target)}/{service}"
         client = self._clients.get(path)
         if client is None:
             client = self._clients[path] = self.node.create_client(srv_type, path)
         if not client.wait_for_service(timeout_sec=self.timeout):
             raise ParamError(f"node {node_path(target)} does not answer (no service {path})")
-        deadline = time.monotonic() + self.timeout
-        while True:
-            future = client.call_async(request)
-            left = deadline - time.monotonic()
-            self.executor.spin_until_future_complete(future, timeout_sec=min(left, RETRY_S) if idempotent else left)
-            if future.done():
-                return future.result()
-            client.remove_pending_request(future)
-            if time.monotonic() >= deadline:
-                raise ParamError(f"node {node_path(target)} did not answer {service} within {self.timeout} s")
+        return client
 
     def list(self, target: str) -> list[str]:
         return sorted(self._call(target, ListParameters, "list_parameters", ListParameters.Request()).result.names)
