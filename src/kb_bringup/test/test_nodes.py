@@ -13,7 +13,12 @@ from kb_ros2cli.api.param_client import ParamClient, ParamError
 from kb_suite.suite import NODES
 
 rclpy_ready = pytest.mark.usefixtures("ros_env")
-LOADED_S = 30.0  # a service round trip's limit: only a stuck node takes this long on a loaded 2-core machine
+# Limits that only a stuck node reaches on a loaded 2-core machine (none is a speed requirement): a
+# node's start (`time nice -n 19 force_filter --help`, its imports alone: 2.3 s of CPU, 15 s of wall
+# beside a study at load 4-8, 2-core EPYC, 2026-12-17) and one service call (a reply can be lost
+# while the node matches a new client: ParamClient asks again).
+STARTUP_S = 120.0
+SERVICE_S = 30.0
 
 
 @pytest.fixture
@@ -29,7 +34,7 @@ def client(ros_env):
 
 @pytest.fixture
 def lifecycle(client):
-    return LifecycleClient(client.node, client.executor, timeout=LOADED_S)
+    return LifecycleClient(client.node, client.executor, timeout=SERVICE_S)
 
 
 def dump_when_up(client, name, proc):
@@ -39,7 +44,7 @@ def dump_when_up(client, name, proc):
             return client.dump(name)
         except ParamError:
             return None
-    return wait_for(attempt, 30.0, f"{name} to answer its parameter services")
+    return wait_for(attempt, STARTUP_S, f"{name} to answer its parameter services")
 
 
 @pytest.mark.parametrize("node", NODES, ids=lambda n: n.name)
@@ -101,7 +106,7 @@ def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path,
     path = tmp_path / "params.yaml"
     path.write_text(text)
     proc = procs.node("adaptive_force_controller", "--ros-args", "--params-file", path)
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 2
     assert err.startswith("adaptive_force_controller: error:") and "Traceback" not in err
     assert message.format(path=path) in err
@@ -109,7 +114,7 @@ def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path,
 
 def test_an_unknown_command_line_parameter_stops_the_node(procs):
     proc = procs.node("force_filter", "--ros-args", "-p", "jerk_densty:=1.0")
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 2 and "jerk_densty (command line -p)" in err
 
 
@@ -226,7 +231,7 @@ def test_a_transition_whose_reply_is_lost_is_asked_once_and_seen_in_the_state(cl
 @pytest.mark.parametrize("executable", ["force_reference", "kb_composed"])
 def test_an_argument_that_is_not_a_ros_argument_stops_the_node(procs, executable):
     proc = procs.node(executable, "--duration", "5", "--ros-args", "-p", "offset:=2.0")
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 2, err
     assert "unexpected argument(s) --duration 5: a node takes ROS arguments only" in err and "Traceback" not in err
 
@@ -235,7 +240,7 @@ def test_an_argument_that_is_not_a_ros_argument_stops_the_node(procs, executable
                                               ("kb_composed", "every node of the suite in one process")])
 def test_help_prints_the_usage_and_starts_nothing(procs, executable, says):
     proc = procs.node(executable, "--help")
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 0, err
     assert out.startswith(f"usage: {executable} [--ros-args") and says in out and "kb_param list" in out
 
@@ -248,7 +253,7 @@ def test_a_p_value_the_params_file_shadows_is_named_and_composed_takes_any_nodes
     proc = procs.node(executable, "--ros-args", "--params-file", CONFIG / "paper.yaml", "-p", "k:=0.7", *extra)
     lines = []
     wait_for(lambda: lines.append(proc.stderr.readline()) or "-p k:=0.7 is not used" in lines[-1]
-             or proc.poll() is not None, 30, "the warning")
+             or proc.poll() is not None, STARTUP_S, "the warning")
     assert "the node runs with k = 0.5 from its parameter file" in lines[-1], "".join(lines)
     assert proc.poll() is None, "".join(lines) + proc.stderr.read()
     proc.send_signal(signal.SIGINT)
