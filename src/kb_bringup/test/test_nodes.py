@@ -1,4 +1,5 @@
 """Each node alone, ros2-run style: usable defaults, parameter services, strict parameter files."""
+import contextlib
 import signal
 import threading
 import time
@@ -7,10 +8,17 @@ import pytest
 import rclpy
 
 from conftest import CONFIG, wait_for
+from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient, ParamError
 from kb_suite.suite import NODES
 
 rclpy_ready = pytest.mark.usefixtures("ros_env")
+# Limits that only a stuck node reaches on a loaded 2-core machine (none is a speed requirement): a
+# node's start (`time nice -n 19 force_filter --help`, its imports alone: 2.3 s of CPU, 15 s of wall
+# beside a study at load 4-8, 2-core EPYC, 2026-12-17) and one service call (a reply can be lost
+# while the node matches a new client: ParamClient asks again).
+STARTUP_S = 120.0
+SERVICE_S = 30.0
 
 
 @pytest.fixture
@@ -24,6 +32,11 @@ def client(ros_env):
     rclpy.shutdown()
 
 
+@pytest.fixture
+def lifecycle(client):
+    return LifecycleClient(client.node, client.executor, timeout=SERVICE_S)
+
+
 def dump_when_up(client, name, proc):
     def attempt():
         assert proc.poll() is None, proc.communicate()[1]
@@ -31,7 +44,7 @@ def dump_when_up(client, name, proc):
             return client.dump(name)
         except ParamError:
             return None
-    return wait_for(attempt, 30.0, f"{name} to answer its parameter services")
+    return wait_for(attempt, STARTUP_S, f"{name} to answer its parameter services")
 
 
 @pytest.mark.parametrize("node", NODES, ids=lambda n: n.name)
@@ -93,7 +106,7 @@ def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path,
     path = tmp_path / "params.yaml"
     path.write_text(text)
     proc = procs.node("adaptive_force_controller", "--ros-args", "--params-file", path)
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 2
     assert err.startswith("adaptive_force_controller: error:") and "Traceback" not in err
     assert message.format(path=path) in err
@@ -101,7 +114,7 @@ def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path,
 
 def test_an_unknown_command_line_parameter_stops_the_node(procs):
     proc = procs.node("force_filter", "--ros-args", "-p", "jerk_densty:=1.0")
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 2 and "jerk_densty (command line -p)" in err
 
 
@@ -116,11 +129,9 @@ def test_ros2run_lists_and_refuses(procs):
 
 
 @pytest.mark.parametrize("executable", ["force_filter", "adaptive_force_controller"])
-def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
-    from kb_ros2cli.api.lifecycle_client import LifecycleClient
+def test_managed_nodes_go_through_their_lifecycle(procs, client, lifecycle, executable):
     proc = procs.node("ros2run", "kb_force_control", executable, "--ros-args", "-p", "autostart:=false")
     dump_when_up(client, executable, proc)
-    lifecycle = LifecycleClient(client.node, client.executor)
     assert lifecycle.state(executable) == "unconfigured"
     lifecycle.change(executable, "configure")
     assert lifecycle.state(executable) == "inactive"
@@ -133,11 +144,38 @@ def test_managed_nodes_go_through_their_lifecycle(procs, client, executable):
     assert lifecycle.state(executable) == "unconfigured"
 
 
-def test_autostart_activates_a_node_started_alone(procs, client):
-    from kb_ros2cli.api.lifecycle_client import LifecycleClient
+def test_autostart_activates_a_node_started_alone(procs, client, lifecycle):
     proc = procs.node("ros2run", "kb_force_control", "force_filter")
     dump_when_up(client, "force_filter", proc)
-    assert LifecycleClient(client.node, client.executor).state("force_filter") == "active"
+    assert lifecycle.state("force_filter") == "active"
+
+
+@contextlib.contextmanager
+def served_by_hand(node, answer):
+    """node's services served from a thread, not spun: answer(srv, request) is the reply to send, or
+    None to drop it (as Fast DDS does with a reply to a client whose reply reader it has not matched
+    yet); a request the node refuses by raising gets the default reply, as kb_common.lean answers."""
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            taken = [(srv, *srv.handle.service_take_request(srv.srv_type.Request)) for srv in node.services]
+            for srv, request, header in taken:
+                if header is not None:
+                    reply = answer(srv, request)
+                    if reply is not None:
+                        srv.send_response(reply, header)
+            if all(header is None for _, _, header in taken):
+                time.sleep(0.01)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+        node.destroy_node()
 
 
 def test_a_query_whose_reply_is_lost_is_asked_again(client):
@@ -147,35 +185,53 @@ def test_a_query_whose_reply_is_lost_is_asked_again(client):
     from rcl_interfaces.srv import ListParameters
 
     node = rclpy.create_node("lossy", start_parameter_services=False)
-    srv = node.create_service(ListParameters, "/lossy/list_parameters", lambda request, response: response)
-    taken, stop = [], threading.Event()
+    node.create_service(ListParameters, "/lossy/list_parameters", lambda request, response: response)
+    taken = []
 
-    def serve():  # by hand, not spun: the first request is dropped
-        while not stop.is_set():
-            request, header = srv.handle.service_take_request(ListParameters.Request)
-            if header is None:
-                time.sleep(0.01)
-                continue
-            taken.append(request)
-            if len(taken) > 1:
-                srv.send_response(ListParameters.Response(result=ListParametersResult(names=["x"])), header)
+    def answer(srv, request):
+        taken.append(request)
+        return ListParameters.Response(result=ListParametersResult(names=["x"])) if len(taken) > 1 else None
 
-    thread = threading.Thread(target=serve, daemon=True)
-    thread.start()
-    try:
+    with served_by_hand(node, answer):
         client.timeout = 6.0
         assert client.list("lossy") == ["x"]
         assert len(taken) == 2
-    finally:
-        stop.set()
-        thread.join()
-        node.destroy_node()
+
+
+def test_a_transition_whose_reply_is_lost_is_asked_once_and_seen_in_the_state(client, lifecycle):
+    """A managed node that configures but whose reply is lost (a new client on a loaded machine): the
+    client sent configure again after 2 s, the node, inactive by then, refused it, and the client
+    reported 'could not configure' (test_managed_nodes_go_through_their_lifecycle, kb_run's start).
+    It asks once and reads the transition's outcome from the node's state."""
+    from lifecycle_msgs.msg import Transition
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.lifecycle import LifecycleNode
+
+    node = LifecycleNode("lossy_lifecycle")
+    transitions = []
+
+    def answer(srv, request):
+        try:
+            reply = srv.callback(request, srv.srv_type.Response())
+        except rclpy_implementation.RCLError:  # not a transition from the node's state
+            reply = srv.srv_type.Response()
+        if srv.srv_name.endswith("/change_state"):
+            transitions.append(request.transition.id)
+            return reply if len(transitions) > 1 else None
+        return reply
+
+    with served_by_hand(node, answer):
+        lifecycle.change("lossy_lifecycle", "configure")
+        assert lifecycle.state("lossy_lifecycle") == "inactive"
+        assert transitions == [Transition.TRANSITION_CONFIGURE]
+        with pytest.raises(ParamError, match="could not configure .state: inactive"):
+            lifecycle.change("lossy_lifecycle", "configure")  # refused, and said so
 
 
 @pytest.mark.parametrize("executable", ["force_reference", "kb_composed"])
 def test_an_argument_that_is_not_a_ros_argument_stops_the_node(procs, executable):
     proc = procs.node(executable, "--duration", "5", "--ros-args", "-p", "offset:=2.0")
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 2, err
     assert "unexpected argument(s) --duration 5: a node takes ROS arguments only" in err and "Traceback" not in err
 
@@ -184,7 +240,7 @@ def test_an_argument_that_is_not_a_ros_argument_stops_the_node(procs, executable
                                               ("kb_composed", "every node of the suite in one process")])
 def test_help_prints_the_usage_and_starts_nothing(procs, executable, says):
     proc = procs.node(executable, "--help")
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 0, err
     assert out.startswith(f"usage: {executable} [--ros-args") and says in out and "kb_param list" in out
 
@@ -197,7 +253,7 @@ def test_a_p_value_the_params_file_shadows_is_named_and_composed_takes_any_nodes
     proc = procs.node(executable, "--ros-args", "--params-file", CONFIG / "paper.yaml", "-p", "k:=0.7", *extra)
     lines = []
     wait_for(lambda: lines.append(proc.stderr.readline()) or "-p k:=0.7 is not used" in lines[-1]
-             or proc.poll() is not None, 30, "the warning")
+             or proc.poll() is not None, STARTUP_S, "the warning")
     assert "the node runs with k = 0.5 from its parameter file" in lines[-1], "".join(lines)
     assert proc.poll() is None, "".join(lines) + proc.stderr.read()
     proc.send_signal(signal.SIGINT)
