@@ -16,7 +16,7 @@ from kb_force_control.kalman import ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
 from kb_force_control.laws import LAW_PARAMS, check_laws, law_gains, make_law
 from kb_force_control.reference import PROFILES, ForceReference, StepsReference, random_reference
-from kb_force_control.tissue_filter import MAX_OMEGA_DT, TissueMotionFilter
+from kb_force_control.tissue_filter import MAX_OMEGA_DT, MODES, SampledMotionFilter, TissueMotionFilter
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
 
 TISSUE_FILTER_HZ = 10.0  # Hz, the tissue filter's bandwidth kb_run gives a controller behind an inexact tracker
@@ -97,6 +97,9 @@ CONTROLLER_PARAMS = (
     Param("tissue_filter_bandwidth", 0.0, "bandwidth of the controller's own estimate of the tissue velocity and "
           "acceleration from the tracked position, Hz; 0: the tracker's own (exact tracker; kb_run sets "
           f"{TISSUE_FILTER_HZ:g} Hz when tissue_sim's tracker is not exact)", 0.0, 1000.0, read_only=True),
+    Param("tissue_filter_mode", MODES[0], "the tissue filter: 'continuous', an observer fed the held position "
+          "every period; 'sampled', a fading-memory filter that predicts every period and corrects at each new "
+          "tracker sample (tissue_filter.py)", choices=MODES, read_only=True),
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
     *LAW_PARAMS,
@@ -119,9 +122,11 @@ def check_controller(v: dict) -> str | None:
         return "theta_min must be below theta_max, element by element"
     if not v["release_force"] < v["force_limit"]:
         return "release_force must be below force_limit"
-    if 2 * math.pi * v["tissue_filter_bandwidth"] / v["control_rate"] > MAX_OMEGA_DT:
+    if v["tissue_filter_mode"] == "continuous" and \
+            2 * math.pi * v["tissue_filter_bandwidth"] / v["control_rate"] > MAX_OMEGA_DT:
         return (f"tissue_filter_bandwidth must be at most {MAX_OMEGA_DT:g}·control_rate/(2π) = "
-                f"{MAX_OMEGA_DT * v['control_rate'] / (2 * math.pi):.4g} Hz (its forward-Euler observer)")
+                f"{MAX_OMEGA_DT * v['control_rate'] / (2 * math.pi):.4g} Hz (the continuous mode's forward-Euler "
+                "observer; the sampled mode has no such bound)")
     return check_laws(v)
 
 
@@ -191,4 +196,5 @@ def make_controller(v: dict) -> CartesianController:
 
 
 def make_tissue_filter(v: dict) -> TissueMotionFilter:
-    return TissueMotionFilter(v["tissue_filter_bandwidth"], 1.0 / v["control_rate"])
+    kind = SampledMotionFilter if v["tissue_filter_mode"] == "sampled" else TissueMotionFilter
+    return kind(v["tissue_filter_bandwidth"], 1.0 / v["control_rate"])

@@ -1,5 +1,6 @@
 """Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine."""
 import numpy as np
+import pytest
 
 from bag_io import read_raw, read_topics
 from conftest import CONFIG
@@ -73,12 +74,13 @@ WORLD = {"tissue_sim": "    model: hunt_crossley\n    tracking_rate: 100.0\n    
          "d2m2_plant": "    command_delay: 1\n", "force_reference": "    profile: steps\n"}
 
 
-def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path):
-    """Another tissue model, an inexact tracker (the controller's own filter), a delay, steps of Fd;
-    the scenario's own law, kb_identified (in its warm-up: eq. 14 with θ̂(0) while the online fit
-    runs)."""
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path, mode):
+    """Another tissue model, an inexact tracker (the controller's own filter, in each of its modes),
+    a delay, steps of Fd; the scenario's own law, kb_identified (in its warm-up: eq. 14 with θ̂(0)
+    while the online fit runs)."""
     text = (CONFIG / "paper.yaml").read_text()
-    for node, lines in WORLD.items():
+    for node, lines in {**WORLD, "adaptive_force_controller": f"    tissue_filter_mode: {mode}\n"}.items():
         text = text.replace(f"{node}:\n  ros__parameters:\n", f"{node}:\n  ros__parameters:\n{lines}")
     scenario = tmp_path / "world.yaml"
     scenario.write_text(text)
@@ -86,6 +88,7 @@ def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path):
     assert result.returncode == 0, result.stderr
     plan = make_plan(str(scenario), duration=DURATION)
     assert plan.values["adaptive_force_controller"]["law"] == "kb_identified"
+    assert plan.values["adaptive_force_controller"]["tissue_filter_mode"] == mode
     trace = engine.run(plan.values, DURATION)
     pipeline = forces(tmp_path / "nodes", "/tissue/contact_wrench")
     assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6 and np.max(pipeline) > 0.1

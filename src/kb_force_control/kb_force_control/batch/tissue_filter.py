@@ -1,14 +1,16 @@
-"""make_tissue_filter_batch: tissue_filter.TissueMotionFilter over N runs (update(p, v, a), each (N, 3)).
+"""make_tissue_filter_batch: tissue_filter.TissueMotionFilter or SampledMotionFilter over N runs
+(update(p, v, a), each (N, 3)).
 
-Bandwidth 0 or not is the block's structure (the report passes through, or the observer runs);
-ω and the period are per run.
+Bandwidth 0 or not and the mode are the block's structure (the report passes through, or the
+continuous observer runs, or the sampled filter); ω and the period are per run, and so is, in
+the sampled mode, when a new sample arrives.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from kb_force_control import config
-from kb_force_control.tissue_filter import observer_step
+from kb_force_control.tissue_filter import SampledMotionFilter, correct, observer_step, predict
 
 
 class TissueFilterBatch:
@@ -31,10 +33,46 @@ class TissueFilterBatch:
         if self._state is None:
             self._state = (np.array(p, float), np.zeros(p.shape), np.zeros(p.shape))
             return self._state
-        self._state = observer_step(self._state, p, self.omega, self.period)
+        self._state = self.step(p)
         return self._state
+
+    def step(self, p: np.ndarray) -> tuple:
+        return observer_step(self._state, p, self.omega, self.period)
+
+
+class SampledFilterBatch(TissueFilterBatch):
+    """The sampled mode: each run predicts every period and corrects when its own sample is new."""
+
+    def __init__(self, singles: list):
+        super().__init__(singles)
+        self._last_p = None  # each run's newest sample, m (N, 3)
+        self._periods = np.zeros((len(singles), 1))  # control periods since it arrived
+
+    def keep(self, idx):
+        super().keep(idx)
+        self._periods = self._periods[idx]
+        if self._last_p is not None:
+            self._last_p = self._last_p[idx]
+
+    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple:
+        if self._last_p is None:
+            self._last_p = np.array(p, float)
+        return super().update(p, v, a)
+
+    def step(self, p: np.ndarray) -> tuple:
+        predicted = predict(self._state, self.period)
+        self._periods += 1
+        new = np.any(p != self._last_p, axis=1, keepdims=True)
+        corrected = correct(predicted, p, self.omega, self._periods * self.period)
+        self._last_p = np.where(new, p, self._last_p)
+        self._periods = np.where(new, 0.0, self._periods)
+        return tuple(np.where(new, c, x) for c, x in zip(corrected, predicted))
 
 
 def make_tissue_filter_batch(vs: list) -> TissueFilterBatch:
-    """The adaptive_force_controller dicts of N runs."""
-    return TissueFilterBatch([config.make_tissue_filter(v) for v in vs])
+    """The adaptive_force_controller dicts of N runs (all of one mode: the block's structure)."""
+    singles = [config.make_tissue_filter(v) for v in vs]
+    kinds = {type(f) for f in singles}
+    if len(kinds) > 1:
+        raise ValueError("a tissue filter batch holds runs of one tissue_filter_mode, not both")
+    return (SampledFilterBatch if kinds == {SampledMotionFilter} else TissueFilterBatch)(singles)
