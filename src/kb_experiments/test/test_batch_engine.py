@@ -61,6 +61,16 @@ def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
         assert_same(got, want)
 
 
+def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
+    """The sampled mode behind a 30 Hz tracker: each run corrects at its own new samples."""
+    vs = [values({"tissue_sim": {"tracking_rate": 30.0, "seed": seed},
+                  "adaptive_force_controller": {"tissue_filter_mode": "sampled", "tissue_filter_bandwidth": hz}})
+          for seed, hz in ((3, 10.0), (4, 20.0))]
+    assert len({batch_engine.structure(v) for v in vs}) == 1
+    for got, want in zip(batch(vs, 0.1), [single(v, 0.1) for v in vs]):
+        assert_same(got, want)
+
+
 class Exploding(KelvinBoltzmann):
     """Kelvin-Boltzmann tissue whose force turns NaN above 1.5 N when its alpha is above 0.06 s
     (the marked runs only)."""
