@@ -14,7 +14,7 @@ from kb_force_control.cartesian import CartesianController, TrackingGains
 from kb_force_control.kb_adaptive import REGRESSORS
 from kb_force_control.kalman import ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
-from kb_force_control.laws import LAW_PARAMS, check_laws, law_gains, make_law
+from kb_force_control.laws import LAW_PARAMS, check_laws, make_law
 from kb_force_control.reference import PROFILES, ForceReference, StepsReference, random_reference
 from kb_force_control.tissue_filter import MAX_OMEGA_DT, MODES, SampledMotionFilter, TissueMotionFilter
 from kb_force_control.safety import SafetyLimits, SafetySupervisor

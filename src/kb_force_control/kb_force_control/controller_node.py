@@ -36,8 +36,9 @@ from kb_common.qos import LOOP_QOS
 from kb_common.stamps import period_ns, seconds
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
-from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_settings, law_gains, make_controller,
+from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_settings, make_controller,
                                      make_tissue_filter, safety_limits, tracking_gains)
+from kb_force_control.laws import law_gains
 
 INPUTS = {
     "joints": (JointState, topics.JOINT_STATES),
