@@ -56,8 +56,11 @@ class TissueMotionFilter:
         if self._state is None:
             self._state = (np.array(p, float), np.zeros(3), np.zeros(3))
             return self._state
-        self._state = observer_step(self._state, p, self.omega, self.period)
+        self._state = self._step(p)
         return self._state
+
+    def _step(self, p: np.ndarray) -> tuple:
+        return observer_step(self._state, p, self.omega, self.period)
 
 
 class SampledMotionFilter(TissueMotionFilter):
@@ -67,18 +70,18 @@ class SampledMotionFilter(TissueMotionFilter):
         self._periods = 0  # control periods since it arrived
 
     def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple:
-        if self.omega == 0.0:
-            return p, v, a
-        if self._state is None:
+        if self._last_p is None:
             self._last_p = np.array(p, float)
-            self._state = (self._last_p.copy(), np.zeros(3), np.zeros(3))
-            return self._state
-        self._state = predict(self._state, self.period)
+        return super().update(p, v, a)
+
+    def _step(self, p: np.ndarray) -> tuple:
+        state = predict(self._state, self.period)
         self._periods += 1
-        if not np.array_equal(p, self._last_p):
-            self._state = correct(self._state, p, self.omega, self._periods * self.period)
-            self._last_p, self._periods = np.array(p, float), 0
-        return self._state
+        if np.array_equal(p, self._last_p):
+            return state
+        state = correct(state, p, self.omega, self._periods * self.period)
+        self._last_p, self._periods = np.array(p, float), 0
+        return state
 
 
 def observer_step(state: tuple, p, w, dt) -> tuple:
