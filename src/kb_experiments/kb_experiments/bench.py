@@ -1,6 +1,6 @@
-"""kb_bench (`make bench`): where the time of a run goes; writes docs/BENCHMARKS.md.
+"""kb_bench (`make bench`): where the time of a run goes; writes docs/results/benchmarks.md.
 
-    kb_bench [--repeats 3] [--duration 45] [--out docs/BENCHMARKS.md]
+    kb_bench [--repeats 3] [--duration 45] [--out docs/results/benchmarks.md]
 
 Measures, each `--repeats` times: the node pipeline's real-time factor (kb_run, lock-step,
 1 kHz, every topic recorded; start-up included and excluded), as separate processes and composed
@@ -86,7 +86,7 @@ def report(args, runs, failed, engines, pings, substep_dfe: float, floor_us: np.
         f"The paper scenario (config/paper.yaml), adaptive, 1 kHz, {args.duration:g} s simulated per run. "
         "Median (min, max) over the repeats.", "",
         "The batched engine of parameter studies (kb_sweep --engine batch) has its own: "
-        "[BENCHMARKS_BATCH.md](BENCHMARKS_BATCH.md) (`kb_bench_batch`, also run by `make bench`).", "",
+        "[benchmarks-batch.md](benchmarks-batch.md) (`kb_bench_batch`, also run by `make bench`).", "",
         "## Real-time factor (simulated s per wall s; 1.0 is real time)", "",
         "| mode | real-time factor |", "|---|---|",
     ]
@@ -141,7 +141,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="kb_bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--duration", type=float, default=45.0, help="simulated s per run (default: the paper's 45 s)")
-    p.add_argument("--out", type=Path, default=Path("docs/BENCHMARKS.md"))
+    p.add_argument("--out", type=Path, default=Path("docs/results/benchmarks.md"))
     args = p.parse_args(argv)
     if args.repeats < 1:
         p.error("--repeats must be >= 1")

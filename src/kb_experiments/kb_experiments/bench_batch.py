@@ -1,7 +1,7 @@
-"""kb_bench_batch: the batched engine beside the single-run engine (issue 17), written to
-docs/BENCHMARKS_BATCH.md (`make bench` runs it after kb_bench).
+"""kb_bench_batch: the batched engine beside the single-run engine, written to
+docs/results/benchmarks-batch.md (`make bench` runs it after kb_bench).
 
-    kb_bench_batch [--duration 1.0] [--sizes 1 10 100 1000] [--out docs/BENCHMARKS_BATCH.md]
+    kb_bench_batch [--duration 1.0] [--sizes 1 10 100 1000] [--out docs/results/benchmarks-batch.md]
 
 Per-run-period cost (CPU s of the process over the runs' periods) of the single-run engine
 (engine.run) and of blocks of each size (batch_engine.run_block), start-up (building each run's
@@ -147,7 +147,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=1.0, help="simulated s per run (default: %(default)g)")
     p.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 100, 1000], help="runs per block")
     p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes of the both-core measure")
-    p.add_argument("--out", type=Path, default=Path("docs/BENCHMARKS_BATCH.md"))
+    p.add_argument("--out", type=Path, default=Path("docs/results/benchmarks-batch.md"))
     args = p.parse_args(argv)
     if min(args.sizes) < 1 or args.jobs < 1:
         p.error("--sizes and --jobs must be >= 1")

@@ -1,6 +1,6 @@
-"""The tables of docs/ROBUSTNESS.md's issue-15 study, from its CSV (markdown on stdout).
+"""The tables of docs/results/robustness-study.md's issue-15 study, from its CSV (markdown on stdout).
 
-    python docs/robustness/study/tables.py docs/robustness/study/study.csv
+    python docs/results/robustness/study/tables.py docs/results/robustness/study/study.csv
 
 Each cell: runs under 0.03 N (RMS of Fe − Fd over the last 10 s) / runs ok / runs, then the
 median RMS of the ok runs (N); the stops counted by kind (the robot guard's speed or force-rate
