@@ -1,9 +1,9 @@
-"""The tool kinematics and the forward dynamics of model.py over a leading run axis N (issue 17).
+"""The tool kinematics and the forward dynamics of model.py over a leading run axis N.
 
 Kinematics: the D2M2's chain (revolute joints about their own x, y or z axis, each after a fixed
 placement) composed in numpy over the runs; ten numpy operations per joint whatever N, where
 model.tool_kinematics makes six Pinocchio calls per run. Forward dynamics: Pinocchio's
-abaInParallel over a ModelPool, one call for the N runs (docs/PERFORMANCE.md: the costs).
+abaInParallel over a ModelPool, one call for the N runs (docs/results/performance.md: the costs).
 Both give model.py's values to rounding (the operations are the same up to their order), tested.
 """
 from __future__ import annotations

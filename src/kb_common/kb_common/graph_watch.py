@@ -4,9 +4,9 @@ graph only when DDS matching changes.
 A publisher can deliver to a node only once DDS has matched it with the node's subscription, and
 the subscription's matched status counts every match ever made (total_count: a publisher that
 replaces another between two looks is counted too). Reading that status costs about 1 µs; a graph
-query (rclpy get_publishers_info_by_topic) about 0.1 ms of CPU, and asked of every input every
-50 ms in every node (the first version) it made the node pipeline spend 13.8 ms of CPU per 1 kHz
-period on the loaded machine against 8.5 ms without (docs/PERFORMANCE.md, 2026-12-17). So every
+query (rclpy get_publishers_info_by_topic) about a hundred times more, and on a loaded machine
+each query also waits for the CPU: asked of every input every 50 ms in every node, it would cost
+the node pipeline a large share of its period (docs/PERFORMANCE.md). So every
 ROUND_S (wall clock) each input's matched status is read, and a topic's publishers are asked of
 the graph at start, after a new match, and every ROUND_S while the topic is unsettled: an endpoint
 the graph has not named yet (kb_common.publishers waits UNNAMED_S for its name), or fewer

@@ -2,7 +2,7 @@
 
 rclpy's SingleThreadedExecutor rebuilds its wait set from Python objects and schedules every
 callback as a coroutine task: about half a millisecond per message on these machines, more than
-the control work itself (docs/BENCHMARKS.md). This loop keeps the node's entities, waits on one
+the control work itself (docs/results/benchmarks.md). This loop keeps the node's entities, waits on one
 rcl wait set (one for all the nodes it spins: a composed process), drains every ready
 subscription and runs timers and services (so the parameter services keep working) directly.
 Exceptions from callbacks propagate as they do from rclpy.spin, with the name of the node whose

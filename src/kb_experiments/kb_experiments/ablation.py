@@ -6,7 +6,7 @@ Runs each variant of the paper scenario with fixed (L = 0) and adaptive gains an
 Markdown table of the force error |Fe − Fd| over the last 10 s (the whole run if it is shorter,
 which it then says); the runs are spread over N
 worker processes (default: one per core). The engine runs the same core
-modules as the node pipeline and gives the same contact force (see docs/BENCHMARKS.md).
+modules as the node pipeline and gives the same contact force (see docs/results/benchmarks.md).
 """
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ The runs are kb_run --controller fixed and --controller adaptive: the laws kb_fi
 Fig. 6) and kb_adaptive (eq. 10-17, Fig. 7) by name, whatever law the scenario ships (paper.yaml's
 is kb_identified). Records DIR/demo_fixed/ and DIR/demo_adaptive/ (DIR: bags/ by default; both replaced if they
 are bags), writes the comparison report into DIR/demo_report/ and prints the paper's two results
-against the targets of the node-suite issue. --duration, --seed and --engine go to both runs
+against their targets (the fixed run's peak error, the adaptive run's RMS and their ratio, θ̂ bounded). --duration, --seed and --engine go to both runs
 (kb_run's options of the same names).
 """
 from __future__ import annotations
@@ -26,7 +26,7 @@ RUNS = ("fixed", "adaptive")  # kb_run --controller: the laws kb_fixed, kb_adapt
 
 
 def targets(fixed: dict, adaptive: dict) -> list[tuple[str, bool]]:
-    """The paper's two results as the node-suite issue states them."""
+    """The paper's two results against their targets: (text, met) for each."""
     ratio = fixed["force_error_rms_last10s_N"] / max(adaptive["force_error_rms_last10s_N"], 1e-12)
     return [
         (f"fixed: peak |Fe - Fd| over the last 10 s = {fixed['force_error_peak_last10s_N']:.3f} N (>= 0.2 N)",

@@ -96,7 +96,7 @@ def summarize_run(values: dict, duration: float, window: float = LAST_S,
 ENGINES = ("batch", "inprocess")
 
 
-MIN_BATCH = 10  # runs: a smaller block of one structure is faster run by run (docs/BENCHMARKS_BATCH.md:
+MIN_BATCH = 10  # runs: a smaller block of one structure is faster run by run (docs/results/benchmarks-batch.md:
 # a block of 10 about even with the single engine, a block of 1 ten times slower)
 
 

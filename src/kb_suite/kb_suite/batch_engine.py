@@ -1,4 +1,4 @@
-"""The batched engine: N runs of one structure advanced together, period by period (issue 17).
+"""The batched engine: N runs of one structure advanced together, period by period.
 
 BatchLoop is engine.Loop over a leading run axis: the same modules in the same order, each behind
 a batch interface (the batch contract, docs/STUDIES.md): a batched twin where one exists and is

@@ -19,7 +19,7 @@ PLANT_PARAMS = (
     RUN_ID,
     REALTIME,
     Param("substeps", 1, "RK4 integration steps per control period (1 gives the contact force of 10: "
-          "docs/BENCHMARKS.md)", 1, 1000, read_only=True),
+          "docs/results/benchmarks.md)", 1, 1000, read_only=True),
     Param("initial_tip_position", [0.4, 0.0, 0.15],
           "tool-tip position at t = 0, the first contact with the tissue, m (world)", -1.0, 1.0, read_only=True),
     Param("duration", 0.0, "sim time at which the plant stops stepping, s; 0: until stopped (read-only: the "

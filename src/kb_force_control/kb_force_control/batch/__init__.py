@@ -1,4 +1,4 @@
-"""Batched twins of the control side (issue 17): each advances N runs of one structure together,
+"""Batched twins of the control side: each advances N runs of one structure together,
 equal to N single objects (numpy over the leading run axis N; tests in test/test_batch_*.py).
 
 Builders take the runs' per-node parameter dicts (one per run, the dicts the single builders of

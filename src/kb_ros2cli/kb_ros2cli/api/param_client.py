@@ -19,7 +19,7 @@ def node_path(name: str) -> str:
 
 # An idempotent query (list, get, describe) with no answer for this long is asked again, until the
 # timeout: a request or its reply can be lost while discovery between the two is still completing
-# (seen in CI: a node up and serving, one list_parameters never answered in 20 s). Fast DDS's server
+# (a node up and serving can leave one list_parameters unanswered for 20 s). Fast DDS's server
 # drops a reply when it has not matched the client's reply reader within 100 ms of sending it.
 RETRY_S = 2.0
 

@@ -1,4 +1,4 @@
-"""Batched twins of the simulated world (issue 17, the batch contract in docs/STUDIES.md): the plant
+"""Batched twins of the simulated world (the batch contract in docs/STUDIES.md): the plant
 with its robot guard and command delay, and the tissue contact, each over a leading run axis N,
 tested equal to N single objects (kb_tissue_sim/test/test_batch_world.py). Builders:
 plant.make_plant_batch(vs), tissue.make_tissue_batch(vs), the runs' dicts of d2m2_plant and
