@@ -1,4 +1,4 @@
-"""kb_bag_analyze says what happened to the safety limits (issue #14): a run whose true contact force
+"""kb_bag_analyze says what happened to the safety limits: a run whose true contact force
 passed force_limit, or with a foreign publisher or a robot guard stop on /diagnostics, is never clean."""
 import json
 

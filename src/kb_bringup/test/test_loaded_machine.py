@@ -1,7 +1,7 @@
 """The lock-step loop on a loaded machine: busy-loop processes beside it (started and ended by
-PID), as a user's machine often is. Issue #13: the second of two runs in one process stalled at
-t = 0 (nodes of the first run satisfied the start), and two pipelines at once lost messages in
-their recorders. Assertions are on completeness and values, never on speed."""
+PID), as a user's machine often is: the second of two runs in one process starts only when its own
+nodes are ready (nodes of the first run must not satisfy the start), and two pipelines at once
+lose no message in their recorders. Assertions are on completeness and values, never on speed."""
 from __future__ import annotations
 
 import sys

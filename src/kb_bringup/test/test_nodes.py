@@ -14,8 +14,8 @@ from kb_suite.suite import NODES
 
 rclpy_ready = pytest.mark.usefixtures("ros_env")
 # Limits that only a stuck node reaches on a loaded 2-core machine (none is a speed requirement): a
-# node's start (`time nice -n 19 force_filter --help`, its imports alone: 2.3 s of CPU, 15 s of wall
-# beside a study at load 4-8, 2-core EPYC, 2026-12-17) and one service call (a reply can be lost
+# node's start (`time nice -n 19 force_filter --help`, its imports alone, takes a few s of CPU and can
+# take several times that in wall time beside other work) and one service call (a reply can be lost
 # while the node matches a new client: ParamClient asks again).
 STARTUP_S = 120.0
 SERVICE_S = 30.0
@@ -79,8 +79,8 @@ def test_the_paper_file_is_accepted_and_a_set_is_validated(procs, client):
 
 
 def test_the_plants_duration_cannot_change_during_a_run(procs, client):
-    """kb_run checks the run against its planned duration: a live change made the plant stop early
-    and the runner blame the controller (found by a new user)."""
+    """kb_run checks the run against its planned duration: a live change would make the plant stop
+    early and the runner blame the controller."""
     proc = procs.node("ros2run", "kb_tissue_sim", "d2m2_plant", "--ros-args", "-p", "duration:=2.0")
     assert dump_when_up(client, "d2m2_plant", proc)["duration"] == 2.0
     with pytest.raises(ParamError, match="read-only|read only"):

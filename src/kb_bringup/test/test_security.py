@@ -1,4 +1,4 @@
-"""Issue #14: another participant on the ROS graph cannot move the robot past the hard limit, loosen a
+"""Another participant on the ROS graph cannot move the robot past the hard limit, loosen a
 limit or clear a safe stop; it is named by kb_run, on /diagnostics and in the bag."""
 import sys
 from pathlib import Path

@@ -1,5 +1,5 @@
 """Each tissue model's contact force, recomputed from a bag's own poses and twists with the model's
-equation and the parameters the bag recorded, matches the recorded true force (issue 15's check)."""
+equation and the parameters the bag recorded, matches the recorded true force."""
 import numpy as np
 import pytest
 
