@@ -106,9 +106,9 @@ def report(args, single, blocks, parallel, memory, load) -> str:
     lines = [
         "# Benchmarks of the batched engine", "",
         f"Written by `kb_bench_batch --duration {args.duration:g} --sizes {' '.join(map(str, args.sizes))}` "
-        f"on {time.strftime('%Y-%m-%d')}. Machine: {machine()}; load average {load[0]:.2f} / {load[1]:.2f} / "
-        f"{load[2]:.2f} (1, 5, 15 min) at the start, {os.getloadavg()[0]:.2f} at the end: other work shared the "
-        "cores, so the absolute numbers are high; the ratios were taken side by side.", "",
+        f"on {time.strftime('%Y-%m-%d')}. Machine: {machine()}; /proc/loadavg {load[0]:.2f} / {load[1]:.2f} / "
+        f"{load[2]:.2f} (1, 5, 15 min) at the start, {os.getloadavg()[0]:.2f} at the end: other work on the "
+        "cores raises the absolute numbers; the ratios are taken side by side.", "",
         f"The paper scenario, adaptive, 1 kHz, {args.duration:g} s simulated per run, each run its own tissue seed. "
         "CPU time of the process (user + system); start-up (building each run's engine.Loop: its URDF, the "
         "working pose's IK) apart.", "",
