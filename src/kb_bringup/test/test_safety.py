@@ -214,7 +214,7 @@ def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diag
     # more than the robot guard's clearance, beats into the held tool: 8.0 N filtered at 0.83 s. The
     # paper's law: its start trips the robot's speed guard at 0.011 s, and the tool is held clear
     # before the beat comes (the default law tracks until 0.77 s, and the beat, at up to 0.23 m/s,
-    # then outruns the guard's 0.05 m/s retract: 11.7 N, docs/SAFETY.md)
+    # then outruns the guard's 0.05 m/s retract: docs/results/safety.md)
     beat = [("    heart_amplitude: [0.002, 0.0007, 0.002]\n", "    heart_amplitude: [0.002, 0.0007, 0.03]\n")]
     result, bag = kb_run_scenario(procs, tmp_path, beat, duration="2.0",
                                   extra=("--engine", engine, "--controller", "adaptive"))
