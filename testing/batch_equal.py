@@ -1,4 +1,4 @@
-"""Equality of a batched twin with N single objects (issue 17): relative 1e-9."""
+"""Equality of a batched twin with N single objects: relative 1e-9."""
 import numpy as np
 
 RTOL = 1e-9

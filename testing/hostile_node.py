@@ -1,4 +1,4 @@
-"""A hostile participant on the suite's domain (issue #14), run as its own process by test_security.py:
+"""A hostile participant on the suite's domain, run as its own process by test_security.py:
 
     python hostile_node.py TOPIC FORCE_Z START END
 
