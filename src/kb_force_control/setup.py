@@ -18,6 +18,7 @@ setup(
             "force_filter = kb_force_control.filter_node:main",
             "force_reference = kb_force_control.reference_node:main",
             "adaptive_force_controller = kb_force_control.controller_node:main",
+            "kb_controller_side = kb_force_control.controller_side:main",
         ],
     },
 )

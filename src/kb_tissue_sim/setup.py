@@ -17,6 +17,7 @@ setup(
         "console_scripts": [
             "d2m2_plant = kb_tissue_sim.plant_node:main",
             "tissue_sim = kb_tissue_sim.tissue_node:main",
+            "driver_emulator = kb_tissue_sim.driver_emulator:main",
         ],
     },
 )

@@ -229,6 +229,11 @@ class Run:
               f"{self.expected} periods were late (no command yet, or the tick behind the wall clock), worst "
               f"lateness {status.get('worst lateness (s)', '?')} s"
               + (f"; periods recorded per topic: {gaps}" if gaps else ""), flush=True)
+        if "command latency p50 (ms)" in status:
+            print("kb_run: real time: command latency (state published to command received) "
+                  + ", ".join(f"{q} {status[f'command latency {q} (ms)']} ms" for q in ("p50", "p99", "p99.9", "worst"))
+                  + f"; {status['periods without their command']} of {status['periods ticked']} periods ticked "
+                  "without their command", flush=True)
         self.late_share = int(late) / self.expected if late is not None else 1.0
 
     def verify(self):

@@ -14,13 +14,15 @@ import time
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from kb_common import realtime
+
 WAKE_NS = 100_000_000  # re-check shutdown at least every 0.1 s
 CHECK_S = 0.01  # look for entities a node added (e.g. a timer) at most this often
 POLL_S = 0.0005  # keep taking without a wait for at most this long (then timers and services)
 
 
 class _Entities:
-    """The entities of the nodes, with their rcl handles and wait-set keys looked up once."""
+    """The entities of the nodes, with their rcl handles, wait-set keys and handlers looked up once."""
 
     def __init__(self, nodes):
         self.nodes = nodes
@@ -31,6 +33,13 @@ class _Entities:
         self.checked = time.monotonic()
         self.wait_set = _rclpy.WaitSet(len(self.subs), 0, len(self.timers), 0, len(self.services), 0,
                                        nodes[0].context.handle)
+        self._adds = ((self.wait_set.add_subscription, [h for _, _, h in self.subs]),
+                      (self.wait_set.add_timer, [h for _, _, h in self.timers]),
+                      (self.wait_set.add_service, [h for _, _, h in self.services]))
+        self._handlers = (  # wait-set kind -> {handle pointer: (node, run, entity, handle)}
+            ("subscription", {h.pointer: (n, _drain, s, h) for n, s, h in self.subs}),
+            ("timer", {h.pointer: (n, _fire, t, h) for n, t, h in self.timers}),
+            ("service", {h.pointer: (n, _serve, s, h) for n, s, h in self.services}))
 
     def _key(self):
         return tuple((len(list(n.subscriptions)), len(list(n.timers)), len(list(n.services))) for n in self.nodes)
@@ -43,21 +52,18 @@ class _Entities:
         self.checked = now
         return self._key() != self.key
 
-    def wait(self):
+    def ready(self) -> list:
+        """Wait; the (node, run, entity, handle) of every entity that is ready, subscriptions first."""
         ws = self.wait_set
         ws.clear_entities()
-        for _, _, h in self.subs:
-            ws.add_subscription(h)
-        for _, _, h in self.timers:
-            ws.add_timer(h)
-        for _, _, h in self.services:
-            ws.add_service(h)
+        for add, handles in self._adds:
+            for h in handles:
+                add(h)
         ws.wait(WAKE_NS)
-        return (set(ws.get_ready_entities("subscription")), set(ws.get_ready_entities("timer")),
-                set(ws.get_ready_entities("service")))
+        return [table[p] for kind, table in self._handlers for p in ws.get_ready_entities(kind)]
 
 
-def _drain(sub, handle) -> int:
+def _drain(sub, handle, node=None) -> int:
     """Take and handle every message sub holds; how many."""
     n = 0
     while True:
@@ -68,42 +74,34 @@ def _drain(sub, handle) -> int:
         n += 1
 
 
-def _fire(tmr, handle):
+def _fire(tmr, handle, node=None) -> int:
+    if not handle.is_timer_ready():
+        return 0
     handle.call_timer()
     tmr.callback()
+    return 1
 
 
-def _serve(node, srv):
+def _serve(srv, handle, node) -> int:
     """Answer one request. A request the service cannot handle (e.g. a lifecycle transition that
     does not exist from the current state: rclpy raises) gets a default, failed, response and a
     logged error: a bad request from outside must not end the control loop."""
-    request, header = srv.handle.service_take_request(srv.srv_type.Request)
+    request, header = handle.service_take_request(srv.srv_type.Request)
     if header is None:
-        return
+        return 0
     try:
         response = srv.callback(request, srv.srv_type.Response())
     except Exception as err:  # noqa: BLE001
         node.get_logger().error(f"request to {srv.srv_name} refused: {err}")
         response = srv.srv_type.Response()
     srv.send_response(response, header)
+    return 0
 
 
-def _dispatch(entities, ready):
-    subs_ready, timers_ready, services_ready = ready
-    for node, sub, h in entities.subs:
-        if h.pointer in subs_ready:
-            yield node, _drain, sub, h
-    for node, tmr, h in entities.timers:
-        if h.pointer in timers_ready and h.is_timer_ready():
-            yield node, _fire, tmr, h
-    for node, srv, h in entities.services:
-        if h.pointer in services_ready:
-            yield node, lambda s, _h, n=node: _serve(n, s), srv, h
-
-
-def _run(node, run, entity, handle):
+def _run(node, run, entity, handle) -> int:
+    """run the entity's handler: how many messages or timer calls it handled."""
     try:
-        return run(entity, handle)
+        return run(entity, handle, node)
     except Exception as err:
         err.node_name = node.get_name()
         raise
@@ -121,14 +119,18 @@ def spin(nodes, until=lambda: False):
     After each wait the loop keeps taking from every subscription without waiting, for at most
     POLL_S, while messages keep coming (in a composed process a callback's output is ready for
     the next node at once): a wait costs more than a take. Timers and services are served at the
-    next wait."""
+    next wait. A wake-up that handled nothing (a service request) does not poll. Between two
+    wake-ups the garbage collector runs, if it is due (kb_common.realtime)."""
     nodes = nodes if isinstance(nodes, list) else [nodes]  # a list may grow while spinning (kb_run)
     entities = _Entities(nodes)
     while nodes[0].context.ok() and not until():
         if entities.stale():
             entities = _Entities(nodes)
-        for item in _dispatch(entities, entities.wait()):
-            _run(*item)
-        deadline = time.monotonic() + POLL_S
-        while time.monotonic() < deadline and _poll(entities):
-            pass
+        handled = 0
+        for item in entities.ready():
+            handled += _run(*item)
+        if handled:  # a callback may have published what another subscription of the process takes
+            deadline = time.monotonic() + POLL_S
+            while time.monotonic() < deadline and _poll(entities):
+                pass
+        realtime.collect_between_periods()

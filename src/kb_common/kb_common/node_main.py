@@ -3,7 +3,9 @@
 `NODE --help` prints its usage and exits 0. A node that cannot start (bad parameter file, bad
 value, an argument that is not a ROS argument)
 prints one line naming the node and the problem and exits with status 2; Ctrl-C and SIGTERM (rclpy's signal handlers) end it with
-status 0; a RuntimeFailure while running exits 1 with a one-line message.
+status 0; a RuntimeFailure while running exits 1 with a one-line message. Once the nodes are built,
+the process takes their real-time settings and keeps the garbage collector out of the loop
+(kb_common.realtime).
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.utilities import remove_ros_args
 
-from kb_common import lean, param_file
+from kb_common import lean, param_file, realtime
 from kb_common.params import params_files
 from kb_common.spec import ConfigError
 
@@ -27,6 +29,10 @@ EXIT_RUNTIME = 1
 
 class RuntimeFailure(Exception):
     """A node found it cannot go on (e.g. an input stopped coming); the message says why."""
+
+
+class Finished(Exception):
+    """A node has done its work (e.g. the driver emulator's run is over): the process exits 0."""
 
 
 def _shutdown():
@@ -83,11 +89,13 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
         for node_class in node_classes:
             name = getattr(node_class, "NODE_NAME", node_class.__name__)
             nodes.append(node_class())
+            nodes.extend(getattr(nodes[-1], "companions", ()))  # nodes it built, spun with it
+        realtime.prepare(nodes)
         lean.spin(nodes)
         return 0
     except ConfigError as err:
         return _fail(name, str(err), EXIT_CONFIG)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, Finished):
         return 0
     except RuntimeFailure as err:
         return _fail(getattr(err, "node_name", name), str(err), EXIT_RUNTIME)

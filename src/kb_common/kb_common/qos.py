@@ -14,3 +14,17 @@ LOOP_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+
+# What a real-time input keeps: the newest message only. A node that has fallen behind the wall
+# clock then handles the newest period, not a queue of old ones (each handled late, in order).
+REALTIME_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def input_qos(realtime: bool) -> QoSProfile:
+    """The QoS of a loop input: LOOP_QOS in lock-step, REALTIME_INPUT_QOS in real time."""
+    return REALTIME_INPUT_QOS if realtime else LOOP_QOS

@@ -15,7 +15,9 @@ NOT_SWEPT = {"duration": "the run length is --duration", "realtime": "the engine
              "autostart": "the engine has no lifecycle", "frame_id": "it names the messages' frame only",
              "command_timeout": "it is the node pipeline's wall-clock watchdog",
              "wait_for_nodes": "it is the node pipeline's start-up", "run_id": "it is the node pipeline's start-up",
-             "record_window": "it is the node pipeline's flow control"}
+             "record_window": "it is the node pipeline's flow control",
+             "tracker_timeout": "it acts in real time only, and the engine runs in lock-step",
+             "rt_priority": "it is a node process's scheduling", "cpu_affinity": "it is a node process's scheduling"}
 
 
 def _owners(name: str) -> list:

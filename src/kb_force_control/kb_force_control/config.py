@@ -9,6 +9,7 @@ import math
 
 from d2m2_description.model import load_model
 from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
+from kb_common.realtime import PROCESS_PARAMS
 from kb_common.spec import Param
 from kb_force_control.cartesian import CartesianController, TrackingGains
 from kb_force_control.kb_adaptive import REGRESSORS
@@ -30,6 +31,7 @@ FILTER_PARAMS = (
     RUN_ID,
     REALTIME,
     AUTOSTART,
+    *PROCESS_PARAMS,
     Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
     Param("measurement_std", 0.01 / math.sqrt(3.0), "Kalman measurement noise standard deviation, N", 1e-9, 100.0),
     Param("max_coast", 5, "rejected readings in a row the filter predicts over before it stops the run", 0, 1000),
@@ -43,6 +45,8 @@ FD_MARGIN = 1.0  # N: Fd's peak stays this far below force_limit (the fixed run'
 REFERENCE_PARAMS = (
     FRAME_ID,
     RUN_ID,
+    REALTIME,
+    *PROCESS_PARAMS,
     FORCE_LIMIT,
     Param("profile", PROFILES[0], "Fd(t): 'multisine' (eq. 26: offset, amplitudes, frequencies, phases), 'steps' "
           "(steps.*), 'random' (random.*)", choices=PROFILES),
@@ -65,6 +69,7 @@ CONTROLLER_PARAMS = (
     RUN_ID,
     REALTIME,
     AUTOSTART,
+    *PROCESS_PARAMS,
     Param("k", 0.5, "gain on the sliding variable s in u (eq. 14), s", 0.0, 100.0),
     Param("a", 0.5, "force-error gain in Ḟs = Ḟd − a·ΔF (eq. 11), 1/s", 0.0, 1000.0),
     Param("L1", 0.2, "adaptation gain of θ̂1 (eq. 15); 0 with L2, L3: fixed parameters", 0.0, 1e6),
@@ -81,6 +86,8 @@ CONTROLLER_PARAMS = (
     # safety limits: read-only, or only lowered live (spec.Param.lower_only): never loosened while running
     Param("stale_periods", 5, "real time: inputs older than this many periods latch the safe stop", 1, 10000,
           lower_only=True),
+    Param("tracker_timeout", 0.25, "real time: a tissue tracker sample older than this (by its capture stamp) "
+          "latches the safe stop, s", 1e-4, 100.0, lower_only=True),
     FORCE_LIMIT,
     Param("release_force", 0.5, "the safe stop retracts until the force is below this, then holds, N", 0.0, 100.0,
           read_only=True),

@@ -32,7 +32,7 @@ from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
-from kb_common.qos import LOOP_QOS
+from kb_common.qos import LOOP_QOS, input_qos
 from kb_common.stamps import period_ns, seconds
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
@@ -40,7 +40,7 @@ from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_
                                      make_tissue_filter, safety_limits, tracking_gains)
 from kb_force_control.laws import law_gains
 
-INPUTS = {
+INPUTS = {  # the tracker's first (TRACKER): in real time it comes at its own rate, not each period
     "joints": (JointState, topics.JOINT_STATES),
     "tissue_pose": (PoseStamped, topics.TRACKER_POSE),  # the tracker's report, not the truth
     "tissue_twist": (TwistStamped, topics.TRACKER_TWIST),
@@ -51,6 +51,7 @@ INPUTS = {
     "fd_rate": (WrenchStamped, topics.REFERENCE_RATE),
     "fd_accel": (WrenchStamped, topics.REFERENCE_ACCEL),
 }
+TRACKER = ("tissue_pose", "tissue_twist", "tissue_accel")
 
 
 def measurement(m: dict, tissue_filter) -> Measurement:
@@ -82,12 +83,19 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._pub_u = self.create_publisher(AccelStamped, topics.CONTROL_INPUT, LOOP_QOS)
         self._held = None  # (stamp, inputs) of a period that came before the activation
         step_ns = period_ns(self.params["control_rate"])
-        self.inbox = Inbox(INPUTS, self._on_inputs, self.frame_id, step_ns, {"joints": 10},
-                           lockstep=not self.params["realtime"])
+        realtime = self.params["realtime"]
+        synced = [n for n in INPUTS if not (realtime and n in TRACKER)]
+        self.inbox = Inbox(synced, self._on_inputs, self.frame_id, step_ns, {"joints": 10}, lockstep=not realtime)
+        inboxes = dict.fromkeys(synced, self.inbox)
+        self._tracker = None  # real time: (stamp, messages) of the newest tracker sample
+        self._before_tracker = None  # real time: (stamp, inputs) of a period that came before any tracker sample
+        if realtime:  # the newest sample of the tracker, whatever its stamp, is used every period
+            inboxes.update(dict.fromkeys(TRACKER, Inbox(TRACKER, self._on_tracker, self.frame_id, step_ns,
+                                                        lockstep=False, rejected=self.inbox.rejected)))
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox.rejected)
         for name, (msg_type, topic) in INPUTS.items():
-            msgs.subscribe(self, msg_type, topic, lambda msg, n=name: self.inbox.offer(n, msg), LOOP_QOS,
+            msgs.subscribe(self, msg_type, topic, lambda msg, n=name: inboxes[n].offer(n, msg), input_qos(realtime),
                            self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: self.commanding and not unmatched(self))
         self.resender = Resender(self, lambda: self.inbox.waiting_for() if self.commanding else None,
@@ -97,8 +105,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._reported_stop, self._reported_steps = False, 0
         self._latched = None  # (t, reason) of a safe stop before a cleanup: it holds for the run
         watch_inputs(self, [topic for _, topic in INPUTS.values()], self.diagnostics, self._on_foreign)
-        if self.params["realtime"]:
-            self.create_timer(self.period, self._watchdog)
+        if self.params["realtime"]:  # twice per stale_periods: a stale input is seen within 1.5 times its limit
+            self.create_timer(max(self.period, self.params["stale_periods"] * self.period / 2), self._watchdog)
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()
@@ -114,12 +122,24 @@ class AdaptiveForceControllerNode(LifecycleNode):
         ns, held = self.inbox.sync.newest_pending()
         if ns is None or ns <= self._last_command_ns:
             return
-        stale = [INPUTS[n][1] for n in INPUTS if n not in held]
+        stale = [INPUTS[n][1] for n in INPUTS if n not in held and (n not in TRACKER or self._tracker_stale(ns))]
         self.controller.safety.trigger(seconds(ns), f"inputs older than {self.params['stale_periods']} periods: "
                                                     f"{', '.join(stale)}")
         m = dict(self._last_valid)
         m.update({n: msg for n, msg in self.inbox.sync.pending_messages(ns).items() if msg is not None})
         self._command(ns, m)
+
+    def _on_tracker(self, ns: int, m: dict):
+        """Real time: a tracker sample (its capture stamp); rejected ones are not kept."""
+        if None not in m.values():
+            self._tracker = (ns, m)
+            held, self._before_tracker = self._before_tracker, None
+            if held is not None:
+                self._on_inputs(*held)
+
+    def _tracker_stale(self, ns: int) -> bool:
+        """Real time: whether the newest tracker sample is older than tracker_timeout at period ns."""
+        return self._tracker is None or seconds(ns - self._tracker[0]) > self.params["tracker_timeout"]
 
     def _on_foreign(self, found):
         """A foreign publisher on an input: the safe stop, latched for the run (now, or at configure)."""
@@ -173,6 +193,12 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_valid.update(m)
         return m
 
+    def _tracker_timeout(self, ns: int):
+        age = seconds(ns - self._tracker[0])
+        self.controller.safety.trigger(seconds(ns), f"tissue tracker {topics.TRACKER_POSE}: its newest sample is "
+                                                    f"{age:.3f} s old, more than tracker_timeout "
+                                                    f"{self.params['tracker_timeout']:g} s")
+
     def _apply_live_parameters(self):
         self._version = self.params.version
         self.controller.law.configure(law_gains(self.params.values))
@@ -188,6 +214,13 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self.resender.done()
         if self.params.version != self._version:
             self._apply_live_parameters()
+        if self.params["realtime"]:
+            if self._tracker is None:  # no tracker sample yet: the period waits for the first
+                self._before_tracker = (ns, m)
+                return
+            if self._tracker_stale(ns):  # never the case for a tracker that keeps its rate
+                self._tracker_timeout(ns)
+            m.update(self._tracker[1])
         m = self._inputs(ns, m)
         if None in m.values():
             return  # no valid message yet on some input: nothing safe to compute from

@@ -19,7 +19,7 @@ from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
-from kb_common.qos import LOOP_QOS
+from kb_common.qos import LOOP_QOS, input_qos
 from kb_common.node_main import RuntimeFailure
 from kb_common.stamps import period_ns, seconds
 from kb_common.topics import WRENCH_FILTERED, WRENCH_RATE, WRENCH_RAW
@@ -44,7 +44,7 @@ class ForceFilterNode(LifecycleNode):
         self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns, lockstep=not self.params["realtime"])
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox.rejected)
         msgs.subscribe(self, WrenchStamped, WRENCH_RAW, lambda m: self.inbox.offer("raw", m),
-                       LOOP_QOS, self.inbox.rejected)
+                       input_qos(self.params["realtime"]), self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: self.active and not unmatched(self))
         self.resender = Resender(self, lambda: self.inbox.waiting_for() if self.active else None,
                                  enabled=not self.params["realtime"])

@@ -2,25 +2,30 @@
 
 Publishes /force_reference (force.z = Fd), /force_reference/rate (Ḟd) and
 /force_reference/accel (F̈d), WrenchStamped stamped with the clock's time. A surgeon's input
-device can replace this node by publishing the same three topics.
+device can replace this node by publishing the same three topics. With `realtime` (against a
+robot driver, docs/HARDWARE.md) there is no /clock: it ticks on the robot's /d2m2/joint_states,
+reading only their stamp, and publishes Fd of that stamp.
 """
 from __future__ import annotations
 
+import struct
 import sys
 from collections import Counter
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 from kb_common import msgs, node_main
+from kb_common.cdr_decode import stamp_ns
 from kb_common.diagnostics import OK, NodeDiagnostics
 from kb_common.graph_watch import watch_inputs
 from kb_common.params import declare
 from kb_common.lockstep import Readiness, Resender, unmatched
-from kb_common.qos import LOOP_QOS
+from kb_common.qos import LOOP_QOS, input_qos
 from kb_common.stamps import seconds, to_ns
-from kb_common.topics import CLOCK, REFERENCE, REFERENCE_ACCEL, REFERENCE_RATE
+from kb_common.topics import CLOCK, JOINT_STATES, REFERENCE, REFERENCE_ACCEL, REFERENCE_RATE
 from kb_force_control.config import REFERENCE_PARAMS, check_reference, make_reference
 
 
@@ -37,19 +42,36 @@ class ForceReferenceNode(Node):
         self._pubs = (pub(REFERENCE), pub(REFERENCE_RATE), pub(REFERENCE_ACCEL))
         rejected = Counter()
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "publishing Fd, Ḟd, F̈d", {}), rejected=rejected)
-        msgs.subscribe(self, Clock, CLOCK, self._on_clock, LOOP_QOS, rejected)
+        if self.params["realtime"]:
+            tick = JOINT_STATES
+            self.create_subscription(JointState, tick, lambda data: self._on_robot(data, rejected),
+                                     input_qos(True), raw=True)
+        else:
+            tick = CLOCK
+            msgs.subscribe(self, Clock, tick, lambda msg: self._tick(to_ns(msg.clock)), LOOP_QOS, rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
         self._last_ns = None  # the last /clock stamp handled
         # it answers re-send requests; it never asks: whoever waits for Fd(t) asks for period t, and
         # the plant then sends /clock for t again
-        self.resender = Resender(self, lambda: None)
-        watch_inputs(self, (CLOCK,), self.diagnostics)  # reported (Fd is bounded whatever the clock says)
+        self.resender = Resender(self, lambda: None, enabled=not self.params["realtime"])
+        watch_inputs(self, (tick,), self.diagnostics)  # reported (Fd is bounded whatever the clock says)
 
-    def _on_clock(self, msg: Clock):
+    def _on_robot(self, data: bytes, rejected: Counter):
+        """Real time: a joint state's stamp is the period's time (the rest is not read)."""
+        try:
+            ns = stamp_ns(data)
+        except struct.error:
+            rejected[f"{JOINT_STATES}: malformed message"] += 1
+            return
+        if self._last_ns is not None and ns <= self._last_ns:
+            rejected[f"{JOINT_STATES}: stamp not newer than the last period"] += 1
+            return
+        self._tick(ns)
+
+    def _tick(self, ns: int):
         if self.params.version != self._version:  # live change of Fd, from this period on
             self._version = self.params.version
             self.reference = make_reference(self.params.values)
-        ns = to_ns(msg.clock)
         if ns == self._last_ns:  # a re-sent /clock (kb_common.lockstep)
             return
         self._last_ns = ns

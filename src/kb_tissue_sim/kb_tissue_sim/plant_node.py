@@ -6,7 +6,9 @@ Publishes /clock, /d2m2/ee_pose, /d2m2/ee_twist and /d2m2/joint_states stamped t
 rate, as a real robot would, with the latest command it has (from the first command on: before it,
 the robot waits for its controller); a period whose own command has not arrived, or whose tick
 comes more than a period after its wall-clock time (the loop does not keep pace), is late, and the
-plant counts such periods and the worst lateness (on /diagnostics).
+plant counts such periods and the worst lateness (on /diagnostics). It also measures each period's
+latency from the publication of its state to the arrival of its command (kb_common.latency): p50,
+p99, p99.9 and the worst on its /diagnostics at the end of the run.
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ from kb_common import msgs, node_main
 from kb_common.diagnostics import ERROR, OK, WARN, NodeDiagnostics
 from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
+from kb_common.latency import CommandLatency, latency_values
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes, RecorderProgress, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
@@ -63,6 +66,7 @@ class D2M2PlantNode(Node):
         self._ticker = None
         self._due_ns = None  # real time: the wall-clock time (monotonic ns) the next tick is due
         self.worst_late_ns = 0
+        self.latency = CommandLatency()  # real time: state to command, per period
         if v["realtime"]:  # one inbox per input: each is used as it comes, no lock-step sync
             inboxes = {n: Inbox((n,), self._on_latest, self.frame_id, self.period_ns, lockstep=False) for n in INPUTS}
             shared = inboxes["command"].rejected
@@ -104,6 +108,8 @@ class D2M2PlantNode(Node):
         extra = {"inputs held": self.held, "late periods": self.late, "torque-saturated periods": self.plant.saturated,
                  "worst lateness (s)": f"{seconds(self.worst_late_ns):.6f}", "commands clipped": guard.clipped,
                  "guard": guard.summary()}
+        if self.done and self.params["realtime"]:
+            extra.update(latency_values(self.latency.summary()))
         if guard.stopped:
             return ERROR, f"{guard.summary()}; {state}", extra
         if self.held:
@@ -126,6 +132,7 @@ class D2M2PlantNode(Node):
         self._valid(name, msg)
         self._latest_ns[name] = ns
         if name == "command":
+            self.latency.arrived(ns, time.monotonic_ns())
             self._started_wall = time.monotonic()  # the watchdog: commands keep coming
             if self._ticker is None:  # the controller is up: from now on the wall clock paces the robot
                 self._ticker = self.create_timer(self.period_ns / 1e9, self._tick)
@@ -144,6 +151,7 @@ class D2M2PlantNode(Node):
         if lag > 0:
             self.late += 1
             self.worst_late_ns = max(self.worst_late_ns, lag)
+        self.latency.tick(self.t_ns)
         self._advance(self._last_valid["command"], self._last_valid["contact"])
 
     def _on_inputs(self, ns: int, m: dict):
@@ -178,6 +186,8 @@ class D2M2PlantNode(Node):
             return  # the recorder's next /kb/recorded calls this again
         self._published_ns = self.t_ns
         self._publish_state()
+        if self.params["realtime"]:
+            self.latency.captured(self.t_ns, time.monotonic_ns())
 
     def _publish_state(self):
         ns, frame = self.t_ns, self.frame_id

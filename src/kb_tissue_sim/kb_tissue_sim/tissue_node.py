@@ -18,7 +18,7 @@ from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
-from kb_common.qos import LOOP_QOS
+from kb_common.qos import LOOP_QOS, input_qos
 from kb_common.spec import ConfigError
 from kb_common.stamps import period_ns, seconds
 from kb_common import topics
@@ -50,8 +50,8 @@ class TissueSimNode(Node):
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "in contact", {}), step_ns, self.inbox.rejected)
         for name, msg_class, topic in (("pose", PoseStamped, topics.EE_POSE), ("twist", TwistStamped, topics.EE_TWIST)):
-            msgs.subscribe(self, msg_class, topic, lambda m, n=name: self.inbox.offer(n, m), LOOP_QOS,
-                           self.inbox.rejected)
+            msgs.subscribe(self, msg_class, topic, lambda m, n=name: self.inbox.offer(n, m),
+                           input_qos(self.params["realtime"]), self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
         self.resender = Resender(self, self.inbox.waiting_for, enabled=not self.params["realtime"])
         watch_inputs(self, (topics.EE_POSE, topics.EE_TWIST), self.diagnostics)  # reported; the plant and

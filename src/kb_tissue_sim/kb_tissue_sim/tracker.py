@@ -32,16 +32,18 @@ class Tracker:
         self._next_ns = 0  # when the next sample is taken
         self._in_transit = deque()  # (delivery ns, measured position)
         self._held = None
+        self.sample_ns = 0  # the capture time of the sample reported (a driver stamps it with this)
 
     def update(self, ns: int, true: MotionSample) -> MotionSample:
         """What the tracker reports at the period stamped ns, given the true tissue point then."""
         if self.exact:
+            self.sample_ns = ns
             return true
         if self._held is None:
             self._held = np.array(true.position, float)
         if ns >= self._next_ns:
-            self._in_transit.append((ns + self.delay_ns, true.position + self._rng.normal(0.0, self.noise, 3)))
+            self._in_transit.append((ns + self.delay_ns, ns, true.position + self._rng.normal(0.0, self.noise, 3)))
             self._next_ns = ns + 1 if self.rate == 0.0 else round((math.floor(ns * self.rate / NS) + 1) * NS / self.rate)
         while self._in_transit and self._in_transit[0][0] <= ns:
-            self._held = self._in_transit.popleft()[1]
+            _, self.sample_ns, self._held = self._in_transit.popleft()
         return MotionSample(self._held, _ZERO, _ZERO)

@@ -1,0 +1,76 @@
+"""The driver contract (docs/HARDWARE.md): the controller side against the driver emulator alone, on
+the wall clock, without the simulated nodes and without the lock-step protocol. No timing is
+asserted: what is checked is that commands arrive and that the statistics are reported."""
+import re
+
+import pytest
+
+from bag_io import read_topics, stamp_ns
+from conftest import CONFIG
+
+pytestmark = pytest.mark.process
+
+SUMMARY = re.compile(r"driver_emulator: command latency p50 ([\d.]+) ms, p99 ([\d.]+) ms, p99\.9 ([\d.]+) ms, "
+                     r"worst ([\d.]+) ms; (\d+) of (\d+) periods missed their command")
+CONTROLLER_SIDE = {"separate": ("force_filter", "force_reference", "adaptive_force_controller"),
+                   "composed": ("kb_controller_side",)}
+
+
+def overrides(tmp_path, text: str):
+    path = tmp_path / "driver.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    realtime: true\n" + text)
+    return ["--ros-args", "--params-file", CONFIG / "paper.yaml", "--params-file", path]
+
+
+def start_controller_side(procs, args, layout="separate"):
+    return [procs.node(name, *args) for name in CONTROLLER_SIDE[layout]]
+
+
+@pytest.mark.parametrize("layout", CONTROLLER_SIDE)
+def test_the_controller_side_drives_the_emulated_robot_and_its_latency_is_reported(procs, tmp_path, layout):
+    bag = tmp_path / "bag"
+    args = overrides(tmp_path, f"d2m2_plant:\n  ros__parameters:\n    duration: 2.0\n    bag: {bag}\n")
+    side = start_controller_side(procs, args, layout)
+    result = procs.run("driver_emulator", *args, timeout=300)
+    assert result.returncode == 0, result.stderr
+    match = SUMMARY.search(result.stdout)
+    assert match, result.stdout
+    missed, periods = int(match.group(5)), int(match.group(6))
+    assert periods == 2000 and missed < periods  # commands arrived (how many in time is the machine's)
+    assert all(p.poll() is None for p in side)  # the controller side runs on, waiting for the robot
+    topics = read_topics(bag, {"/d2m2/command_latency", "/tissue/contact_wrench", "/diagnostics"})
+    latencies = topics["/d2m2/command_latency"]
+    assert len(latencies) >= periods - missed  # every command in time, and the late ones
+    first = latencies[0][1]
+    assert first.source == "wrench_command" and stamp_ns(first) % 1_000_000 == 0  # a period's stamp, on the grid
+    delay = (first.time_ref.sec - first.header.stamp.sec) * 1e9 + first.time_ref.nanosec - first.header.stamp.nanosec
+    assert delay > 0
+    assert len(topics["/tissue/contact_wrench"]) == periods + 1  # t = 0 ... 2 s, the true force of each state
+    (_, diag), = topics["/diagnostics"]
+    values = {kv.key: kv.value for kv in diag.status[0].values}
+    assert int(values["missed"]) == missed and float(values["p99"]) >= float(values["p50"]) > 0
+
+
+def test_a_tracker_slower_than_its_timeout_latches_the_safe_stop(procs, tmp_path):
+    # a 2 Hz tracker: its samples are up to 0.5 s old, above a tracker_timeout of 0.1 s (the other
+    # inputs' limit raised: on a loaded machine they may come late, and their stop would come first)
+    args = overrides(tmp_path, "d2m2_plant:\n  ros__parameters:\n    duration: 1.0\n"
+                               "tissue_sim:\n  ros__parameters:\n    tracking_rate: 2.0\n"
+                               "adaptive_force_controller:\n  ros__parameters:\n    tracker_timeout: 0.1\n"
+                               "    stale_periods: 10000\n")
+    controller = procs.node("adaptive_force_controller", *args)
+    procs.node("force_filter", *args), procs.node("force_reference", *args)
+    result = procs.run("driver_emulator", *args, timeout=300)
+    assert result.returncode == 0, result.stderr
+    procs.end_all()
+    err = controller.communicate()[1]
+    assert "safe stop: tissue tracker /tissue/tracker/pose: its newest sample is" in err
+    assert "more than tracker_timeout 0.1 s" in err
+
+
+def test_the_emulator_without_a_controller_stops_with_one_line(procs, tmp_path):
+    args = overrides(tmp_path, "d2m2_plant:\n  ros__parameters:\n    start_timeout: 1.0\n")
+    result = procs.run("driver_emulator", *args, timeout=120)
+    assert result.returncode == 1
+    assert result.stderr.strip().splitlines()[-1] == (
+        "d2m2_plant: error: no first command on /d2m2/wrench_command for 1.0 s (wall); the robot stops")
