@@ -23,7 +23,7 @@ from kb_bringup.run_safety import RunSafety
 from kb_bringup.run_setup import node_argv, security_args, write_overrides
 from kb_suite.scenario import Plan
 from kb_suite.suite import NODES, loop_topics, recorded_topics
-from kb_common import lean
+from kb_common import lean, realtime
 from kb_common.node_main import RCLError
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
 from kb_common.stamps import NS, period_ns
@@ -263,6 +263,7 @@ class ComposedRun(Run):
 
     def _nodes_up(self):
         self._spun.extend(composed.node_class(n.node_class)() for n in NODES)
+        realtime.prepare(self._spun)  # the collector frozen and kept out of the loop, as in a node's process
         self._say(f"started {', '.join(n.name for n in NODES)} in this process (pid {os.getpid()})")
         self._start_spin()
 
