@@ -5,7 +5,7 @@ Shared by the ROS nodes and the in-process engine; defaults are the paper's scen
 from __future__ import annotations
 
 from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
-from kb_common.spec import Param
+from kb_common.spec import ConfigError, Param
 from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
 from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.robot_guard import GuardLimits, RobotGuard
@@ -98,6 +98,14 @@ def check_tissue(v: dict) -> str | None:
         except ValueError as err:
             return f"motion_csv: {err}"
     return None
+
+
+def built(make, v: dict, context: str = ""):
+    """make(v) for a node's start: a ValueError becomes a ConfigError (exit 2, one line)."""
+    try:
+        return make(v)
+    except ValueError as err:
+        raise ConfigError(f"{context}{err}") from None
 
 
 def make_plant(v: dict) -> Plant:

@@ -41,10 +41,11 @@ from kb_common import params
 from kb_common.params import declare
 from kb_common import realtime
 from kb_common.qos import LOOP_QOS
-from kb_common.spec import ConfigError, Param
+from kb_common.spec import Param
 from kb_common.stamps import NS, period_ns, seconds, to_ns
 from kb_common import topics
-from kb_tissue_sim.config import PLANT_PARAMS, TISSUE_PARAMS, check_plant, check_tissue, make_plant, make_tissue
+from kb_tissue_sim.config import (PLANT_PARAMS, TISSUE_PARAMS, built, check_plant, check_tissue, make_plant,
+                                  make_tissue)
 from kb_tissue_sim.emulator_bag import write_bag
 
 EMULATOR_PARAMS = PLANT_PARAMS + realtime.PROCESS_PARAMS + (
@@ -63,10 +64,7 @@ class SensorNode(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, TISSUE_PARAMS, check_tissue)
-        try:
-            self.contact = make_tissue(self.params.values)
-        except ValueError as err:
-            raise ConfigError(str(err)) from None
+        self.contact = built(make_tissue, self.params.values)
         pub = lambda t, topic: self.create_publisher(t, topic, LOOP_QOS)  # noqa: E731
         self.pub_raw = pub(WrenchStamped, topics.WRENCH_RAW)
         self.pub_tracked = (pub(PoseStamped, topics.TRACKER_POSE), pub(TwistStamped, topics.TRACKER_TWIST),
@@ -80,10 +78,7 @@ class DriverEmulatorNode(Node):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, EMULATOR_PARAMS, check_plant)
         v = self.params.values
-        try:
-            self.plant = make_plant(v)
-        except ValueError as err:
-            raise ConfigError(f"cannot place the robot: {err}") from None
+        self.plant = built(make_plant, v, "cannot place the robot: ")
         self.sensor = SensorNode()
         self.companions = (self.sensor,)  # spun in the same wait set (kb_common.node_main)
         self.frame_id = v["frame_id"]

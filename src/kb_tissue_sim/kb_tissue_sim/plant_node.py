@@ -31,10 +31,9 @@ from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes, RecorderProgres
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS
-from kb_common.spec import ConfigError
 from kb_common.stamps import NS, period_ns, seconds
 from kb_common.topics import CLOCK, CONTACT_WRENCH, EE_POSE, EE_TWIST, JOINT_STATES, WRENCH_COMMAND
-from kb_tissue_sim.config import PLANT_PARAMS, check_plant, make_plant
+from kb_tissue_sim.config import PLANT_PARAMS, built, check_plant, make_plant
 from kb_tissue_sim.plant import tool_quaternion_xyzw
 
 INPUTS = {"command": WRENCH_COMMAND, "contact": CONTACT_WRENCH}
@@ -47,10 +46,7 @@ class D2M2PlantNode(Node):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, PLANT_PARAMS, check_plant)
         v = self.params.values
-        try:
-            self.plant = make_plant(v)
-        except ValueError as err:
-            raise ConfigError(f"cannot place the robot: {err}") from None
+        self.plant = built(make_plant, v, "cannot place the robot: ")
         self.frame_id = v["frame_id"]
         self.period_ns = period_ns(v["control_rate"])
         self.t_ns = 0

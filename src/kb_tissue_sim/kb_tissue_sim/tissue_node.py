@@ -19,10 +19,9 @@ from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS, input_qos
-from kb_common.spec import ConfigError
 from kb_common.stamps import period_ns, seconds
 from kb_common import topics
-from kb_tissue_sim.config import TISSUE_PARAMS, check_tissue, make_tissue
+from kb_tissue_sim.config import TISSUE_PARAMS, built, check_tissue, make_tissue
 
 
 class TissueSimNode(Node):
@@ -31,10 +30,7 @@ class TissueSimNode(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, TISSUE_PARAMS, check_tissue)
-        try:
-            self.contact = make_tissue(self.params.values)
-        except ValueError as err:
-            raise ConfigError(str(err)) from None
+        self.contact = built(make_tissue, self.params.values)
         self._version = self.params.version
         self.frame_id = self.params["frame_id"]
         pub = lambda t, topic: self.create_publisher(t, topic, LOOP_QOS)  # noqa: E731
