@@ -1,4 +1,5 @@
-"""Reading bags back in tests with rosbags (the same library users analyse them with)."""
+"""Reading bags back in tests with rosbags (the same library users analyse them with), each bag
+first checked against the suite's input limits (kb_common.bag_limits), as the suite's tools do."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,11 +7,18 @@ from pathlib import Path
 import yaml
 from rosbags.highlevel import AnyReader
 
+from kb_common.bag_limits import check_bag
+
+
+def _reader(bag: Path) -> AnyReader:
+    check_bag(bag)
+    return AnyReader([Path(bag)])
+
 
 def read_topics(bag: Path, topics=None) -> dict:
     """{topic: [(log_ns, msg), ...]} deserialized with rosbags."""
     out = {}
-    with AnyReader([Path(bag)]) as reader:
+    with _reader(bag) as reader:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         for conn, log_ns, raw in reader.messages(connections=conns):
             out.setdefault(conn.topic, []).append((log_ns, reader.deserialize(raw, conn.msgtype)))
@@ -19,13 +27,13 @@ def read_topics(bag: Path, topics=None) -> dict:
 
 def read_raw(bag: Path, topic: str) -> list:
     """[(log_ns, serialized bytes), ...] of one topic, as recorded."""
-    with AnyReader([Path(bag)]) as reader:
+    with _reader(bag) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
         return [(log_ns, bytes(raw)) for _, log_ns, raw in reader.messages(connections=conns)]
 
 
 def topic_types(bag: Path) -> dict:
-    with AnyReader([Path(bag)]) as reader:
+    with _reader(bag) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
 
 

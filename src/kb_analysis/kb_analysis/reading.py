@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from kb_common import topics
+from kb_common.bag_limits import BagLimitError, check_bag, count_mismatches
 from .bag_data import (DIAG_TYPE, EVENT_TYPE, FIELDS, NOT_SERIES, SPECS_BY_ROLE, TOPIC_SPECS, BagData, BagError,
                        SafeStop, Series, TopicSpec, extract_values, fast_decode_stamped, normalize_type,
                        parameter_value, safe_stop_status)
@@ -111,6 +112,10 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
     roles = {s.role: overrides.get(s.role, s.topic) for s in TOPIC_SPECS}
     notes: list[str] = []
     try:
+        check_bag(bag)  # before rosbags inflates anything (kb_common.bag_limits)
+    except (BagLimitError, OSError) as exc:
+        raise BagError(_oneline(exc)) from None
+    try:
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
         reader.open()
     except (AnyReaderError, FileNotFoundError) as exc:
@@ -128,6 +133,7 @@ def read_bag(path: str | Path, topic_overrides: dict[str, str] | None = None) ->
             plugins = getattr(dirreader, "storages", None) or [None]
             storage = type(plugins[0]).__name__
             storage = {"McapReader": "mcap", "Sqlite3Reader": "sqlite3"}.get(storage, storage)
+            notes += [f"metadata.yaml disagrees with the storage: {m}" for m in count_mismatches(reader.readers[0])]
         topics = {name: (normalize_type(info.msgtype or "?"), int(info.msgcount))
                   for name, info in reader.topics.items()}
 

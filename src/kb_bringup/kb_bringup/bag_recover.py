@@ -14,7 +14,7 @@ topics and types; its custom_data `kb.recovered` says from where. A closed bag's
 written at the close): BAG.logs/run_overrides.yaml has the runner's settings.
 
 Errors (no such bag, no MCAP in it, not an MCAP file, a closed bag whose MCAP is whole, DIR
-exists) print one line `kb_bag_recover: error: ...` on stderr and exit 2; BAG is never changed.
+exists, a bag past the suite's input limits: kb_common.bag_limits) print one line `kb_bag_recover: error: ...` on stderr and exit 2; BAG is never changed.
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from kb_bringup.bag_writer import BagError, open_bag
+from kb_common.bag_limits import BagLimitError, check_bag
 
 PROG = "kb_bag_recover"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -103,6 +104,12 @@ def read_whole(path: Path) -> tuple[dict, list, str]:
 
 def recover(bag: Path, out: Path) -> str:
     """Write the whole messages of bag's MCAP as a closed bag at out; a one-line account."""
+    try:
+        check_bag(bag)  # before the mcap library inflates a chunk (kb_common.bag_limits)
+    except BagLimitError as err:
+        raise RecoverError(str(err)) from None
+    except OSError as err:
+        raise RecoverError(f"cannot read {bag}: {err.strerror}") from None
     path = storage_of(bag)
     if out.exists():
         raise RecoverError(f"{out} exists: give another --out")

@@ -10,6 +10,7 @@ import yaml
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader
 
+from kb_common.bag_limits import BagLimitError, check_bag, count_mismatches
 from kb_common.topics import PARAMETER_EVENTS, loop_topics
 from kb_ros2cli.api.tool import CliError
 
@@ -17,7 +18,14 @@ NS = 1_000_000_000
 
 
 def open_reader(path: str) -> Reader:
-    """An open rosbags Reader; CliError naming the bag and what is wrong with it."""
+    """An open rosbags Reader; CliError naming the bag and what is wrong with it (status 2: a bag
+    past the suite's input limits, kb_common.bag_limits, checked before rosbags inflates anything)."""
+    try:
+        check_bag(path)
+    except BagLimitError as err:
+        raise CliError(str(err), status=2) from None
+    except OSError as err:
+        raise CliError(f"cannot read the bag {path}: {err.strerror}") from None
     try:
         reader = Reader(path)
         reader.open()
@@ -47,9 +55,11 @@ def storage_files(path: Path) -> list[Path]:
 
 def info_text(path: str) -> str:
     """What `ros2 bag info` prints: files, size, storage, distro, duration, start and end, and
-    messages per topic with type and serialization format."""
+    messages per topic with type and serialization format; after it, a warning for each count
+    metadata.yaml gives that its storage files do not hold."""
     reader = open_reader(path)
     try:
+        mismatches = count_mismatches(reader)
         bag = Path(path)
         meta_path = bag / "metadata.yaml"
         meta = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"] if meta_path.is_file() else {}
@@ -69,7 +79,8 @@ def info_text(path: str) -> str:
              ("Duration", f"{(end - start) / NS:.9f}s"), ("Start", _stamp(start)), ("End", _stamp(end)),
              ("Messages", str(count)),
              ("Topic information", f"\n{' ' * 19}".join(topics))]
-    return "\n".join(f"{label + ':':<19}{value}" for label, value in lines)
+    warnings = [f"Warning: metadata.yaml disagrees with the storage: {m}" for m in mismatches]
+    return "\n".join([*(f"{label + ':':<19}{value}" for label, value in lines), *warnings])
 
 
 # --- QoS: as offered at recording (rclpy, from the graph) -> in the bag (rosbags) -> at play ---

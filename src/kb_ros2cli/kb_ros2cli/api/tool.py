@@ -12,7 +12,11 @@ import sys
 
 
 class CliError(Exception):
-    pass
+    """A one-line error; status: the tool's exit status (1, or 2 for an input refused at a limit)."""
+
+    def __init__(self, message: str, status: int = 1):
+        super().__init__(message)
+        self.status = status
 
 
 @contextlib.contextmanager
@@ -110,7 +114,7 @@ def timeout_refused(prog: str, timeout: float) -> bool:
 
 def run_tool(prog: str, body) -> int:
     """body() -> exit status, with DDS noise off stdout; Ctrl-C and a closed pipe exit 0, errors
-    print one line (never a traceback) and exit 1. Ctrl-C works even when the tool was started
+    print one line (never a traceback) and exit 1 (a CliError: its status). Ctrl-C works even when the tool was started
     with SIGINT ignored (a background job of a non-interactive shell: Python then leaves it
     ignored, and `kb_topic hz` ran on after SIGINT in CI)."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -124,7 +128,7 @@ def run_tool(prog: str, body) -> int:
         return 0
     except CliError as err:
         print(f"{prog}: error: {err}", file=sys.stderr)
-        return 1
+        return err.status
     except Exception as err:  # noqa: BLE001 - one line, never a traceback
         from rclpy.executors import ExternalShutdownException
         if isinstance(err, ExternalShutdownException):
