@@ -5,11 +5,17 @@ m/s², world frame), all zero-position at t = 0: the tissue is at rest position 
 """
 from __future__ import annotations
 
+import os
+import stat
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+
+
+MAX_CSV_BYTES = 16 * 2**20  # a replayed motion's CSV: its rows of four numbers in full precision, and more
+MAX_CSV_ROWS = 200_000  # rows of t,x,y,z: 200 s sampled at 1 kHz (the spline's memory and build time grow with them)
 
 
 @dataclass(frozen=True)
@@ -98,14 +104,25 @@ class ReplayedMotion:
 
     @classmethod
     def from_csv(cls, path: str) -> "ReplayedMotion":
-        """Rows of t,x,y,z (s, m); `#` comments, and a header line of four names (t,x,y,z), are skipped."""
+        """Rows of t,x,y,z (s, m); `#` comments, and a header line of four names (t,x,y,z), are skipped.
+        A file past MAX_CSV_BYTES (or not a regular file) is refused before it is read, one past
+        MAX_CSV_ROWS rows once one row more has been read."""
         try:
+            info = os.stat(path)
+            if not stat.S_ISREG(info.st_mode):  # /dev/zero, a pipe: no end to read to
+                raise ValueError("it is not a regular file")
+            if info.st_size > MAX_CSV_BYTES:  # before a byte is parsed
+                raise ValueError(f"it is {info.st_size} bytes, past the limit of {MAX_CSV_BYTES} "
+                                 "(kb_tissue_sim.motion.MAX_CSV_BYTES)")
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # numpy warns of an empty file; the check below says it
                 rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=_header_lines(path),
-                                  encoding="utf-8-sig")
+                                  encoding="utf-8-sig", max_rows=MAX_CSV_ROWS + 1)
         except (OSError, ValueError) as err:
             raise ValueError(f"cannot read motion CSV {path}: {err}") from None
+        if len(rows) > MAX_CSV_ROWS:
+            raise ValueError(f"motion CSV {path} has more than {MAX_CSV_ROWS} rows, past the limit "
+                             "(kb_tissue_sim.motion.MAX_CSV_ROWS)")
         if rows.size == 0:
             raise ValueError(f"motion CSV {path} has no rows of t,x,y,z")
         if rows.shape[1] != 4:

@@ -1,11 +1,12 @@
 """Tissue motion (Fig. 4) and force reference (eq. 26) against hand-computed values."""
 import math
+import os
 
 import numpy as np
 import pytest
 
 from kb_force_control.reference import ForceReference
-from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
+from kb_tissue_sim.motion import MAX_CSV_BYTES, MAX_CSV_ROWS, PhysiologicalMotion, ReplayedMotion
 
 PAPER_FD = ForceReference(3.0, (1.2, 0.5, 0.8), (1.5, 1.0, 2.0), (0.0, 0.0, 0.0))
 MOTION = PhysiologicalMotion(0.25, (0.003, 0.001, 0.003), (0.0, 1.0, 0.5), 1.2, (0.002, 0.0007, 0.002),
@@ -90,3 +91,29 @@ def test_a_header_line_and_a_byte_order_mark_are_skipped(tmp_path):
         csv = tmp_path / "motion.csv"
         csv.write_text(text, encoding="utf-8")
         assert ReplayedMotion.from_csv(str(csv)).sample(2.0).position == pytest.approx([0.0, 0.0, 0.002])
+
+
+@pytest.mark.unit
+def test_a_replay_file_past_the_byte_limit_is_refused_before_it_is_read(tmp_path):
+    csv = tmp_path / "huge.csv"
+    csv.write_text("0,0,0,0\n")
+    os.truncate(csv, MAX_CSV_BYTES + 1)  # sparse: 16 MiB that would take seconds to parse
+    with pytest.raises(ValueError, match=rf"cannot read motion CSV {csv}: it is {MAX_CSV_BYTES + 1} bytes, past the "
+                                         rf"limit of {MAX_CSV_BYTES} \(kb_tissue_sim.motion.MAX_CSV_BYTES\)"):
+        ReplayedMotion.from_csv(str(csv))
+
+
+@pytest.mark.unit
+def test_a_replay_file_past_the_row_limit_is_refused(tmp_path):
+    csv = tmp_path / "long.csv"
+    csv.write_text("".join(f"{t},0,0,0\n" for t in range(MAX_CSV_ROWS + 1)))
+    with pytest.raises(ValueError, match=rf"motion CSV {csv} has more than {MAX_CSV_ROWS} rows, past the limit"):
+        ReplayedMotion.from_csv(str(csv))
+    csv.write_text("".join(f"{t},0,0,0\n" for t in range(MAX_CSV_ROWS)))
+    assert ReplayedMotion.from_csv(str(csv)).sample(1.0).position == pytest.approx([0, 0, 0])  # at the limit: read
+
+
+@pytest.mark.unit
+def test_a_replay_file_that_is_not_a_regular_file_is_refused():
+    with pytest.raises(ValueError, match="cannot read motion CSV /dev/zero: it is not a regular file"):
+        ReplayedMotion.from_csv("/dev/zero")
