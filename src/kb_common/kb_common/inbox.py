@@ -2,7 +2,8 @@
 
 A message with a wrong frame_id, a stamp off the period grid, or a stamp that is not the next
 period of the lock-step loop (older, or ahead) is dropped: its envelope is bad, it belongs to no
-period the loop is at. The loop starts at stamp 0 (`first_ns`). A message
+period the loop is at. The loop starts at stamp 0 (`first_ns`). In real time (`lockstep` false)
+any stamp newer than the last period is accepted, on the grid or not. A message
 with NaN or Inf values is rejected but still marks its period, as None, so that the node can
 coast (filter), hold (plant) or stop safely (controller) instead of stalling. Every rejection is
 counted by reason, for /diagnostics. A second message of a stamp the inbox holds or has just
@@ -42,8 +43,8 @@ class Inbox:
     def __init__(self, names, on_complete: Callable[[int, dict], None], frame_id: str, period_ns: int,
                  expected_sizes: dict | None = None, first_ns: int = 0, lockstep: bool = True,
                  rejected: Counter | None = None):
-        """lockstep False (kb_run --realtime): any newer stamp on the grid is accepted, periods
-        may be skipped. `rejected` may be shared by several inboxes of a node."""
+        """lockstep False (real time): any newer stamp is accepted (on the grid or not: a robot
+        driver's clock), periods may be skipped. `rejected` may be shared by several inboxes of a node."""
         self.sync = StampSync(names, on_complete)
         self.sync.last_ns = first_ns - period_ns  # the next period expected is first_ns
         self.frame_id = frame_id
@@ -84,7 +85,7 @@ class Inbox:
     def _envelope_problem(self, msg, ns: int) -> str | None:
         if msg.header.frame_id != self.frame_id:
             return f"frame_id '{msg.header.frame_id}' is not '{self.frame_id}'"
-        if ns < 0 or ns % self.period_ns:
+        if ns < 0 or (self.lockstep and ns % self.period_ns):  # a driver's clock need not be on the grid
             return "stamp off the period grid"
         last = self.sync.last_ns
         if ns <= last:
