@@ -56,3 +56,15 @@ def test_a_period_is_missed_when_its_command_comes_after_the_next_tick():
     assert (s["periods"], s["missed"], s["commands"]) == (3, 1, 3)
     assert s["worst"] == pytest.approx(15.0) and s["p50"] == pytest.approx(0.5)
     assert "1 of 3 periods missed their command (66.67 % on time)" in describe(s)
+
+
+@pytest.mark.parametrize("lockstep, accepted", [(True, False), (False, True)])
+def test_a_stamp_off_the_period_grid_is_a_drivers_clock_in_real_time_only(lockstep, accepted):
+    from kb_common import cdr
+    from kb_common.cdr_decode import decode
+    from kb_common.inbox import Inbox
+    done = []
+    inbox = Inbox(("raw",), lambda ns, m: done.append(ns), "world", 1_000_000, lockstep=lockstep)
+    inbox.offer("raw", decode("geometry_msgs/msg/WrenchStamped", cdr.wrench(1_234_567, "world", (0.0, 0.0, 1.0))))
+    assert (done == [1_234_567]) == accepted
+    assert ("raw: stamp off the period grid" in inbox.rejected) == (not accepted)
