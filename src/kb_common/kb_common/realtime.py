@@ -44,16 +44,25 @@ def settings(param_values) -> tuple[int, set[int]]:
     return priority, allowed
 
 
+def _threads() -> list[int]:
+    """The ids of this process's threads: DDS's own (discovery, the shared-memory and UDP
+    listeners that deliver the messages) as well as Python's. Linux schedules each thread on its own."""
+    return [int(tid) for tid in os.listdir("/proc/self/task")]
+
+
 def apply(priority: int, allowed: set[int]):
+    """Pin and prioritise every thread of the process (a thread started later inherits both)."""
     if allowed:
         try:
-            os.sched_setaffinity(0, allowed)
+            for tid in _threads():
+                os.sched_setaffinity(tid, allowed)
         except OSError as err:
             raise ConfigError(f"cpu_affinity {','.join(map(str, sorted(allowed)))}: {err.strerror} "
                               f"(this machine has CPUs {sorted(os.sched_getaffinity(0))})") from None
     if priority:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            for tid in _threads():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
         except OSError as err:
             raise ConfigError(f"rt_priority {priority}: SCHED_FIFO refused ({err.strerror}); the process needs "
                               "CAP_SYS_NICE or an rtprio limit of at least that (docs/HARDWARE.md)") from None
