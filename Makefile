@@ -1,10 +1,11 @@
 # Quick start: `make demo`, then `make test`. Either works first on a fresh clone.
+# `make check`: the unit tier alone (no process, no DDS), the quick loop while developing.
 VENV   := .venv
 PY     := $(VENV)/bin/python
 PKGS   := d2m2_description kb_common kb_tissue_sim kb_force_control kb_suite kb_bringup kb_analysis kb_experiments kb_ros2cli
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo check test bench clean
 
 venv: $(STAMP)
 
@@ -17,6 +18,9 @@ $(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),src/$(p)/setup.py
 
 demo: $(STAMP)
 	$(VENV)/bin/kb_demo
+
+check: $(STAMP)
+	$(PY) -m pytest -m unit
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -1,26 +1,46 @@
-"""Fixtures for tests that start real nodes: an own ROS_DOMAIN_ID each, every process ended by PID."""
+"""The suite's test tiers, and fixtures for tests that start real nodes (helpers: testing/processes.py).
+
+Every test carries exactly one tier marker (pytest.ini): `unit`, `process` or `soak`; collection
+fails naming any test that has none or more than one. Each tier has its own time limit.
+"""
 from __future__ import annotations
 
 import contextlib
-import itertools
 import os
 import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 
-BIN = Path(sys.executable).parent
-ROOT = Path(__file__).resolve().parent
-CONFIG = ROOT / "config"
-# KB_TEST_DOMAIN_BASE: where this run's domains start (two test runs at once on one machine)
-_domains = itertools.count(int(os.environ.get("KB_TEST_DOMAIN_BASE", (os.getpid() * 7) % 60)))
+from node_procs import Procs, next_domain
+
+TIERS = ("unit", "process", "soak")
+LIMIT_S = {"unit": 120, "process": 600, "soak": 1800}  # pytest-timeout, per test
 
 
-def next_domain() -> str:
-    return str(1 + next(_domains) % 100)
+def tier_of(item) -> str | None:
+    tiers = [m.name for m in item.iter_markers() if m.name in TIERS]
+    return tiers[0] if len(tiers) == 1 else None
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    wrong = [f"{item.nodeid}: {[m.name for m in item.iter_markers() if m.name in TIERS] or 'no tier'}"
+             for item in items if tier_of(item) is None]
+    if wrong:
+        raise pytest.UsageError("every test needs exactly one tier marker (unit, process, soak; see pytest.ini):\n  "
+                                + "\n  ".join(wrong))
+    for item in items:
+        if item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(LIMIT_S[tier_of(item)]))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = yield
+    if report.failed and "from pytest-timeout" in report.longreprtext:
+        limit = item.get_closest_marker("timeout").args[0]
+        report.sections.append(("timeout", f"{item.nodeid} ran past its {tier_of(item)} tier's limit of {limit} s"))
+    return report
 
 
 @pytest.fixture
@@ -32,68 +52,11 @@ def ros_env(monkeypatch):
     return dict(os.environ)
 
 
-class Procs:
-    """Processes a test started; all are ended by PID at teardown, even when the test fails."""
-
-    def __init__(self, env):
-        self.env = env
-        self.started: list[subprocess.Popen] = []
-
-    def start(self, argv, **kw) -> subprocess.Popen:
-        proc = subprocess.Popen([str(a) for a in argv], env=kw.pop("env", self.env), stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL, **kw)
-        self.started.append(proc)
-        return proc
-
-    def node(self, executable, *args) -> subprocess.Popen:
-        return self.start([BIN / executable, *args])
-
-    def run(self, executable, *args, timeout=240.0) -> subprocess.CompletedProcess:
-        """Run to the end; on timeout SIGINT (the runner then ends its own nodes), then fail."""
-        proc = self.start([BIN / executable, *args])
-        try:
-            out, err = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            stop(proc)
-            out, err = proc.communicate()
-            pytest.fail(f"{executable} did not end within {timeout} s:\n{out}\n{err}")
-        return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
-
-    def end_all(self):
-        for proc in self.started:
-            stop(proc)
-
-
-def stop(proc: subprocess.Popen, timeout: float = 10.0):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 @pytest.fixture
 def procs(ros_env):
     p = Procs(ros_env)
     yield p
     p.end_all()
-
-
-def wait_for(predicate, timeout: float, what: str, interval: float = 0.1):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(interval)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")
-
-
-def children(pid: int) -> list:
-    """PIDs of a process's children (e.g. a study's workers)."""
-    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
 
 
 @pytest.fixture

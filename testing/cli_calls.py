@@ -4,7 +4,7 @@ from __future__ import annotations
 import re
 import subprocess
 
-from conftest import BIN
+from node_procs import BIN
 from kb_common import topics
 
 TOOLS = ("kb_node", "kb_topic", "kb_service", "kb_param", "kb_lifecycle", "kb_bag")

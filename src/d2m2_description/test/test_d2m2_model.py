@@ -7,6 +7,8 @@ import pytest
 
 from d2m2_description import model as dm
 
+pytestmark = pytest.mark.unit
+
 MODEL = dm.load_model()
 Q_GENERIC = np.array([0.3, -0.8, 1.2, -0.5, 0.4])
 V_GENERIC = np.array([0.7, -0.4, 0.9, 1.1, -0.6])

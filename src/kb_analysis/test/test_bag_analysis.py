@@ -84,6 +84,7 @@ def analysed(bags, tmp_path_factory):
 
 # ---------------------------------------------------------------- metrics, known by hand
 
+@pytest.mark.process
 def test_metrics_json_exact(analysed):
     m = json.loads((analysed / "metrics.json").read_text())
     assert m["force_error_rms_N"] == pytest.approx(RMS_ALL, abs=TOL)
@@ -106,6 +107,7 @@ def test_metrics_json_exact(analysed):
     assert m["run_controller"] == "adaptive"
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("band, expected", [(0.05, 10.0), (0.02, 15.01), (0.2, 0.0), (0.005, None)])
 def test_band_time(bags, band, expected):
     data = read_bag(bags["adaptive"])
@@ -116,6 +118,7 @@ def test_band_time(bags, band, expected):
         assert m["force_error_band_time_s"] == pytest.approx(expected, abs=TOL)
 
 
+@pytest.mark.unit
 def test_pure_functions():
     t = np.arange(10) * 0.1
     e = np.array([1, -1, 0.5, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
@@ -132,6 +135,7 @@ def test_pure_functions():
     assert km.last_window_mask(np.arange(2000, dtype=np.int64) * 10_000_000, 10.0).sum() == 1000
 
 
+@pytest.mark.unit
 def test_unmatched_stamps_and_missed_periods(bags):
     bag = write_bag(bags["root"] / "gappy", drop_reference=[100, 200], drop_control=[500, 501, 502])
     m = km.compute_metrics(read_bag(bag))
@@ -151,6 +155,7 @@ def test_unmatched_stamps_and_missed_periods(bags):
     assert any("timed by log time" in n for n in data.notes)
 
 
+@pytest.mark.unit
 def test_sqlite3_bag_and_fast_decoder(bags):
     data = read_bag(bags["fixed_sqlite"])
     assert data.storage == "sqlite3" and data.run["controller"] == "fixed"
@@ -185,6 +190,7 @@ FIGURES = ("fig4_tissue_motion.png", "fig5_desired_force.png", "fig6_7_force_tra
            "fig8_parameter_estimates.png", "fig9_control_input.png")
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("name", FIGURES)
 def test_figures_written(analysed, name):
     from kb_analysis.figures import image_stats
@@ -194,6 +200,7 @@ def test_figures_written(analysed, name):
     assert st["variance"] > 1e-3
 
 
+@pytest.mark.process
 def test_report_lists_metrics_parameters_and_figures(analysed):
     text = (analysed / "report.md").read_text()
     m = json.loads((analysed / "metrics.json").read_text())
@@ -212,6 +219,7 @@ def test_report_lists_metrics_parameters_and_figures(analysed):
     assert m["parameter_changes_count"] == 1
 
 
+@pytest.mark.process
 def test_a_run_shorter_than_the_last_window_says_so(bags, tmp_path, analysed):
     short = write_bag(bags["root"] / "short_run", duration=2.0)
     res = cli(str(short), "--out", str(tmp_path / "short"))
@@ -221,6 +229,7 @@ def test_a_run_shorter_than_the_last_window_says_so(bags, tmp_path, analysed):
     assert "less than the 10 s window" not in (analysed / "report.md").read_text()  # a 20 s run
 
 
+@pytest.mark.process
 def test_compare(bags, tmp_path):
     out = tmp_path / "cmp"
     res = cli("--compare", str(bags["fixed_sqlite"]), str(bags["adaptive"]), "--out", str(out))
@@ -236,6 +245,7 @@ def test_compare(bags, tmp_path):
     assert (out / "compare_error.png").stat().st_size > 20_000
 
 
+@pytest.mark.process
 def test_foreign_bag_topic_override_and_no_metadata(bags, tmp_path):
     bag = write_bag(tmp_path / "foreign", duration=3.0, custom=False,
                     rename={"/tissue/contact_wrench": "/robot/contact",
@@ -264,6 +274,7 @@ def test_foreign_bag_topic_override_and_no_metadata(bags, tmp_path):
 
 # ---------------------------------------------------------------- safe stop, ended early
 
+@pytest.mark.process
 def test_safe_stop_is_found_and_the_tracking_metrics_end_at_it(bags, tmp_path):
     data = read_bag(bags["stopped"])
     assert data.safe_stop is not None and data.safe_stop.source == "status message"
@@ -301,6 +312,7 @@ def test_safe_stop_is_found_and_the_tracking_metrics_end_at_it(bags, tmp_path):
     assert "ended early" not in top
 
 
+@pytest.mark.process
 def test_no_diagnostics_means_no_safe_stop_information(analysed):
     m = json.loads((analysed / "metrics.json").read_text())
     assert m["safe_stop"] is None and m["diagnostics_recorded"] is False
@@ -314,6 +326,7 @@ def test_no_diagnostics_means_no_safe_stop_information(analysed):
     assert "| force error RMS, whole run |" in text
 
 
+@pytest.mark.process
 def test_diagnostics_without_a_stop_and_malformed_or_unrelated_statuses(tmp_path):
     good = TS.serialize_cdr(diag_array(3_000_000_000, diag_status(CONTROLLER, OK, "tracking")),
                             "diagnostic_msgs/msg/DiagnosticArray")
@@ -350,6 +363,7 @@ def test_diagnostics_without_a_stop_and_malformed_or_unrelated_statuses(tmp_path
     assert json.loads((tmp_path / "o2" / "metrics.json").read_text())["diagnostics_recorded"] is False
 
 
+@pytest.mark.unit
 def test_safe_stop_time_from_the_message_else_the_header_stamp(tmp_path):
     def arr(stamp_s, *statuses):
         return diag_array(int(round(stamp_s * 1e9)), *statuses)
@@ -385,6 +399,7 @@ def test_safe_stop_time_from_the_message_else_the_header_stamp(tmp_path):
     assert m["force_error_rms_N"] == pytest.approx(0.1, abs=TOL)
 
 
+@pytest.mark.process
 def test_a_run_stopped_before_its_planned_duration_is_said_to_end_early(bags, tmp_path):
     bag = write_bag(bags["root"] / "cut_short", duration=3.5, run={"duration": 10.0})
     out = tmp_path / "early"
@@ -409,6 +424,7 @@ def test_a_run_stopped_before_its_planned_duration_is_said_to_end_early(bags, tm
     assert m3["planned_duration_s"] is None and m3["ended_early"] is None
 
 
+@pytest.mark.process
 def test_compare_shows_the_safe_stop_of_each_run(bags, tmp_path):
     out = tmp_path / "cmp_stop"
     res = cli("--compare", str(bags["stopped"]), str(bags["adaptive"]), "--out", str(out))
@@ -423,6 +439,7 @@ def test_compare_shows_the_safe_stop_of_each_run(bags, tmp_path):
     assert both["adaptive_run"]["safe_stop"] is None
 
 
+@pytest.mark.unit
 def test_last_window_titles_say_the_window_actually_shown(bags, monkeypatch, tmp_path):
     from kb_analysis import figures
     assert figures.last_window_phrase([("a", 19.99), ("b", 20.0)], 10) == "last 10 s of each run"
@@ -457,6 +474,7 @@ def _assert_clean_error(res: subprocess.CompletedProcess, *fragments: str) -> No
         assert f in lines[0], (f, lines[0])
 
 
+@pytest.mark.process
 def test_bad_not_a_bag(tmp_path):
     d = tmp_path / "plain"
     d.mkdir()
@@ -467,6 +485,7 @@ def test_bad_not_a_bag(tmp_path):
                         "no such file or directory")
 
 
+@pytest.mark.process
 def test_bad_truncated_mcap(bags, tmp_path):
     bag = tmp_path / "cut"
     shutil.copytree(bags["adaptive"], bag)
@@ -475,6 +494,7 @@ def test_bad_truncated_mcap(bags, tmp_path):
     _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")), "truncated or corrupt")
 
 
+@pytest.mark.process
 def test_bad_truncated_sqlite(bags, tmp_path):
     bag = tmp_path / "cut_db"
     shutil.copytree(bags["fixed_sqlite"], bag)
@@ -483,6 +503,7 @@ def test_bad_truncated_sqlite(bags, tmp_path):
     _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")), "truncated or corrupt")
 
 
+@pytest.mark.process
 def test_bad_missing_metadata(bags, tmp_path):
     bag = tmp_path / "nometa"
     shutil.copytree(bags["adaptive"], bag)
@@ -490,12 +511,14 @@ def test_bad_missing_metadata(bags, tmp_path):
     _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")), "metadata.yaml is missing")
 
 
+@pytest.mark.process
 def test_bad_missing_topic(tmp_path):
     bag = write_bag(tmp_path / "noref", duration=1.0, omit=["/force_reference"])
     _assert_clean_error(cli(str(bag), "--out", str(tmp_path / "o")),
                         "lacks topic /force_reference")
 
 
+@pytest.mark.process
 def test_bad_wrong_type(tmp_path):
     bag = write_bag(tmp_path / "wrongtype", duration=1.0,
                     wrong_type={"/tissue/contact_wrench": "std_msgs/msg/Float64"})
@@ -504,6 +527,7 @@ def test_bad_wrong_type(tmp_path):
                         "expected geometry_msgs/msg/WrenchStamped")
 
 
+@pytest.mark.process
 def test_bad_command_line(bags, tmp_path):
     _assert_clean_error(cli(str(bags["adaptive"]), "--out", str(tmp_path / "o"), "--topic", "nope"),
                         "NAME=/topic")
@@ -515,6 +539,7 @@ def test_bad_command_line(bags, tmp_path):
         read_bag(tmp_path / "missing")
 
 
+@pytest.mark.unit
 def test_the_notes_say_none_only_when_there_is_none(bags, tmp_path):
     from kb_analysis.report import write_report
     data = read_bag(bags["adaptive"])

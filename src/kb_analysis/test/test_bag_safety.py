@@ -2,8 +2,12 @@
 passed force_limit, or with a foreign publisher or a robot guard stop on /diagnostics, is never clean."""
 import json
 
+import pytest
+
 from bag_fixtures import ERROR, diag_array, diag_status, suite_diagnostics, write_bag
 from test_bag_analysis import cli
+
+pytestmark = pytest.mark.unit
 
 FOREIGN = ("/d2m2/wrench_command from node /hostile (gid 010f78fd5d553c0c0000000000001403): not "
            "/adaptive_force_controller, the suite's publisher of this topic")

@@ -6,6 +6,7 @@ import copy
 import json
 
 import matplotlib
+import pytest
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -14,6 +15,8 @@ import numpy as np  # noqa: E402
 from bag_fixtures import PARAMETERS, write_bag  # noqa: E402
 from kb_analysis.panels import legend_outside, theta_panel, u_panels  # noqa: E402
 from test_bag_analysis import cli  # noqa: E402
+
+pytestmark = pytest.mark.unit
 
 T = np.linspace(0.0, 45.0, 4501)
 

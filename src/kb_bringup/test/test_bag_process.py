@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 from bag_io import custom_data, read_raw
-from conftest import ROOT, wait_for
+from node_procs import ROOT, wait_for
 from kb_bringup import bag_process
 from kb_bringup.bag_process import BagError, BagProcess
 from kb_common import msgs
+
+pytestmark = pytest.mark.process
 
 TOPICS = (("/test/wrench", "geometry_msgs/msg/WrenchStamped"), ("/test/theta", "std_msgs/msg/Float64MultiArray"))
 

@@ -6,7 +6,7 @@ import signal
 import pytest
 
 from bag_io import read_raw, read_topics, topic_types
-from conftest import wait_for
+from node_procs import wait_for
 from kb_bringup import bag_recover
 
 
@@ -27,6 +27,7 @@ def closed_bag(tmp_path_factory):
     return bag
 
 
+@pytest.mark.process
 def test_a_file_cut_short_gives_back_every_whole_message_in_order(closed_bag, tmp_path):
     cut = tmp_path / "cut"
     cut.mkdir()
@@ -42,6 +43,7 @@ def test_a_file_cut_short_gives_back_every_whole_message_in_order(closed_bag, tm
     assert not (cut / "metadata.yaml").exists() and (cut / "cut.mcap").stat().st_size == int(len(data) * 0.6)
 
 
+@pytest.mark.process
 def test_a_nodes_run_killed_with_sigkill_is_recovered_and_analysed(procs, tmp_path):
     bag = tmp_path / "bag"
     proc = procs.node("kb_run", "--duration", "60", "--bag", bag)
@@ -60,6 +62,7 @@ def test_a_nodes_run_killed_with_sigkill_is_recovered_and_analysed(procs, tmp_pa
     assert (tmp_path / "out" / "report.md").is_file()
 
 
+@pytest.mark.process
 def test_a_closed_bag_whose_mcap_was_cut_to_half_is_recovered_and_analysed(procs, tmp_path):
     bag = tmp_path / "run"
     assert procs.run("kb_run", "--engine", "inprocess", "--duration", "4", "--bag", bag).returncode == 0
@@ -78,6 +81,7 @@ def test_a_closed_bag_whose_mcap_was_cut_to_half_is_recovered_and_analysed(procs
     assert "inprocess" in (tmp_path / "out" / "report.md").read_text()  # kb.run carried over from metadata.yaml
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("make, message", [
     (lambda p: None, "no bag at"),
     (lambda p: p.mkdir(), "holds 0 .mcap files"),
@@ -94,6 +98,7 @@ def test_what_cannot_be_recovered_gets_one_line_and_exit_2(capsys, tmp_path, mak
     assert not (tmp_path / "b_recovered").exists()
 
 
+@pytest.mark.process
 def test_an_existing_output_is_never_overwritten(capsys, closed_bag, tmp_path):
     cut = tmp_path / "cut"
     shutil.copytree(closed_bag, cut)
@@ -103,6 +108,7 @@ def test_an_existing_output_is_never_overwritten(capsys, closed_bag, tmp_path):
     assert "exists: give another --out" in capsys.readouterr().err and not any((tmp_path / "mine").iterdir())
 
 
+@pytest.mark.process
 def test_a_closed_bag_whose_mcap_is_whole_is_left_as_it_is(capsys, closed_bag, tmp_path):
     assert bag_recover.main([str(closed_bag), "--out", str(tmp_path / "r")]) == 2
     assert "was closed and its MCAP is whole: kb_bag_analyze reads it as it is" in capsys.readouterr().err

@@ -9,6 +9,8 @@ from kb_bringup import bag_recover
 from kb_bringup.bag_writer import CHUNK_BYTES, DiskFull, InlineBag
 from kb_common.topics import loop_topics
 
+pytestmark = pytest.mark.process
+
 SIZE = 3 * 1024 * 1024  # bytes of the tmpfs: a 4 s run writes about 8 MB
 # bytes an MCAP message adds to its data: its record (opcode, length, channel, sequence, times), 31,
 # and its entry in the chunk's message index (time, offset), 16

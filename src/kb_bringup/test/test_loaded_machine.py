@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from bag_io import read_topics, stamp_ns
-from conftest import BIN, CONFIG, next_domain, stop
+from node_procs import BIN, CONFIG, next_domain, stop
+
+pytestmark = pytest.mark.process
 
 BUSY = "while True: pass"
 TWO_RUNS = """

@@ -10,12 +10,14 @@ import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from std_msgs.msg import Header
 
-from conftest import wait_for
+from node_procs import wait_for
 from kb_common import msgs
 from kb_common.lockstep import CONTROL_QOS
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import set_stamp, to_ns
 from kb_common.topics import EE_POSE, EE_TWIST, RESEND, TISSUE_POSE
+
+pytestmark = pytest.mark.process
 
 
 @pytest.fixture

@@ -3,8 +3,12 @@ from __future__ import annotations
 
 import sys
 
-from conftest import wait_for
+import pytest
+
+from node_procs import wait_for
 from kb_bringup.processes import NodeProcess
+
+pytestmark = pytest.mark.process
 
 CHILD = """
 import sys, time

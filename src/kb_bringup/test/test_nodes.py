@@ -7,10 +7,12 @@ import time
 import pytest
 import rclpy
 
-from conftest import CONFIG, wait_for
+from node_procs import CONFIG, wait_for
 from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient, ParamError
 from kb_suite.suite import NODES
+
+pytestmark = pytest.mark.process
 
 rclpy_ready = pytest.mark.usefixtures("ros_env")
 # Limits that only a stuck node reaches on a loaded 2-core machine (none is a speed requirement): a

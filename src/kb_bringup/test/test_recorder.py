@@ -9,10 +9,12 @@ from std_msgs.msg import Float64MultiArray
 from rosbags.typesys import Stores, get_typestore
 
 from bag_io import custom_data, read_raw, read_topics, stamp_ns
-from conftest import wait_for
+from node_procs import wait_for
 from kb_common import lean, msgs
 from kb_common.qos import LOOP_QOS
 from kb_bringup.recorder import Recorder
+
+pytestmark = pytest.mark.process
 
 TOPICS = (("/test/wrench", "geometry_msgs/msg/WrenchStamped"), ("/test/theta", "std_msgs/msg/Float64MultiArray"))
 

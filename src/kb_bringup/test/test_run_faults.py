@@ -10,7 +10,7 @@ import pytest
 import rclpy
 
 from bag_io import read_topics
-from conftest import CONFIG, wait_for
+from node_procs import CONFIG, wait_for
 from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient
 from kb_suite.suite import NODES
@@ -18,6 +18,7 @@ from kb_suite.suite import NODES
 LATE = r"real time: (\d+) of {} periods were late \(no command yet, or the tick behind the wall clock\), worst lateness ([\d.]+) s"
 
 
+@pytest.mark.process
 def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
     result = procs.run("kb_run", "--scenario", "no_such_scenario", "--bag", tmp_path / "b")
     assert result.returncode == 2
@@ -25,6 +26,7 @@ def test_unknown_scenario_is_refused_before_anything_starts(procs, tmp_path):
     assert "started" not in result.stdout and not (tmp_path / "b").exists()
 
 
+@pytest.mark.process
 def test_realtime_with_the_in_process_engine_is_refused_before_anything_starts(procs, tmp_path):
     result = procs.run("kb_run", "--engine", "inprocess", "--realtime", "--bag", tmp_path / "b")
     assert result.returncode == 2
@@ -32,6 +34,7 @@ def test_realtime_with_the_in_process_engine_is_refused_before_anything_starts(p
     assert "bag" not in result.stdout and not (tmp_path / "b").exists()
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_a_bag_path_that_cannot_be_made_is_refused(procs, tmp_path, engine):
     (tmp_path / "a_file").write_text("not a directory")
@@ -41,6 +44,7 @@ def test_a_bag_path_that_cannot_be_made_is_refused(procs, tmp_path, engine):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.process
 def test_overwrite_replaces_a_bag_and_refuses_anything_else(procs, tmp_path):
     folder = tmp_path / "thesis"
     (folder / "figures").mkdir(parents=True)
@@ -70,6 +74,7 @@ def test_overwrite_replaces_a_bag_and_refuses_anything_else(procs, tmp_path):
     assert sorted(p.name for p in bag.iterdir()) == ["bag.mcap", "logs", "metadata.yaml"]
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("args, message", [
     (("--rate", "3000"), "control_rate=3000.0 Hz gives a period of 333333.333 ns"),
     (("--rate", "50000"), "control_rate=50000.0 is outside [10.0, 20000.0] (node d2m2_plant, given on the command line)"),
@@ -82,6 +87,7 @@ def test_a_rate_or_duration_the_loop_cannot_run_is_refused(procs, tmp_path, args
     assert result.returncode == 2 and message in result.stderr, result.stderr
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("edit, message", [
     (("k: 0.5", "k_typo: 0.5"), "unknown parameter(s) k_typo"),
     (("k: 0.5", "k: -1.0"), "k=-1.0 is outside"),
@@ -103,6 +109,7 @@ def test_bad_scenario_files_are_refused_naming_the_problem(procs, tmp_path, edit
 PADDING = "# padding to past the 1 MiB a parameter file may hold\n" * 20_000
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("edit, message", [
     (("    k: 0.5\n", "    k: 0.5\n    k: 99.0\n"), "duplicate key 'k'"),  # yaml's SafeLoader took the last
     (("tissue_sim:", "adaptive_force_controller:\n  ros__parameters:\n    k: 2.0\n\ntissue_sim:"),
@@ -123,6 +130,7 @@ def test_duplicate_keys_deep_nesting_and_huge_scenarios_are_refused_with_exit_2(
     assert not (tmp_path / "b").exists()
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("tool", ["kb_run nodes", "kb_run inprocess", "kb_sweep"])
 @pytest.mark.parametrize("content, message", [
     (None, "No such file"), ("t,x,y,z\n0,0,0,0\n", "at least 4 rows"), ("0,0\n1,1\n", "4 columns")])
@@ -142,6 +150,7 @@ def test_a_bad_motion_csv_is_refused_before_anything_starts(procs, tmp_path, too
     assert "started" not in result.stdout and not (tmp_path / "b").exists()
 
 
+@pytest.mark.process
 def test_a_motion_csv_with_a_header_line_is_replayed(procs, tmp_path):
     motion = tmp_path / "motion.csv"
     t = np.linspace(0.0, 2.0, 201)
@@ -177,6 +186,7 @@ def wait_running(proc):
     wait_for(lambda: sim_time(proc.stdout.readline()) > 0.1 or proc.poll() is not None, 90.0, "the loop to run")
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("victim", [n.name for n in NODES])
 def test_a_node_that_dies_ends_the_run_naming_it_and_the_bag_is_readable(procs, tmp_path, victim):
     bag = tmp_path / "bag"
@@ -209,6 +219,7 @@ def bag_writer_pid(parent: int) -> int | None:
     return None
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("engine", ["inprocess", "composed"])
 def test_a_runs_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_path, engine):
     proc = procs.node("kb_run", "--engine", engine, "--duration", "45", "--bag", tmp_path / "bag")
@@ -221,6 +232,7 @@ def test_a_runs_bag_writer_that_dies_ends_the_run_with_a_clear_error(procs, tmp_
     assert "real-time factor" not in out  # of a run that did not finish: meaningless
 
 
+@pytest.mark.process
 def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path):
     proc = procs.node("kb_run", "--duration", "60", "--bag", tmp_path / "bag")
     pids = started_pids(proc)
@@ -237,6 +249,7 @@ def test_a_node_that_stops_answering_is_named_within_the_timeout(procs, tmp_path
         os.kill(pids["force_filter"], 0)  # ended by the runner (SIGKILL after SIGINT went unanswered)
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_ctrl_c_or_sigterm_stops_the_run_and_closes_the_bag(procs, tmp_path, signum):
     bag = tmp_path / "bag"
@@ -255,6 +268,7 @@ def test_ctrl_c_or_sigterm_stops_the_run_and_closes_the_bag(procs, tmp_path, sig
     assert n > 10 and abs(len(topics["/tissue/contact_wrench"]) - n) <= 1
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_ctrl_c_or_sigterm_stops_an_in_process_run_and_closes_the_bag(procs, tmp_path, signum):
     bag = tmp_path / "bag"
@@ -290,6 +304,7 @@ def during_a_run(procs, bag, duration, client_class, act, *extra):
     return proc
 
 
+@pytest.mark.process
 def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp_path, ros_env):
     bag = tmp_path / "bag"
 
@@ -312,6 +327,7 @@ def test_a_live_retune_applies_from_the_next_period_and_is_in_the_bag(procs, tmp
     assert moving[-1] * 1_000_000 <= changes[-1][0] + 2_000_000  # frozen from (about) the change on
 
 
+@pytest.mark.process
 def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_path, ros_env):
     bag = tmp_path / "bag"
     proc = during_a_run(procs, bag, "6", LifecycleClient,
@@ -324,6 +340,7 @@ def test_deactivating_the_controller_mid_run_commands_the_safe_stop(procs, tmp_p
     assert topics["/tissue/contact_wrench"][-1][1].wrench.force.z < 0.5  # retracted off the tissue
 
 
+@pytest.mark.process
 def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, tmp_path):
     bag = tmp_path / "bag"
     result = procs.run("kb_run", "--realtime", "--rate", "200", "--duration", "1", "--bag", bag, "--late-limit", "1")
@@ -338,6 +355,7 @@ def test_realtime_mode_paces_by_the_wall_clock_and_reports_late_commands(procs, 
     assert len(commands) > 0 and np.isfinite(commands).all()
 
 
+@pytest.mark.process
 def test_realtime_reports_its_late_periods_and_fails_above_the_limit(procs, tmp_path):
     # 10 kHz: no Python loop of 17 messages per period keeps a 0.1 ms pace; in one process the
     # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are.
@@ -352,6 +370,7 @@ def test_realtime_reports_its_late_periods_and_fails_above_the_limit(procs, tmp_
     assert f"{late / 500:.1%} of the periods were late, more than --late-limit 0.01" in result.stderr
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("share", ["-0.1", "1.5", "nan"])
 def test_a_late_limit_that_is_not_a_share_is_refused(procs, tmp_path, share):
     result = procs.run("kb_run", "--realtime", "--late-limit", share, "--bag", tmp_path / "bag")
@@ -367,6 +386,7 @@ class ReceivedSoFar:
         self.covered = dict.fromkeys(last_ns, 0)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("arrives", [True, False])
 def test_at_a_stop_the_runner_waits_for_a_topic_the_recorder_received_late(tmp_path, capsys, monkeypatch,
                                                                             arrives):
@@ -390,6 +410,7 @@ def test_at_a_stop_the_runner_waits_for_a_topic_the_recorder_received_late(tmp_p
         assert "warning: the bag ends early on /tissue/pose (t = 0.128 s)" in out
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("engine", ["nodes", "composed", "inprocess"])
 def test_a_bag_that_appears_before_the_run_opens_it_is_left_untouched(ros_env, tmp_path, capsys, engine):
     """kb_run checks the bag path, then opens the bag once the nodes are up: another run started in

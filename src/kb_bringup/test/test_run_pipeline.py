@@ -5,13 +5,15 @@ import pytest
 from bag_io import custom_data, read_topics, stamp_ns, topic_types
 from kb_suite.suite import NODES, loop_topics
 
+pytestmark = pytest.mark.process
+
 DURATION, RATE = 2.0, 1000.0
 N = int(DURATION * RATE)
 
 
 @pytest.fixture(scope="module")
 def adaptive_run(tmp_path_factory):
-    from conftest import Procs, next_domain
+    from node_procs import Procs, next_domain
     import os
     env = dict(os.environ, ROS_DOMAIN_ID=next_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     procs = Procs(env)

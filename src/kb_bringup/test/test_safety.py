@@ -8,7 +8,7 @@ from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 
 from bag_io import read_topics, stamp_ns
-from conftest import CONFIG
+from node_procs import CONFIG
 from kb_suite import engine
 from kb_suite.scenario import make_plan
 from kb_common import msgs
@@ -20,6 +20,7 @@ from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor
 LIMITS = SafetyLimits(force_limit=8.0, release_force=0.5, retract_speed=0.01, u_limit=50.0, wrench_limit=60.0)
 
 
+@pytest.mark.unit
 def test_the_safe_stop_latches_and_keeps_its_first_reason():
     s = SafetySupervisor(LIMITS)
     s.check_force(1.0, 7.9)
@@ -31,11 +32,13 @@ def test_the_safe_stop_latches_and_keeps_its_first_reason():
     assert parse_safe_stop(s.summary()) == ("1.200", s.reason)  # the line kb_analysis reads back
 
 
+@pytest.mark.unit
 def test_saturation_of_accelerations():
     s = SafetySupervisor(LIMITS)
     assert np.array_equal(s.saturate_acceleration(np.array([100.0, -80.0, 3.0, 0.0, 60.0])), [50, -50, 3, 0, 50])
 
 
+@pytest.mark.unit
 def test_the_force_limit_scales_the_translation_only():
     s = SafetySupervisor(LIMITS)
     Mx, bias, f = np.diag([2.0, 2.0, 2.0, 0.1, 0.1]), np.array([0.0, 0.0, 20.0, 0.3, 0.0]), np.zeros(3)
@@ -46,6 +49,7 @@ def test_the_force_limit_scales_the_translation_only():
     assert s.translation_scale(Mx, np.array([0.0, 0.0, 70.0, 0.0, 0.0]), u, f) == 0.0  # gravity alone > 60 N
 
 
+@pytest.mark.unit
 def test_release_force_must_be_below_the_limit():
     with pytest.raises(ValueError, match="release_force"):
         SafetyLimits(8.0, 9.0, 0.01, 50.0, 60.0)
@@ -58,6 +62,7 @@ def paper_values(duration, **changes):
     return plan.values
 
 
+@pytest.mark.unit
 def test_a_reference_past_the_limit_ends_in_retract_then_hold():
     values = paper_values(7.0, force_reference={"offset": 9.0})
     trace = engine.run(values, 7.0)
@@ -70,6 +75,7 @@ def test_a_reference_past_the_limit_ends_in_retract_then_hold():
     assert z[-1] > z[after][0]  # retracted upwards, away from the tissue
 
 
+@pytest.mark.unit
 def test_a_non_finite_force_law_command_is_never_sent_the_safe_stop_is():
     loop = engine.Loop(paper_values(0.1))
     for i in range(100):
@@ -83,6 +89,7 @@ def test_a_non_finite_force_law_command_is_never_sent_the_safe_stop_is():
     assert loop.controller.safety.stop_time == 0.1
 
 
+@pytest.mark.unit
 def test_a_short_sensor_dropout_is_coasted_over_and_never_reaches_the_command():
     values = paper_values(1.0, tissue_sim={"sensor_dropout": [0.5, 0.505]})
     trace = engine.run(values, 1.0)
@@ -91,6 +98,7 @@ def test_a_short_sensor_dropout_is_coasted_over_and_never_reaches_the_command():
     assert np.isfinite(trace.u).all() and trace.safe_stop_at is None
 
 
+@pytest.mark.unit
 def test_a_long_sensor_dropout_stops_the_filter_instead_of_extrapolating():
     values = paper_values(1.0, tissue_sim={"sensor_dropout": [0.5, 0.6]})
     trace = engine.run(values, 1.0)
@@ -117,6 +125,7 @@ def dropout(start, end):
     return [("    seed: 1\n", f"    seed: 1\n    sensor_dropout: [{start}, {end}]\n")]
 
 
+@pytest.mark.process
 def test_node_run_with_a_short_sensor_dropout_coasts_and_stays_finite(procs, tmp_path):
     result, bag = kb_run_scenario(procs, tmp_path, dropout(0.3, 0.304), duration="1.5")
     assert result.returncode == 0, result.stderr
@@ -131,6 +140,7 @@ def test_node_run_with_a_short_sensor_dropout_coasts_and_stays_finite(procs, tmp
     assert {kv.key: kv.value for kv in last.values}["coasted periods"] == "4"
 
 
+@pytest.mark.process
 def test_node_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, tmp_path):
     result, bag = kb_run_scenario(procs, tmp_path, dropout(0.3, 0.4), duration="1.5")
     assert result.returncode == 1
@@ -140,6 +150,7 @@ def test_node_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, tmp_p
     assert len(commands) == 305 and np.isfinite(commands).all()  # every period up to the fault
 
 
+@pytest.mark.process
 def test_composed_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, tmp_path):
     result, bag = kb_run_scenario(procs, tmp_path, dropout(0.3, 0.4), duration="1.5", extra=("--engine", "composed"))
     assert result.returncode == 1
@@ -150,6 +161,7 @@ def test_composed_run_with_a_long_sensor_dropout_ends_naming_the_filter(procs, t
     assert list((bag / "logs").glob("*.log"))  # the composed nodes' log file, beside the bag
 
 
+@pytest.mark.process
 def test_a_composed_node_that_fails_at_once_leaves_every_published_message_in_the_bag(procs, tmp_path):
     """The filter fails in the 6th period, before the recorder has taken that period's messages:
     the recorder takes them after the failure (the publishers are still in the process)."""
@@ -162,6 +174,7 @@ def test_a_composed_node_that_fails_at_once_leaves_every_published_message_in_th
     assert len(topics["/d2m2/wrench_command"]) == 5  # every command the controller gave
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("engine, status", [("nodes", 1), ("composed", 2)])  # nodes: the plant process exits 2
 def test_an_unreachable_start_pose_is_refused_naming_the_plant(procs, tmp_path, engine, status):
     edit = [("    initial_tip_position: [0.4, 0.0, 0.15]\n", "    initial_tip_position: [0.9, 0.9, 0.9]\n")]
@@ -175,6 +188,7 @@ def test_an_unreachable_start_pose_is_refused_naming_the_plant(procs, tmp_path, 
         assert "cannot place the robot" in (logs / "d2m2_plant.log").read_text()
 
 
+@pytest.mark.process
 def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_path):
     rclpy.init()
     node = rclpy.create_node("injector")
@@ -208,6 +222,7 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
     assert reference["rejected /clock: malformed message"] == "1"
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diagnostics(procs, tmp_path, engine):
     # a reference past the limit is refused (force_reference.force_limit); a heartbeat of 3 cm on Z,
@@ -233,6 +248,7 @@ def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diag
         assert first_ns == round(float(at.group(1)) * 1e9)
 
 
+@pytest.mark.process
 def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_path):
     import os
     import signal

@@ -8,7 +8,7 @@ import pytest
 
 from bag_io import read_topics
 from cli_calls import parallel, start_controller
-from conftest import ROOT, wait_for
+from node_procs import ROOT, wait_for
 from kb_common import topics
 from kb_common.publishers import UNKNOWN, UNNAMED_S, Publisher, PublisherWatch
 
@@ -16,6 +16,7 @@ HOSTILE = ROOT / "testing" / "hostile_node.py"
 HARD_LIMIT = 8.5  # N (docs/SAFETY.md: the robot guard's 8.2 N and its margin)
 
 
+@pytest.mark.unit
 def test_a_publisher_of_another_node_or_a_second_one_under_the_suites_name_is_foreign():
     watch = PublisherWatch((topics.WRENCH_COMMAND, topics.CONTACT_WRENCH))
     own = Publisher(topics.CONTROLLER, "/", "aa01")
@@ -31,6 +32,7 @@ def test_a_publisher_of_another_node_or_a_second_one_under_the_suites_name_is_fo
     assert len(watch.foreign) == 3  # each reported once, all remembered
 
 
+@pytest.mark.unit
 def test_a_publisher_the_graph_cannot_name_is_foreign_only_if_it_stays_unnamed():
     """Discovery names an endpoint's node a moment after the endpoint (seen in every node run); a
     plain DDS participant is never named."""
@@ -64,6 +66,7 @@ def values(status) -> dict:
     return {kv.key: kv.value for kv in status.values}
 
 
+@pytest.mark.process
 def test_a_forged_robot_command_that_wins_the_race_is_held_by_the_robots_guard_and_named(procs, tmp_path):
     """Finding 1: −500 N commands answered at once to each pose for t in [0.3, 0.6) s."""
     result, bag, hostile = hostile_run(procs, tmp_path, topics.WRENCH_COMMAND, -500.0, 0.3, 0.6, "1.0")
@@ -82,6 +85,7 @@ def test_a_forged_robot_command_that_wins_the_race_is_held_by_the_robots_guard_a
     assert int(hostile.communicate(timeout=10)[0].split()[-1]) > 0
 
 
+@pytest.mark.process
 def test_a_forged_filtered_force_stops_the_controller_naming_the_publisher(procs, tmp_path):
     """Finding 4: a filtered force of 0.5 N for t in [0.2, 0.8) s, a hop ahead of force_filter."""
     result, bag, _ = hostile_run(procs, tmp_path, topics.WRENCH_FILTERED, 0.5, 0.2, 0.8, "1.0")
@@ -105,6 +109,7 @@ def kb_param(procs, *args):
     return procs.run("kb_param", *args, "--timeout", "20", timeout=60.0)
 
 
+@pytest.mark.process
 def test_safety_limits_cannot_be_loosened_live(procs, controller):
     """Finding 2: a live raise of a safety limit is refused with a reason; lowering is allowed."""
     ctrl = topics.CONTROLLER
@@ -121,6 +126,7 @@ def test_safety_limits_cannot_be_loosened_live(procs, controller):
     assert back.returncode != 0 and "(7.0 now)" in back.stderr
 
 
+@pytest.mark.process
 def test_the_reference_cannot_be_set_past_the_force_limit_live(procs):
     reference = procs.node("ros2run", "kb_force_control", "force_reference")
     wait_for(lambda: kb_param(procs, "get", "force_reference", "offset").returncode == 0, 60.0, "force_reference")
@@ -131,6 +137,7 @@ def test_the_reference_cannot_be_set_past_the_force_limit_live(procs):
     assert reference.poll() is None
 
 
+@pytest.mark.process
 def test_the_safe_stop_stays_latched_through_cleanup_configure_and_activate(procs, controller):
     """Finding 3: deactivate (which latches the stop), cleanup, configure, activate: still the safe stop."""
     ctrl = topics.CONTROLLER
@@ -157,6 +164,7 @@ def keystore(root: Path, enclaves) -> Path:
     return root
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("enclaves", [("kb_run",), ()], ids=["enclave", "no-enclave"])
 def test_dds_security_is_passed_to_every_process_and_unavailable_in_these_wheels(procs, tmp_path, enclaves):
     """Finding 5, measured: ROS_SECURITY_* reach kb_run and its nodes, each in its own enclave
@@ -173,6 +181,7 @@ def test_dds_security_is_passed_to_every_process_and_unavailable_in_these_wheels
         assert f"directory '{tmp_path}/keystore/enclaves/kb/kb_run' does not exist" in err
 
 
+@pytest.mark.unit
 def test_every_node_gets_its_own_enclave_when_security_is_on(monkeypatch, tmp_path):
     from kb_bringup.run_setup import node_argv
     from kb_suite.scenario import make_plan

@@ -24,6 +24,8 @@ from std_msgs.msg import Float64MultiArray
 from kb_common import cdr, cdr_decode
 from kb_common.cdr import CdrError
 
+pytestmark = pytest.mark.unit
+
 TS = get_typestore(Stores.ROS2_JAZZY)
 T = TS.types
 NS = 1_000_000_000

@@ -11,6 +11,8 @@ from kb_common import lean, topics
 from kb_common.graph_watch import watch_inputs
 from kb_common.qos import LOOP_QOS
 
+pytestmark = pytest.mark.process
+
 DEADLINE_S = 60.0  # s wall: a bound for a failing test on a loaded machine, not a measured time
 
 

@@ -8,6 +8,8 @@ from kb_common.spec import ConfigError, Param, resolve
 from kb_common.sync import StampSync
 from kb_force_control.config import CONTROLLER_PARAMS
 
+pytestmark = pytest.mark.unit
+
 SPECS = (Param("k", 0.5, "gain, s", 0.0, 100.0), Param("L", [0.1, 0.2], "gains", 0.0, 1.0),
          Param("mode", "a", "mode", choices=("a", "b")), Param("n", 3, "count", 1, 10))
 

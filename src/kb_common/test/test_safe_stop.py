@@ -1,5 +1,9 @@
 """The safe-stop line: what the controller writes, the analysis reads back (kb_common.safe_stop)."""
+import pytest
+
 from kb_common.safe_stop import format_safe_stop, parse_safe_stop
+
+pytestmark = pytest.mark.unit
 
 
 def test_the_line_reads_back_its_time_to_the_ms_and_its_whole_reason():

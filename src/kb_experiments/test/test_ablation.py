@@ -4,7 +4,7 @@ import signal
 
 import pytest
 
-from conftest import BIN, children, wait_for
+from node_procs import BIN, children, wait_for
 from kb_experiments import ablation
 
 
@@ -13,6 +13,7 @@ def table(capsys, *args) -> list:
     return capsys.readouterr().out.splitlines()
 
 
+@pytest.mark.process
 def test_two_workers_print_the_rows_of_one_in_table_order(capsys):
     one, two = table(capsys, "--jobs", "1"), table(capsys, "--jobs", "2")
     assert one == two
@@ -21,6 +22,7 @@ def test_two_workers_print_the_rows_of_one_in_table_order(capsys):
     assert float(cells[2]) > 0.0 and float(cells[4]) > 0.0  # RMS errors are numbers, not a fault
 
 
+@pytest.mark.process
 def test_runs_shorter_than_the_window_are_said_to_cover_the_whole_run(capsys):
     assert ablation.main(["--duration", "0.3", "--only", "chosen"]) == 0
     assert "kb_ablation: note: runs of 0.3 s are shorter than the 10 s window" in capsys.readouterr().err
@@ -28,6 +30,7 @@ def test_runs_shorter_than_the_window_are_said_to_cover_the_whole_run(capsys):
     assert "note" not in capsys.readouterr().err
 
 
+@pytest.mark.unit
 def test_a_bad_jobs_count_is_refused(capsys):
     with pytest.raises(SystemExit) as exc:
         ablation.main(["--jobs", "0"])
@@ -35,6 +38,7 @@ def test_a_bad_jobs_count_is_refused(capsys):
     assert "--jobs must be >= 1" in capsys.readouterr().err
 
 
+@pytest.mark.process
 def test_ctrl_c_prints_the_variants_whose_runs_finish_and_starts_no_other(procs, group_ended):
     proc = procs.start([BIN / "kb_ablation", "--duration", "5", "--jobs", "1", "--only", "chosen", "k3_reference",
                         "slow_filter"], start_new_session=True)
@@ -50,6 +54,7 @@ def test_ctrl_c_prints_the_variants_whose_runs_finish_and_starts_no_other(procs,
     assert "stopped by SIGINT: 1 of 3 variants printed" in err and "Traceback" not in err
 
 
+@pytest.mark.process
 def test_a_worker_that_dies_ends_the_table_with_a_clear_error(procs, group_ended):
     proc = procs.start([BIN / "kb_ablation", "--duration", "5", "--jobs", "1", "--only", "chosen"],
                        start_new_session=True)
@@ -62,6 +67,7 @@ def test_a_worker_that_dies_ends_the_table_with_a_clear_error(procs, group_ended
     assert "Traceback" not in err
 
 
+@pytest.mark.unit
 def test_a_duration_the_loop_cannot_run_is_refused_before_any_run(capsys):
     with pytest.raises(SystemExit) as exc:
         ablation.main(["--duration", "0"])

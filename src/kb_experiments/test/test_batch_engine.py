@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import CONFIG
+from node_procs import CONFIG
 from kb_experiments import study, sweep
 from kb_suite import batch_engine, batch_twins
 from kb_suite.batch_summary import RunEnd
@@ -49,6 +49,7 @@ def assert_same(a: study.Summary, b: study.Summary):
         assert (math.isnan(x) and math.isnan(y)) or x == pytest.approx(y, rel=1e-9, abs=0.0)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("end_at_safe_stop", [False, True])
 def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
     vs = [values(c) for c in RUNS.values()]
@@ -61,6 +62,7 @@ def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
         assert_same(got, want)
 
 
+@pytest.mark.unit
 def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
     """The sampled mode behind a 30 Hz tracker: each run corrects at its own new samples."""
     vs = [values({"tissue_sim": {"tracking_rate": 30.0, "seed": seed},
@@ -79,6 +81,7 @@ class Exploding(KelvinBoltzmann):
         return math.nan if self.alpha > 0.06 and f_e > 1.5 else super().step(f_e, drive_0, drive_1, dt)
 
 
+@pytest.mark.unit
 def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch):
     """A NaN force is no limit's trip: the controller's non-finite command latches the safe stop
     (with NaN figures); the "unstable" outcome a finite force above 100 N would give is the robot
@@ -94,6 +97,7 @@ def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch)
         assert_same(got, want)
 
 
+@pytest.mark.unit
 def test_a_batched_run_is_judged_by_the_single_runs_rules():
     theta = (0.1, 0.2, 0.3)
     assert study.summarize_end(RunEnd(3, max_abs_f_e=150.0, max_abs_u=1.0, theta_hat=theta)) == study.Summary(
@@ -105,6 +109,7 @@ def test_a_batched_run_is_judged_by_the_single_runs_rules():
     assert (ok.outcome, ok.rms_error, ok.peak_error) == ("ok", 0.5, 0.7)
 
 
+@pytest.mark.unit
 def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
     paper = values({})
     runs = [(values(c, controller), DURATION, 10.0, False) for c, controller in (
@@ -139,6 +144,7 @@ class Raising:
         self.twin.advance(wrench, f_contact)
 
 
+@pytest.mark.unit
 def test_a_block_whose_twin_raises_is_run_again_run_by_run(monkeypatch):
     runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2)]
     expected = [single(run[0]) for run in runs]
@@ -147,6 +153,7 @@ def test_a_block_whose_twin_raises_is_run_again_run_by_run(monkeypatch):
         assert_same(got, want)
 
 
+@pytest.mark.unit
 def test_keep_drops_runs_and_keeps_the_others_in_the_order_given():
     vs = [values({"tissue_sim": {"seed": s}}) for s in (1, 2, 3)]
     loops = [batch_engine.engine.Loop(v) for v in vs]
@@ -162,6 +169,7 @@ def _sweep(capsys, *args) -> list:
     return sorted(csv.DictReader(io.StringIO(capsys.readouterr().out)), key=lambda r: int(r["run"]))
 
 
+@pytest.mark.process
 def test_kb_sweep_gives_the_in_process_rows_through_the_batch(capsys, tmp_path):
     """A grid of every outcome but error over two workers, its blocks cut small: the same rows."""
     scenario = tmp_path / "dropout.yaml"
@@ -181,6 +189,7 @@ def test_kb_sweep_gives_the_in_process_rows_through_the_batch(capsys, tmp_path):
             assert a == b or float(a) == pytest.approx(float(b), rel=1e-9, abs=0.0), name
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("args, message", [(("--block", "0"), "--block must be >= 1"),
                                            (("--engine", "gpu"), "invalid choice: 'gpu'")])
 def test_kb_sweep_refuses_a_bad_engine_or_block_before_any_run(capsys, args, message):
@@ -189,6 +198,7 @@ def test_kb_sweep_refuses_a_bad_engine_or_block_before_any_run(capsys, args, mes
     assert exc.value.code == 2 and message in capsys.readouterr().err
 
 
+@pytest.mark.unit
 def test_a_structure_of_fewer_runs_than_min_batch_runs_run_by_run_with_the_same_rows(monkeypatch):
     runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2, 3)]
     runs.append((values({"tissue_sim": {"model": "maxwell"}}), DURATION, 10.0, False))

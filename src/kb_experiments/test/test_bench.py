@@ -3,6 +3,8 @@ import pytest
 
 from kb_experiments import bench, bench_batch
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize("main, out_name, args, message", [
     (bench.main, "BENCHMARKS.md", ["--repeats", "0"], "--repeats must be >= 1"),

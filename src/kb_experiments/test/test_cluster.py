@@ -15,8 +15,10 @@ import threading
 import pytest
 from distributed import Client
 
-from conftest import BIN, stop, wait_for
+from node_procs import BIN, stop, wait_for
 from kb_experiments import sweep
+
+pytestmark = pytest.mark.process
 
 STUDY = ("--param", "tissue_sim.seed", "1", "2", "3", "--param", "adaptive_force_controller.k", "0.25", "0.5",
          "--duration", "0.3")  # 6 runs of 0.3 s simulated

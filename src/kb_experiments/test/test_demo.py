@@ -1,5 +1,9 @@
 """kb_demo: its two runs go to their own bags under --out, with the options it documents only."""
+import pytest
+
 from bag_io import custom_data
+
+pytestmark = pytest.mark.process
 
 
 def test_the_demo_writes_its_two_runs_and_report_where_it_is_told(procs, tmp_path):

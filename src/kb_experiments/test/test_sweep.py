@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import BIN, CONFIG, children, wait_for
+from node_procs import BIN, CONFIG, children, wait_for
 from kb_experiments import study, sweep
 from kb_suite import engine
 from kb_suite.scenario import make_plan
@@ -32,6 +32,7 @@ def without_wall(rows) -> list:
     return sorted((tuple(v for k, v in r.items() if k != "wall_s") for r in rows), key=lambda r: int(r[0]))
 
 
+@pytest.mark.process
 def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(capsys):
     args = ("--param", K, "0.25", "0.5", "--param", SEED, "1", "2", "--duration", "0.3", "--quiet")
     code, rows, err = sweep_main(capsys, *args, "--jobs", "2")
@@ -50,6 +51,7 @@ def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(cap
     assert float(by_run[3]["theta_hat_3"]) == pytest.approx(direct.theta_hat[2], rel=1e-9)
 
 
+@pytest.mark.process
 def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     code, rows, err = sweep_main(capsys, "--param", "control_rate", "500.0", "--duration", "0.3", "--quiet")
     assert code == 0, err
@@ -60,6 +62,7 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     assert float(rows[0]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
 
 
+@pytest.mark.process
 def test_a_tissue_models_dotted_parameter_is_swept_on_its_node(capsys):
     name = "tissue_sim.kelvin_voigt.stiffness"
     code, rows, err = sweep_main(capsys, "--param", "tissue_sim.model", "kelvin_voigt", "--param", name, "60.0", "140.0",
@@ -73,6 +76,7 @@ def test_a_tissue_models_dotted_parameter_is_swept_on_its_node(capsys):
     assert by_run[0]["max_abs_f_e_N"] != by_run[1]["max_abs_f_e_N"]  # the stiffness reaches the tissue
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("args, message", [
     (("--param", "nobody.k", "1.0"), "no node of the suite is called 'nobody'"),
     (("--param", "adaptive_force_controller.kk", "1.0"), "has no parameter 'kk'"),
@@ -111,6 +115,7 @@ def test_bad_arguments_are_refused_before_any_run(capsys, args, message):
     assert rows == []  # not even a header: nothing ran
 
 
+@pytest.mark.process
 def test_a_run_that_raises_is_a_row_with_outcome_error_and_the_study_goes_on(capsys, tmp_path):
     scenario = tmp_path / "out_of_reach.yaml"
     text = (CONFIG / "paper.yaml").read_text()
@@ -134,6 +139,7 @@ def _started_sweep(procs, n_runs: int, group_ended):
     return proc, header + first
 
 
+@pytest.mark.process
 def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ended):
     proc, out = _started_sweep(procs, 6, group_ended)
     os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C: the sweep and its worker
@@ -145,6 +151,7 @@ def test_ctrl_c_writes_the_run_in_progress_and_starts_no_other(procs, group_ende
     assert "stopped by SIGINT: 2 of 6 runs written" in err and "Traceback" not in err
 
 
+@pytest.mark.process
 def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows(procs, group_ended):
     proc, out = _started_sweep(procs, 4, group_ended)
     workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
@@ -156,6 +163,7 @@ def test_a_worker_that_dies_ends_the_study_with_a_clear_error_and_keeps_the_rows
     assert rows[0]["run"] == "0" and rows[0]["outcome"] == "ok"
 
 
+@pytest.mark.process
 def test_negative_values_in_any_notation_are_values_not_options(capsys):
     code, rows, err = sweep_main(capsys, "--param", "force_reference.offset", "-1e-1", "-.5", "--duration", "0.01",
                                  "--quiet")
@@ -164,6 +172,7 @@ def test_negative_values_in_any_notation_are_values_not_options(capsys):
     assert {r["scenario"] for r in rows} == {"paper"} and {r["duration_s"] for r in rows} == {"0.01"}
 
 
+@pytest.mark.process
 def test_a_run_shorter_than_the_window_is_said_to_cover_the_whole_run(capsys):
     code, rows, err = sweep_main(capsys, "--param", SEED, "1", "--duration", "0.2", "--window", "0.1")
     assert code == 0 and "note" not in err
@@ -172,6 +181,7 @@ def test_a_run_shorter_than_the_window_is_said_to_cover_the_whole_run(capsys):
     assert rows[0]["window_s"] == "0.2"  # the window the figures cover
 
 
+@pytest.mark.process
 def test_a_stop_signal_after_the_last_run_has_started_is_no_stop():
     results = []
     for key, value in study.spread(abs, {0: (-1,)}, 1):
@@ -180,6 +190,7 @@ def test_a_stop_signal_after_the_last_run_has_started_is_no_stop():
     assert results == [(0, 1)]
 
 
+@pytest.mark.process
 def test_a_stop_signal_starts_no_other_run_and_yields_those_in_progress():
     results = []
     with pytest.raises(study.Stopped) as stop:
@@ -191,6 +202,7 @@ def test_a_stop_signal_starts_no_other_run_and_yields_those_in_progress():
     assert results == [(0, 0), (1, 1)]  # run 1 had started when run 0 was handed over
 
 
+@pytest.mark.process
 def test_sigterm_writes_the_run_in_progress_and_leaves_no_worker(procs, group_ended):
     proc, out = _started_sweep(procs, 6, group_ended)
     workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
@@ -202,6 +214,7 @@ def test_sigterm_writes_the_run_in_progress_and_leaves_no_worker(procs, group_en
     wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end")
 
 
+@pytest.mark.process
 def test_a_killed_sweep_leaves_no_worker(procs, group_ended):
     proc, _ = _started_sweep(procs, 4, group_ended)
     workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
@@ -210,6 +223,7 @@ def test_a_killed_sweep_leaves_no_worker(procs, group_ended):
     wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end with it")
 
 
+@pytest.mark.process
 def test_a_closed_stdout_stops_the_study_quietly(procs, group_ended):
     proc, _ = _started_sweep(procs, 4, group_ended)
     proc.stdout.close()  # as `kb_sweep ... | head -2` does after two lines
@@ -218,6 +232,7 @@ def test_a_closed_stdout_stops_the_study_quietly(procs, group_ended):
     assert "kb_sweep: stdout was closed" in err and "Traceback" not in err
 
 
+@pytest.mark.process
 def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_seeded(capsys):
     args = ("--sample", "tissue_sim.heart_frequency", "0.8", "2.0", "--sample", "d2m2_plant.command_delay", "0", "2",
             "--param", SEED, "1", "2", "--runs", "3", "--sample-seed", "5", "--controller", "adaptive", "fixed",
@@ -243,6 +258,7 @@ def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_s
     assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("args, message", [
     (("--sample", "tissue_sim.model", "a", "b"), "only a number can be sampled"),
     (("--sample", K, "2.0", "1.0"), "LO 2.0 is above HI 1.0"),
@@ -255,6 +271,7 @@ def test_bad_samples_are_refused_before_any_run(capsys, args, message):
     assert code == 2 and message in err and "Traceback" not in err and rows == []
 
 
+@pytest.mark.process
 def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
     # a guard threshold below the paper run's 3-4 m/s² and no gain step: the safe stop at once (a force
     # limit below Fd's peak is refused)
@@ -271,6 +288,7 @@ def test_end_at_safe_stop_ends_the_run_at_the_latch(capsys):
     assert trace.t[-1] == trace.safe_stop_at == float(ended[0]["safe_stop_at_s"])  # no period after the latch
 
 
+@pytest.mark.process
 def test_end_at_safe_stop_also_ends_the_run_at_the_robot_guards_stop(capsys):
     # the robot's contact-force limit at 1 N: the paper run's force, rising from 0 toward Fd(0) = 3 N,
     # trips the guard's prediction early in the run (0.122 s)

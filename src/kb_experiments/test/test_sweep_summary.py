@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from conftest import BIN
+from node_procs import BIN
 from kb_experiments import sweep_summary
 from kb_experiments.study_csv import header
 
@@ -40,6 +40,7 @@ def rows_of(path: str) -> list:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.process
 def test_by_default_the_seeds_are_replicates_of_each_swept_value(capsys, study_csv):
     code, groups, err = summarize(capsys, study_csv)
     assert code == 0, err
@@ -54,6 +55,7 @@ def test_by_default_the_seeds_are_replicates_of_each_swept_value(capsys, study_c
         assert (g["scenario"], g["controller"], g["duration_s"]) == ("paper", "kb_identified", "0.2")
 
 
+@pytest.mark.process
 def test_by_names_the_groups_and_by_alone_makes_one(capsys, study_csv):
     code, groups, _ = summarize(capsys, study_csv, "--by", SEED)
     assert code == 0 and [g[SEED] for g in groups] == ["1", "2", "3"] and {g["runs"] for g in groups} == {"2"}
@@ -61,6 +63,7 @@ def test_by_names_the_groups_and_by_alone_makes_one(capsys, study_csv):
     assert code == 0 and len(groups) == 1 and groups[0]["runs"] == "6"
 
 
+@pytest.mark.unit
 def test_runs_that_did_not_end_ok_are_counted_not_averaged(capsys, tmp_path):
     ok = ["0", "paper", "adaptive", "1.0", "1.0", "0.5", "ok", "", "0.02", "0.05", "3.1", "4.0", "1", "2", "3", "", "1.0"]
     stop = ["1", "paper", "adaptive", "1.0", "1.0", "0.5", "safe stop", "above 8 N", "", "", "9.0", "50.0", "1", "2",
@@ -75,6 +78,7 @@ def test_runs_that_did_not_end_ok_are_counted_not_averaged(capsys, tmp_path):
     assert (g[f"{RMS}_mean"], g[f"{RMS}_std"], g["max_abs_f_e_N_max"]) == ("0.02", "", "3.1")
 
 
+@pytest.mark.process
 def test_a_last_line_cut_short_is_left_out_with_a_warning(capsys, study_csv, tmp_path):
     text = open(study_csv).read()
     cut = tmp_path / "cut.csv"
@@ -99,6 +103,7 @@ BAD_FILES = {
 }
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("case", BAD_FILES)
 def test_a_file_that_is_not_a_whole_study_gets_one_line_and_exit_2(capsys, tmp_path, case):
     text, message = BAD_FILES[case]
@@ -109,6 +114,7 @@ def test_a_file_that_is_not_a_whole_study_gets_one_line_and_exit_2(capsys, tmp_p
     assert err.startswith("kb_sweep_summary: error: ") and message in err and err.count("\n") == 1
 
 
+@pytest.mark.process
 def test_a_missing_file_and_an_unknown_column_get_one_line_and_exit_2(capsys, study_csv, tmp_path):
     code, _, err = summarize(capsys, str(tmp_path / "nope.csv"))
     assert code == 2 and "cannot read" in err and "No such file" in err
@@ -116,6 +122,7 @@ def test_a_missing_file_and_an_unknown_column_get_one_line_and_exit_2(capsys, st
     assert code == 2 and f"not a swept column of the study (swept: {K}, {SEED})" in err
 
 
+@pytest.mark.process
 def test_a_closed_stdout_ends_it_quietly(study_csv):
     read, write = os.pipe()
     os.close(read)  # as `| head` that has gone
@@ -141,6 +148,7 @@ def monte_carlo_csv(tmp_path_factory) -> str:
     return str(path)
 
 
+@pytest.mark.process
 def test_a_monte_carlo_map_is_a_png_per_pair_and_the_threshold_a_share(capsys, monte_carlo_csv, tmp_path):
     code, groups, err = summarize(capsys, monte_carlo_csv, "--threshold", "2.5", "--map", "tissue_sim.heart_frequency",
                                   "adaptive_force_controller.guard_threshold (sampled)", "--out", str(tmp_path / "maps"))
@@ -156,6 +164,7 @@ def test_a_monte_carlo_map_is_a_png_per_pair_and_the_threshold_a_share(capsys, m
         assert float(g["share_ok_under_2.5_N"]) == share
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("args, message", [
     (("--map", "nope", "tissue_sim.heart_frequency", "--out", "OUT"), "--map nope: not a swept column"),
     (("--map", "tissue_sim.heart_frequency", "tissue_sim.heart_frequency"), "--map needs --out DIR"),

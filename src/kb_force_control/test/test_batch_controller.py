@@ -12,6 +12,8 @@ from kb_force_control.batch.controller import NON_FINITE, ControllerBatch
 from kb_force_control.cartesian import Measurement
 from kb_force_control.laws import LAW_NAMES
 
+pytestmark = pytest.mark.unit
+
 N = 8
 DT = 1e-3
 MODEL = load_model()

@@ -1,10 +1,13 @@
 """make_filter_batch equals N kalman.ForceFilter objects: estimates, dropout coasting, max_coast faults."""
 import numpy as np
+import pytest
 from batch_equal import assert_close
 
 from kb_force_control import config
 from kb_force_control.batch.kalman import make_filter_batch
 from kb_force_control.kalman import SensorFault
+
+pytestmark = pytest.mark.unit
 
 N = 12
 

@@ -7,6 +7,8 @@ from kb_common.spec import resolve
 from kb_force_control import config
 from kb_force_control.batch.reference import make_reference_batch
 
+pytestmark = pytest.mark.unit
+
 N = 9
 
 

@@ -8,6 +8,8 @@ from kb_force_control.force_law import ForceInputs
 from kb_force_control.kb_adaptive import AdaptiveForceLaw, ForceGains
 from kb_tissue_sim.tissue_models.kelvin_boltzmann import KelvinBoltzmann
 
+pytestmark = pytest.mark.unit
+
 INPUTS = ForceInputs(f_e=2.0, f_e_dot=1.0, f_d=3.0, f_d_dot=0.5, f_d_ddot=-0.2, x_dot=0.01, x_t_dot=0.02,
                      x_t_ddot=0.3)
 

@@ -53,6 +53,7 @@ def closed_loop(rule, seconds=20.0, dt=1e-3, tissue=PAPER_TISSUE, noise=0.0, ref
     return np.abs(errors)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("law", LAW_NAMES)
 def test_every_law_tracks_in_the_ideal_loop(law):
     err = closed_loop(make_law(values(law=law)), seconds=15.0)
@@ -60,6 +61,7 @@ def test_every_law_tracks_in_the_ideal_loop(law):
     assert np.all(np.isfinite(err)) and err[-3000:].max() < bound and err[0] > 2.9
 
 
+@pytest.mark.unit
 def test_kb_fixed_ignores_the_adaptation_gains_and_kb_true_uses_the_true_theta():
     fixed = make_law(values(law="kb_fixed", L1=5.0))
     for _ in range(100):
@@ -69,6 +71,7 @@ def test_kb_fixed_ignores_the_adaptation_gains_and_kb_true_uses_the_true_theta()
     assert true.theta_hat == pytest.approx([0.1 / 20.0, 1 / 20.0, 50.0 / 20.0])
 
 
+@pytest.mark.unit
 def test_kb_run_fills_kb_true_from_the_scenarios_tissue_unless_given():
     plan = make_plan("paper", changes={"adaptive_force_controller": {"law": "kb_true"}, "tissue_sim": {"alpha": 0.03}})
     ctrl = plan.values["adaptive_force_controller"]
@@ -80,6 +83,7 @@ def test_kb_run_fills_kb_true_from_the_scenarios_tissue_unless_given():
     assert plan.values["adaptive_force_controller"]["tissue_alpha"] == 0.0567  # other laws: untouched
 
 
+@pytest.mark.unit
 def test_elastic_adaptive_by_hand():
     rule = ElasticAdaptiveLaw(ElasticGains(k=0.5, a=0.5, L=0.2, c_0=0.02, c_min=1e-4, c_max=1.0))
     out = rule.update(M, 0.01)
@@ -90,6 +94,7 @@ def test_elastic_adaptive_by_hand():
     assert rule.c_hat == 0.03  # projected into the new bounds
 
 
+@pytest.mark.unit
 def test_admittance_by_hand_and_it_integrates_the_force_error():
     rule = AdmittanceLaw(AdmittanceGains(mass=2.0, damping=4.0, stiffness=0.0, kp=100.0, kd=20.0))
     out = rule.update(M, 0.01)
@@ -100,6 +105,7 @@ def test_admittance_by_hand_and_it_integrates_the_force_error():
     assert err[-1000:].max() < 0.01  # no steady-state error on a constant Fd (k_a = 0)
 
 
+@pytest.mark.unit
 def test_pi_by_hand():
     rule = PIForceLaw(PIGains(kp=0.1, ki=0.5, kv=300.0))
     rule.update(M, 0.01)
@@ -114,6 +120,7 @@ def paper_reference(t):
             -sum(a * o * o * math.sin(o * t) for a, o in zip(amp, w)))
 
 
+@pytest.mark.unit
 def test_kb_identified_finds_the_tissue_and_schedules_k_on_the_pole():
     tissue = KelvinBoltzmann(0.0567 * 1.5, 30.705 * 0.5, 100.65 * 1.5)
     rule = make_law(values(law="kb_identified"))
@@ -128,6 +135,7 @@ def test_kb_identified_finds_the_tissue_and_schedules_k_on_the_pole():
     assert err[-2000:].max() < 0.06
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("changes, reason", [
     (dict(law="magic"), "is not one of"),
     (dict(law="elastic_adaptive", elastic_c0=2.0), "elastic_c_min <= elastic_c0"),
@@ -144,6 +152,7 @@ def test_bad_law_parameters_are_refused_with_a_reason(changes, reason):
     assert reason in (check_controller(v) or "")
 
 
+@pytest.mark.unit
 def test_live_gains_keep_the_laws_state():
     v = values(law="elastic_adaptive")
     rule = make_law(v)
@@ -169,6 +178,7 @@ def noisy_600_s(rule):
     return err, np.array(seen)
 
 
+@pytest.mark.soak
 def test_the_physical_projection_keeps_theta_hat_positive_and_bounded_over_600_s():
     """Eq. 15-17 with the projection, ±0.01 N noise on Fe (±3 N/s on Ḟe), a non-periodic Fd
     (incommensurate frequencies), 600 s: θ̂ never leaves its box, the loop never diverges."""
@@ -180,6 +190,7 @@ def test_the_physical_projection_keeps_theta_hat_positive_and_bounded_over_600_s
     assert err[-50000:].max() < 0.5  # the last 100 s: still tracking
 
 
+@pytest.mark.soak
 def test_the_shipped_law_keeps_theta_hat_positive_and_bounded_over_600_s():
     """kb_identified (config/paper.yaml's law): its θ̂ = (α̂/β̂, 1/β̂, γ̂/β̂) of the fit projected onto
     [id_min, id_max] stays in the box that maps to, positive, over 600 s of noise and a non-periodic

@@ -4,6 +4,8 @@ import pytest
 
 from kb_force_control.kalman import ForceFilter
 
+pytestmark = pytest.mark.unit
+
 DT = 0.001
 
 

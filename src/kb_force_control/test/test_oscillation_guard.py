@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import CONFIG
+from node_procs import CONFIG
 from kb_suite import engine
 from kb_suite.scenario import make_plan
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
@@ -17,6 +17,7 @@ def feed(guard, signal):
     return [(i * T, guard.observe(i * T, u, T)) for i, u in enumerate(signal)]
 
 
+@pytest.mark.unit
 def test_a_growing_nyquist_oscillation_steps_the_gain_then_stops():
     n = np.arange(400)
     actions = [(t, a) for t, a in feed(OscillationGuard(SETTINGS), 0.5 * np.exp(n / 50.0) * (-1.0) ** n) if a]
@@ -26,6 +27,7 @@ def test_a_growing_nyquist_oscillation_steps_the_gain_then_stops():
     assert first < 0.1 and second - first >= 0.05 and stop - second >= 0.05  # within tens of ms, then held
 
 
+@pytest.mark.unit
 def test_a_smooth_command_with_noise_never_acts():
     rng = np.random.default_rng(1)
     t = np.arange(5000) * T
@@ -34,12 +36,14 @@ def test_a_smooth_command_with_noise_never_acts():
     assert not any(a for _, a in feed(guard, u)) and guard.summary() == "no gain step"
 
 
+@pytest.mark.unit
 def test_disabled_it_watches_but_never_acts():
     guard = OscillationGuard(GuardSettings(False, 0.01, 8.0, 0.5, 2, 0.05))
     n = np.arange(300)
     assert not any(a for _, a in feed(guard, 100.0 * (-1.0) ** n)) and guard.rms > 8.0
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("kw", [dict(window=0.0), dict(threshold=math.nan), dict(factor=1.0), dict(steps=-1)])
 def test_bad_settings_are_refused(kw):
     with pytest.raises(ValueError, match="guard"):
@@ -59,6 +63,7 @@ def printed_run(duration, **controller):
     return engine.run(plan.values, duration, loop=loop), loop.controller
 
 
+@pytest.mark.unit
 def test_the_printed_gains_end_below_the_force_limit_with_the_guard_and_at_it_without():
     trace, ctrl = printed_run(1.5)
     assert ctrl.guard.steps_taken >= 3  # k = 3 -> at most 0.375
@@ -69,6 +74,7 @@ def test_the_printed_gains_end_below_the_force_limit_with_the_guard_and_at_it_wi
     assert "above the limit 8 N" in trace.safe_stop_reason  # what the guard prevents
 
 
+@pytest.mark.unit
 def test_the_paper_scenario_never_trips_the_guard():
     plan = make_plan("paper", "adaptive", duration=1.5, changes={"tissue_sim": {"noise_amplitude": 0.03}})
     loop = engine.Loop(plan.values)
@@ -76,6 +82,7 @@ def test_the_paper_scenario_never_trips_the_guard():
     assert loop.controller.guard.steps_taken == 0 and loop.controller.guard.rms < 8.0 / 2
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("engine", ["nodes", "inprocess"])
 def test_each_gain_step_is_on_diagnostics_and_in_the_bag(procs, tmp_path, engine):
     from bag_io import read_topics

@@ -7,6 +7,8 @@ import pytest
 from kb_common.spec import ConfigError, resolve
 from kb_force_control.config import REFERENCE_PARAMS, check_reference, make_reference
 
+pytestmark = pytest.mark.unit
+
 T = np.linspace(0.0, 30.0, 30001)
 H = 1e-5  # s, the central-difference step
 

@@ -9,6 +9,8 @@ from kb_common.spec import ConfigError, resolve
 from kb_force_control.config import CONTROLLER_PARAMS, check_controller, make_tissue_filter
 from kb_force_control.tissue_filter import SampledMotionFilter, TissueMotionFilter, correct, predict
 
+pytestmark = pytest.mark.unit
+
 DT, RATE = 1e-3, 30.0  # s, the control period; Hz, the tracker's
 W = 2 * math.pi * 1.2  # rad/s, the heartbeat
 HARMONICS = ((1, 1.0), (2, 0.4), (3, 0.2))  # tissue_sim's heart_harmonics

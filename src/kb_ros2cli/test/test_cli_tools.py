@@ -16,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 
 from bag_io import custom_data
 from cli_calls import start_controller
-from conftest import BIN, next_domain, wait_for
+from node_procs import BIN, next_domain, wait_for
 from kb_ros2cli.verb import param as param_cli
 from kb_common.qos import LOOP_QOS
 
@@ -54,6 +54,7 @@ def error(result, *fragments):
     return ours[0]
 
 
+@pytest.mark.process
 def test_param_list_get_set_describe(procs):
     _, listing = start_controller(procs)
     names = listing.split()
@@ -88,6 +89,7 @@ def test_param_list_get_set_describe(procs):
     error(bad, "not one of")
 
 
+@pytest.mark.process
 def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     start_controller(procs)
     ok(kb(procs, "kb_param", "set", CTRL, "k", "0.8"))  # 2 tripped the robot's speed guard at the start of the run below
@@ -121,6 +123,7 @@ def test_a_dump_starts_a_second_node_with_the_same_parameters(procs, tmp_path):
     assert run.returncode == 2 and "use_sim_time=True is not supported" in run.stderr, run.stderr
 
 
+@pytest.mark.process
 def test_a_node_or_topic_that_is_not_there_is_an_error_within_the_timeout(procs, capsys):
     start = time.monotonic()
     calls = [procs.start([BIN / "kb_param", "get", "nobody", "k", "--timeout", "2"]),
@@ -178,6 +181,7 @@ def fd(t: float) -> float:
     return 3.0 + 1.2 * math.sin(1.5 * t) + 0.5 * math.sin(t) + 0.8 * math.sin(2.0 * t)
 
 
+@pytest.mark.process
 def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     reference = procs.node("ros2run", "kb_force_control", "force_reference")
     # Up first (its imports take seconds on a busy machine): a list must not run before it exists.
@@ -213,6 +217,7 @@ def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     assert reference.poll() is None
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN], ids=["sigint-default", "sigint-ignored"])
 def test_ctrl_c_ends_the_topic_tools_quietly(procs, clock, inherited):
     # SIG_IGN: as a background job of a non-interactive shell starts it (CI)
@@ -224,6 +229,7 @@ def test_ctrl_c_ends_the_topic_tools_quietly(procs, clock, inherited):
     assert hz.returncode == 0 and "Traceback" not in err, err
 
 
+@pytest.mark.unit
 def test_echo_prints_a_single_byte_field_as_its_number():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
@@ -233,6 +239,7 @@ def test_echo_prints_a_single_byte_field_as_its_number():
     assert status["level"] == 2 and status["name"] == "n"
 
 
+@pytest.mark.process
 def test_kb_lifecycle_gets_and_sets_a_managed_nodes_state(procs):
     start_controller(procs)  # autostart: configured and activated
     assert ok(kb(procs, "kb_lifecycle", "get", CTRL)) == "active\n"

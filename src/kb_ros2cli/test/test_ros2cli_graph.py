@@ -11,8 +11,10 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Header
 
 from cli_calls import error, ok, parallel
-from conftest import BIN
+from node_procs import BIN
 from test_cli_tools import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
+
+pytestmark = pytest.mark.process
 
 REF = "force_reference"
 

@@ -1,9 +1,12 @@
 """kb_param load and kb_lifecycle nodes/list against a ros2run-started controller."""
 from __future__ import annotations
 
+import pytest
 import yaml
 
 from cli_calls import error, ok, parallel
+
+pytestmark = pytest.mark.process
 
 CTRL = "adaptive_force_controller"
 

@@ -3,11 +3,13 @@ import numpy as np
 import pytest
 
 from bag_io import read_raw, read_topics
-from conftest import CONFIG
+from node_procs import CONFIG
 from kb_suite import engine
 from kb_common import topics
 from kb_suite.suite import loop_topics
 from kb_suite.scenario import make_plan
+
+pytestmark = pytest.mark.process
 
 DURATION = 0.6
 

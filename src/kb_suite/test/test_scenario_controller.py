@@ -6,6 +6,8 @@ from kb_common.spec import ConfigError
 from kb_suite import engine
 from kb_suite.scenario import make_plan
 
+pytestmark = pytest.mark.unit
+
 LAW = "adaptive_force_controller"
 
 

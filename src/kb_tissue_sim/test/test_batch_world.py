@@ -11,6 +11,8 @@ from kb_tissue_sim.batch.plant import make_plant_batch
 from kb_tissue_sim.batch.tissue import make_tissue_batch
 from kb_tissue_sim.tissue_models import NAMES
 
+pytestmark = pytest.mark.unit
+
 REL = 1e-9
 
 

@@ -8,6 +8,8 @@ import pytest
 from kb_force_control.reference import ForceReference
 from kb_tissue_sim.motion import MAX_CSV_BYTES, MAX_CSV_ROWS, PhysiologicalMotion, ReplayedMotion
 
+pytestmark = pytest.mark.unit
+
 PAPER_FD = ForceReference(3.0, (1.2, 0.5, 0.8), (1.5, 1.0, 2.0), (0.0, 0.0, 0.0))
 MOTION = PhysiologicalMotion(0.25, (0.003, 0.001, 0.003), (0.0, 1.0, 0.5), 1.2, (0.002, 0.0007, 0.002),
                              (0.0, 0.6, 0.3), (1.0, 0.4, 0.2))

@@ -6,6 +6,8 @@ import pytest
 from d2m2_description import model as dm
 from kb_tissue_sim.dynamics import PlantState, step
 
+pytestmark = pytest.mark.unit
+
 MODEL = dm.load_model()
 DATA = MODEL.createData()
 Q_WORK = dm.working_pose(MODEL, DATA, dm.WORKING_TIP)

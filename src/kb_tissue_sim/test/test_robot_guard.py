@@ -11,6 +11,8 @@ from kb_common.spec import ConfigError
 from kb_tissue_sim import config as world
 from kb_tissue_sim.robot_guard import GuardLimits, RobotGuard
 
+pytestmark = pytest.mark.unit
+
 HARD_LIMIT = 8.5  # N: the guard's contact_force_limit (8.2 N) plus its documented margin (docs/SAFETY.md)
 
 

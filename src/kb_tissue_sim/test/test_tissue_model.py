@@ -5,6 +5,8 @@ import pytest
 
 from kb_tissue_sim.tissue_models.kelvin_boltzmann import KelvinBoltzmann
 
+pytestmark = pytest.mark.unit
+
 PAPER = KelvinBoltzmann(alpha=0.0567, beta=30.705, gamma=100.65)  # eq. 27
 
 

@@ -14,6 +14,8 @@ from kb_tissue_sim.tissue_models.kelvin_boltzmann import KelvinBoltzmann
 from kb_tissue_sim.tissue_models.kelvin_voigt import KelvinVoigt
 from kb_tissue_sim.tissue_models.maxwell import Maxwell
 
+pytestmark = pytest.mark.unit
+
 DT = 1e-3  # s, the control period
 
 

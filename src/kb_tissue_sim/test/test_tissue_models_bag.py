@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from bag_io import custom_data, read_topics
-from conftest import CONFIG
+from node_procs import CONFIG
 from kb_common import topics
+
+pytestmark = pytest.mark.process
 
 DURATION = 0.8  # s
 SUBSTEPS = 200  # fine Euler steps per period for the models with memory (an independent integration)

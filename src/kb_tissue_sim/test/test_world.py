@@ -15,6 +15,8 @@ from kb_tissue_sim.motion import MotionSample
 from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.tracker import Tracker
 
+pytestmark = pytest.mark.unit
+
 MS = 1_000_000  # ns
 
 
