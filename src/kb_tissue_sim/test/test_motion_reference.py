@@ -95,7 +95,6 @@ def test_a_header_line_and_a_byte_order_mark_are_skipped(tmp_path):
         assert ReplayedMotion.from_csv(str(csv)).sample(2.0).position == pytest.approx([0.0, 0.0, 0.002])
 
 
-@pytest.mark.unit
 def test_a_replay_file_past_the_byte_limit_is_refused_before_it_is_read(tmp_path):
     csv = tmp_path / "huge.csv"
     csv.write_text("0,0,0,0\n")
@@ -105,7 +104,6 @@ def test_a_replay_file_past_the_byte_limit_is_refused_before_it_is_read(tmp_path
         ReplayedMotion.from_csv(str(csv))
 
 
-@pytest.mark.unit
 def test_a_replay_file_past_the_row_limit_is_refused(tmp_path):
     csv = tmp_path / "long.csv"
     csv.write_text("".join(f"{t},0,0,0\n" for t in range(MAX_CSV_ROWS + 1)))
@@ -115,7 +113,6 @@ def test_a_replay_file_past_the_row_limit_is_refused(tmp_path):
     assert ReplayedMotion.from_csv(str(csv)).sample(1.0).position == pytest.approx([0, 0, 0])  # at the limit: read
 
 
-@pytest.mark.unit
 def test_a_replay_file_that_is_not_a_regular_file_is_refused():
     with pytest.raises(ValueError, match="cannot read motion CSV /dev/zero: it is not a regular file"):
         ReplayedMotion.from_csv("/dev/zero")
