@@ -6,7 +6,7 @@ import re
 import pytest
 
 from bag_io import read_topics, stamp_ns
-from conftest import CONFIG
+from node_procs import CONFIG
 
 pytestmark = pytest.mark.process
 

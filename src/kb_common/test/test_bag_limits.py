@@ -12,7 +12,7 @@ import yaml
 from bag_bomb import bomb_bag
 from bag_fixtures import write_bag
 from bag_io import read_raw
-from conftest import BIN
+from node_procs import BIN
 from kb_common.bag_limits import MAX_CHUNK_BYTES, BagLimitError, check_bag
 
 TOOLS = {"kb_bag info": ["kb_bag", "info"], "kb_bag play": ["kb_bag", "play"],
