@@ -1,4 +1,4 @@
-"""The suite's test tiers, and fixtures for tests that start real nodes (helpers: testing/processes.py).
+"""The suite's test tiers, and fixtures for tests that start real nodes (helpers: testing/node_procs.py).
 
 Every test carries exactly one tier marker (pytest.ini): `unit`, `process` or `soak`; collection
 fails naming any test that has none or more than one. Each tier has its own time limit.
