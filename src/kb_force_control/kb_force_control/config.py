@@ -17,6 +17,7 @@ from kb_force_control.kalman import ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
 from kb_force_control.laws import LAW_PARAMS, check_laws, make_law
 from kb_force_control.reference import PROFILES, ForceReference, StepsReference, random_reference
+from kb_force_control.tissue_estimator import ESTIMATOR_PARAMS, HarmonicMotionEstimator, estimator_settings
 from kb_force_control.tissue_filter import MAX_OMEGA_DT, MODES, SampledMotionFilter, TissueMotionFilter
 from kb_force_control.safety import SafetyLimits, SafetySupervisor
 
@@ -106,7 +107,10 @@ CONTROLLER_PARAMS = (
           f"{TISSUE_FILTER_HZ:g} Hz when tissue_sim's tracker is not exact)", 0.0, 1000.0, read_only=True),
     Param("tissue_filter_mode", MODES[0], "the tissue filter: 'continuous', an observer fed the held position "
           "every period; 'sampled', a fading-memory filter that predicts every period and corrects at each new "
-          "tracker sample (tissue_filter.py)", choices=MODES, read_only=True),
+          "tracker sample (tissue_filter.py); 'harmonic', an EKF of respiration and heartbeat as Fourier series "
+          "with online frequencies, each sample fused at its capture time (tissue_estimator.py; bandwidth 0: "
+          "pass-through, else on)", choices=MODES, read_only=True),
+    *ESTIMATOR_PARAMS,
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
     *LAW_PARAMS,
@@ -134,6 +138,8 @@ def check_controller(v: dict) -> str | None:
         return (f"tissue_filter_bandwidth must be at most {MAX_OMEGA_DT:g}·control_rate/(2π) = "
                 f"{MAX_OMEGA_DT * v['control_rate'] / (2 * math.pi):.4g} Hz (the continuous mode's forward-Euler "
                 "observer; the sampled mode has no such bound)")
+    if len(v["estimator_frequencies"]) != 2:
+        return "estimator_frequencies must be [respiration, heart] in Hz"
     return check_laws(v)
 
 
@@ -202,6 +208,9 @@ def make_controller(v: dict) -> CartesianController:
                                SafetySupervisor(safety_limits(v)), OscillationGuard(guard_settings(v)))
 
 
-def make_tissue_filter(v: dict) -> TissueMotionFilter:
+def make_tissue_filter(v: dict):
+    """The tissue_filter_mode's filter: update(p, v, a, captured, now) -> (x̂t, ẋt, ẍt)."""
+    if v["tissue_filter_mode"] == "harmonic":
+        return HarmonicMotionEstimator(estimator_settings(v), v["tissue_filter_bandwidth"])
     kind = SampledMotionFilter if v["tissue_filter_mode"] == "sampled" else TissueMotionFilter
     return kind(v["tissue_filter_bandwidth"], 1.0 / v["control_rate"])

@@ -33,7 +33,8 @@ from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS, input_qos
-from kb_common.stamps import period_ns, seconds
+from kb_common.spec import ConfigError
+from kb_common.stamps import period_ns, seconds, to_ns
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
 from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_settings, make_controller,
@@ -54,12 +55,21 @@ INPUTS = {  # the tracker's first (TRACKER): in real time it comes at its own ra
 TRACKER = ("tissue_pose", "tissue_twist", "tissue_accel")
 
 
-def measurement(m: dict, tissue_filter) -> Measurement:
+# In lock-step the tracker pose is stamped with its period, not with the sample's capture time (a
+# driver's stamp, which the real-time inputs take), and the harmonic estimator fuses each sample at
+# its capture time: the lock-step node refuses that mode rather than fuse held samples as new ones.
+NO_CAPTURE_STAMPS = ("tissue_filter_mode 'harmonic' needs the tracker samples' capture stamps, which the "
+                     "lock-step pipeline does not carry: run it with kb_run --engine inprocess, or in real time "
+                     "against a driver that stamps each sample when it was taken")
+
+
+def measurement(ns: int, m: dict, tissue_filter) -> Measurement:
     joints = m["joints"]
     order = [list(joints.name).index(n) for n in JOINT_NAMES]
     tissue_p, tissue_v, tissue_a = tissue_filter.update(msgs.vec(m["tissue_pose"].pose.position),
                                                         msgs.vec(m["tissue_twist"].twist.linear),
-                                                        msgs.vec(m["tissue_accel"].accel.linear))
+                                                        msgs.vec(m["tissue_accel"].accel.linear),
+                                                        seconds(to_ns(m["tissue_pose"].header.stamp)), seconds(ns))
     return Measurement(
         q=np.asarray(joints.position)[order], v=np.asarray(joints.velocity)[order],
         tissue_p=tissue_p, tissue_v=tissue_v, tissue_a=tissue_a,
@@ -73,6 +83,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, CONTROLLER_PARAMS, check_controller)
+        if self.params["tissue_filter_mode"] == "harmonic" and not self.params["realtime"]:
+            raise ConfigError(NO_CAPTURE_STAMPS)
         self.controller = None
         self.commanding = False  # active, or deactivated after being active (commanding the safe stop)
         self._version = self.params.version
@@ -229,7 +241,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._command(ns, m)
 
     def _command(self, ns: int, m: dict):
-        cmd = self.controller.update(seconds(ns), measurement(m, self.tissue_filter), self.period)
+        cmd = self.controller.update(seconds(ns), measurement(ns, m, self.tissue_filter), self.period)
         if not np.isfinite(cmd.wrench).all():  # even the safe stop failed: send nothing, end the node
             raise RuntimeFailure(f"no finite command at t = {seconds(ns):.3f} s, not even the safe stop's; "
                                  "nothing was sent")

@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 MAX_OMEGA_DT = 0.5  # the largest ω·dt the controller accepts in the continuous mode
-MODES = ("continuous", "sampled")
+MODES = ("continuous", "sampled", "harmonic")  # harmonic: tissue_estimator.py
 
 
 class TissueMotionFilter:
@@ -49,8 +49,9 @@ class TissueMotionFilter:
         self.period = period  # s
         self._state = None  # p̂ (m), v̂ (m/s), â (m/s²), each (3,)
 
-    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple:
-        """(p̂, v̂, â) for this period from the tracker's report; the report itself at bandwidth 0."""
+    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured: float, now: float) -> tuple:
+        """(p̂, v̂, â) for this period from the tracker's report; the report itself at bandwidth 0.
+        captured: the capture time of p, now: the period's, s (the harmonic estimator's; unused here)."""
         if self.omega == 0.0:
             return p, v, a
         if self._state is None:
@@ -69,10 +70,10 @@ class SampledMotionFilter(TissueMotionFilter):
         self._last_p = None  # the newest sample, m (3,)
         self._periods = 0  # control periods since it arrived
 
-    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple:
+    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured: float, now: float) -> tuple:
         if self._last_p is None:
             self._last_p = np.array(p, float)
-        return super().update(p, v, a)
+        return super().update(p, v, a, captured, now)
 
     def _step(self, p: np.ndarray) -> tuple:
         state = predict(self._state, self.period)

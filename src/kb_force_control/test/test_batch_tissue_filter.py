@@ -31,8 +31,8 @@ def test_the_filter_equals_its_singles(bandwidth, mode):
         new = i % rates == 0
         p = np.where(new[:, None], rng.normal(0, 0.01, p.shape) + np.sin(i * 0.01), p)  # a held, noisy report
         v, a = rng.normal(0, 0.1, p.shape), rng.normal(0, 1, p.shape)
-        got = batch.update(p, v, a)
-        want = [f.update(*x) for f, x in zip(singles, zip(p, v, a))]
+        got = batch.update(p, v, a, np.zeros(len(p)), i * 1e-3)
+        want = [f.update(*x, 0.0, i * 1e-3) for f, x in zip(singles, zip(p, v, a))]
         for k in range(3):
             assert_close(got[k], [w[k] for w in want], f"estimate {k} at period {i}")
 

@@ -30,15 +30,19 @@ def sinusoid(t):
 def held(i, signal):
     """The tracker's report at period i (kb_tissue_sim.tracker at RATE): the true position at the
     first period at or after the newest multiple of 1/RATE, held."""
-    k = math.floor(i * DT * RATE + 1e-9)
-    return signal(math.ceil(k / (RATE * DT) - 1e-9) * DT)[0]
+    return signal(captured(i))[0]
+
+
+def captured(i):
+    """When the sample held at period i was taken, s."""
+    return math.ceil(math.floor(i * DT * RATE + 1e-9) / (RATE * DT) - 1e-9) * DT
 
 
 def run(f, signal, seconds=6.0):
     """(truth, estimates) per period: (p, v, a) of axis 0 each."""
     out = []
     for i in range(round(seconds / DT)):
-        estimate = f.update(np.full(3, held(i, signal)), np.zeros(3), np.zeros(3))
+        estimate = f.update(np.full(3, held(i, signal)), np.zeros(3), np.zeros(3), captured(i), i * DT)
         out.append((signal(i * DT), [x[0] for x in estimate]))
     return np.array(out)
 
@@ -82,7 +86,8 @@ def values(**changes):
 
 
 def test_a_bad_mode_is_refused_and_only_the_continuous_mode_bounds_the_bandwidth():
-    with pytest.raises(ConfigError, match=r"tissue_filter_mode='kalman' is not one of \['continuous', 'sampled'\]"):
+    with pytest.raises(ConfigError,
+                       match=r"tissue_filter_mode='kalman' is not one of \['continuous', 'sampled', 'harmonic'\]"):
         values(tissue_filter_mode="kalman")
     assert "forward-Euler" in check_controller(values(tissue_filter_bandwidth=100.0))
     assert check_controller(values(tissue_filter_bandwidth=100.0, tissue_filter_mode="sampled")) is None
@@ -91,4 +96,4 @@ def test_a_bad_mode_is_refused_and_only_the_continuous_mode_bounds_the_bandwidth
 def test_the_sampled_mode_passes_the_exact_trackers_report_through_at_bandwidth_0():
     f = make_tissue_filter(values(tissue_filter_mode="sampled"))
     assert isinstance(f, SampledMotionFilter)
-    assert [x[0] for x in f.update(np.ones(3), np.full(3, 2.0), np.full(3, 3.0))] == [1.0, 2.0, 3.0]
+    assert [x[0] for x in f.update(np.ones(3), np.full(3, 2.0), np.full(3, 3.0), 0.0, 0.0)] == [1.0, 2.0, 3.0]

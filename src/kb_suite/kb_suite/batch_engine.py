@@ -79,7 +79,7 @@ class BatchLoop:
         reference = self.reference.sample(t)
         plant = self.plant
         m = BatchMeasurement(plant.q, plant.v, *self.tissue_filter.update(contact.tracked_p, contact.tracked_v,
-                                                                          contact.tracked_a),
+                                                                          contact.tracked_a, contact.tracked_at, t),
                              *estimates, reference)
         command = self.controller.update(t, m, self.period)
         plant.advance(command.wrench, contact.force)

@@ -72,8 +72,8 @@ class PerRunReference(PerRun):
 
 
 class PerRunTissueFilter(PerRun):
-    def update(self, p, v, a):
-        out = self.each(lambda i, f: f.update(p[i], v[i], a[i]), (NAN3,) * 3)
+    def update(self, p, v, a, captured, now: float):
+        out = self.each(lambda i, f: f.update(p[i], v[i], a[i], captured[i], now), (NAN3,) * 3)
         return tuple(np.array(x) for x in zip(*out))
 
 
@@ -109,8 +109,8 @@ class PerRunTissue(PerRun):
     def update(self, t: float, tool_p, tool_v) -> BatchContact:
         def one(i, tissue):
             c = tissue.update(t, tool_p[i], tool_v[i])
-            return c.force, c.measured, c.tracked.position, c.tracked.velocity, c.tracked.acceleration
-        return BatchContact(*(np.array(x) for x in zip(*self.each(one, (NAN3,) * 5))))
+            return c.force, c.measured, c.tracked.position, c.tracked.velocity, c.tracked.acceleration, c.tracked_at
+        return BatchContact(*(np.array(x) for x in zip(*self.each(one, (NAN3,) * 5 + (np.nan,)))))
 
 
 class PerRunPlant(PerRun):

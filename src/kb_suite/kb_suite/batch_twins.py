@@ -26,7 +26,8 @@ def _of_values(builder, node: str):
     return lambda objects, values: builder([v[node] for v in values])
 
 
-# part -> batched twin: twin(the runs' single objects of that part, the runs' parameters)
+# part -> batched twin: twin(the runs' single objects of that part, the runs' parameters), or None
+# where the block has none (its PerRun adapter then)
 TWINS = {"plant": _of_objects(PlantBatch), "tissue": _of_objects(TissueBatch),
          "filter": _of_values(make_filter_batch, "force_filter"),
          "reference": _of_values(make_reference_batch, "force_reference"),
@@ -39,5 +40,6 @@ def build(loops: list, values: list, failed: per_run.Failures, twins: dict = TWI
     parts = {}
     for name, adapter in PER_RUN.items():
         objects = [getattr(loop, name) for loop in loops]
-        parts[name] = twins[name](objects, values) if name in twins else adapter(objects, failed)
+        twin = twins[name](objects, values) if name in twins else None
+        parts[name] = adapter(objects, failed) if twin is None else twin
     return parts

@@ -63,7 +63,8 @@ class Loop:
         reference = self.reference.sample(t)
         tracked = contact.tracked
         m = Measurement(plant.state.q, plant.state.v,
-                        *self.tissue_filter.update(tracked.position, tracked.velocity, tracked.acceleration),
+                        *self.tissue_filter.update(tracked.position, tracked.velocity, tracked.acceleration,
+                                                     contact.tracked_at, t),
                         f_hat, f_hat_dot, reference)
         command = self.controller.update(t, m, self.period)
         state = (plant.tool, plant.state)

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from kb_common.loop_params import CONTROL_RATE, FRAME_ID, REALTIME, RUN_ID
 from kb_common.spec import ConfigError, Param
-from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion
+from kb_tissue_sim.motion import PhysiologicalMotion, ReplayedMotion, VariableMotion
+from kb_tissue_sim.rhythm import Rhythm
 from kb_tissue_sim.plant import Plant
 from kb_tissue_sim.robot_guard import GuardLimits, RobotGuard
 from kb_tissue_sim.tissue import TissueContact
@@ -71,6 +72,14 @@ TISSUE_PARAMS = (
     Param("heart_phase", [0.0, 0.6, 0.3], f"heartbeat phase, rad, {_AXES}", -7.0, 7.0, read_only=True),
     Param("heart_harmonics", [1.0, 0.4, 0.2], "relative amplitude of heartbeat harmonics 1, 2, ...", -10.0, 10.0,
           read_only=True),
+    Param("heart_rate_variability", 0.0, "heart-rate variability: standard deviation of the beat-to-beat interval, "
+          "relative to 1/heart_frequency (seeded by seed; 0: a metronome, the paper's)", 0.0, 0.5, read_only=True),
+    Param("ectopic_beat_rate", 0.0, "probability per beat of a premature beat (0.65 of an interval) and its "
+          "compensatory pause", 0.0, 0.5, read_only=True),
+    Param("respiration_variability", 0.0, "standard deviation of the breath-to-breath period, relative to "
+          "1/respiration_frequency", 0.0, 0.5, read_only=True),
+    Param("respiration_depth_variability", 0.0, "standard deviation of each breath's depth (amplitude), relative",
+          0.0, 0.5, read_only=True),
     Param("motion_csv", "", "replay this CSV of t,x,y,z (s, m) instead of the synthetic motion; '': synthetic",
           read_only=True),
     Param("noise_amplitude", 0.01, "force sensor white noise, uniform in ±this, N", 0.0, 10.0),
@@ -86,10 +95,19 @@ TISSUE_PARAMS = (
 )
 
 
+VARIABILITY = ("heart_rate_variability", "ectopic_beat_rate", "respiration_variability",
+               "respiration_depth_variability")  # all 0: the paper's periodic motion
+
+
 def check_tissue(v: dict) -> str | None:
     lengths = [len(v[n]) for n in ("respiration_amplitude", "respiration_phase", "heart_amplitude", "heart_phase")]
     if any(n != 3 for n in lengths):
         return "respiration_* and heart_* amplitude and phase must each have 3 values (x, y, z)"
+    for name, frequency in (("heart_rate_variability", "heart_frequency"), ("ectopic_beat_rate", "heart_frequency"),
+                            ("respiration_variability", "respiration_frequency"),
+                            ("respiration_depth_variability", "respiration_frequency")):
+        if v[name] > 0.0 and v[frequency] == 0.0:
+            return f"{name} needs {frequency} > 0"
     if len(v["sensor_dropout"]) != 2:
         return "sensor_dropout must be [start, end] in s"
     if v["motion_csv"]:  # read now, so that a bad file is refused before any node starts
@@ -129,11 +147,19 @@ def make_guard(v: dict) -> RobotGuard:
 def make_motion(v: dict):
     if v["motion_csv"]:
         return ReplayedMotion.from_csv(v["motion_csv"])
-    return PhysiologicalMotion(
+    base = PhysiologicalMotion(
         respiration_frequency=v["respiration_frequency"], respiration_amplitude=tuple(v["respiration_amplitude"]),
         respiration_phase=tuple(v["respiration_phase"]), heart_frequency=v["heart_frequency"],
         heart_amplitude=tuple(v["heart_amplitude"]), heart_phase=tuple(v["heart_phase"]),
         heart_harmonics=tuple(v["heart_harmonics"]))
+    if not any(v[name] for name in VARIABILITY):
+        return base  # the metronome: the paper's motion, bit for bit
+    heart = v["heart_frequency"] and Rhythm(1.0 / v["heart_frequency"], v["heart_rate_variability"], [v["seed"], 2],
+                                            v["ectopic_beat_rate"])
+    respiration = v["respiration_frequency"] and Rhythm(
+        1.0 / v["respiration_frequency"], v["respiration_variability"], [v["seed"], 3],
+        depth_variability=v["respiration_depth_variability"])
+    return VariableMotion(base, heart, respiration)
 
 
 def make_tissue(v: dict) -> TissueContact:

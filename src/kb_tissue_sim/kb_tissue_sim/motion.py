@@ -61,6 +61,43 @@ class PhysiologicalMotion:
                             -(amp * (w * w) * sin).sum(axis=0))
 
 
+def _oscillation(amplitude, theta, theta_dot, theta_ddot, depth=(1.0, 0.0, 0.0)) -> tuple:
+    """(y, ẏ, ÿ) of y = d·A·sin θ (A (3,) per axis) from θ, d and their first two derivatives."""
+    d, d_dot, d_ddot = depth
+    sin, cos = np.sin(theta), np.cos(theta)
+    return (amplitude * d * sin, amplitude * (d_dot * sin + d * cos * theta_dot),
+            amplitude * (d_ddot * sin + 2 * d_dot * cos * theta_dot + d * (cos * theta_ddot - sin * theta_dot ** 2)))
+
+
+class VariableMotion:
+    """PhysiologicalMotion's sinusoids on a heart and a respiration that vary (kb_tissue_sim.rhythm):
+    heartbeat harmonic n at phase 2π·n·c_h(t) + n·φ_h, respiration d(t)·A·sin(2π·c_r(t) + φ_r),
+    c_h and c_r the two rhythms' cycle counts, d the breath's depth; minus the position at t = 0.
+    A rhythm of frequency 0 is given as 0 (no Rhythm): its count stays 0, as PhysiologicalMotion's."""
+
+    def __init__(self, base: PhysiologicalMotion, heart, respiration):
+        self.base, self.heart, self.respiration = base, heart, respiration
+        self._origin = np.zeros(3)
+        self._origin = self.sample(0.0).position
+
+    def _terms(self, t: float):
+        b = self.base
+        c, c_dot, c_ddot = self.respiration.count(t) if self.respiration else (0.0, 0.0, 0.0)
+        depth = self.respiration.depth(c, c_dot, c_ddot) if self.respiration else (1.0, 0.0, 0.0)
+        two_pi = 2 * np.pi
+        yield _oscillation(np.asarray(b.respiration_amplitude, float), two_pi * c + np.asarray(b.respiration_phase),
+                           two_pi * c_dot, two_pi * c_ddot, depth)
+        c, c_dot, c_ddot = self.heart.count(t) if self.heart else (0.0, 0.0, 0.0)
+        for n, weight in enumerate(b.heart_harmonics, start=1):
+            yield _oscillation(weight * np.asarray(b.heart_amplitude, float),
+                               two_pi * n * c + n * np.asarray(b.heart_phase, float), two_pi * n * c_dot,
+                               two_pi * n * c_ddot)
+
+    def sample(self, t: float) -> MotionSample:
+        p, v, a = (sum(x) for x in zip(*self._terms(t)))
+        return MotionSample(p - self._origin, v, a)
+
+
 def _header_lines(path: str) -> int:
     """How many lines to skip: up to a first data line of four names (a header), else none."""
     with open(path, encoding="utf-8-sig") as f:

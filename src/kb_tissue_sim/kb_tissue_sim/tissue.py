@@ -20,6 +20,7 @@ from kb_tissue_sim.tracker import Tracker
 class ContactSample:
     tissue: MotionSample  # the true tissue point: absolute position (m), velocity, acceleration, world
     tracked: MotionSample  # what the tracker reports of it (tracker.py): the controller's view
+    tracked_at: float  # s, when the tracker took the sample it reports (its capture time)
     force: np.ndarray  # true force of the tissue on the tool, N, world (0, 0, Fe)
     measured: np.ndarray  # what the force sensor reads: force + white noise
 
@@ -58,4 +59,5 @@ class TissueContact:
         if self.dropout[0] <= t < self.dropout[1]:
             measured = np.full(3, np.nan)
         tracked = self.tracker.update(round(t * NS), tissue)
-        return ContactSample(tissue=tissue, tracked=tracked, force=force, measured=measured)
+        return ContactSample(tissue=tissue, tracked=tracked, tracked_at=self.tracker.sample_ns / NS, force=force,
+                             measured=measured)

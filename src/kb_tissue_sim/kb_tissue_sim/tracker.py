@@ -30,7 +30,7 @@ class Tracker:
         self.exact = rate == 0.0 and noise == 0.0 and self.delay_ns == 0
         self._rng = np.random.default_rng([seed, 1])  # a stream of its own: the sensor noise stays the same
         self._next_ns = 0  # when the next sample is taken
-        self._in_transit = deque()  # (delivery ns, measured position)
+        self._in_transit = deque()  # (delivery ns, capture ns, measured position)
         self._held = None
         self.sample_ns = 0  # the capture time of the sample reported (a driver stamps it with this)
 

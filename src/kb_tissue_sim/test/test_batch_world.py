@@ -106,6 +106,7 @@ def test_the_tissue_batch_senses_as_its_single_contacts(model, tracker):
         close(got.tracked_p, [w.tracked.position for w in want])
         close(got.tracked_v, [w.tracked.velocity for w in want])
         close(got.tracked_a, [w.tracked.acceleration for w in want])
+        close(got.tracked_at, [w.tracked_at for w in want])
 
 
 def test_a_replayed_motion_is_the_blocks_one_file(tmp_path):

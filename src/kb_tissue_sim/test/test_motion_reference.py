@@ -116,3 +116,54 @@ def test_a_replay_file_past_the_row_limit_is_refused(tmp_path):
 def test_a_replay_file_that_is_not_a_regular_file_is_refused():
     with pytest.raises(ValueError, match="cannot read motion CSV /dev/zero: it is not a regular file"):
         ReplayedMotion.from_csv("/dev/zero")
+
+
+def _motion(**changes):
+    from kb_common.spec import resolve
+    from kb_tissue_sim import config
+    return config.make_motion(resolve(config.TISSUE_PARAMS, changes))
+
+
+@pytest.mark.unit
+def test_without_variability_the_motion_is_the_papers_metronome_bit_for_bit():
+    motion = _motion()
+    assert type(motion) is PhysiologicalMotion
+    for t in (0.0, 0.123, 7.7, 29.999):
+        a, b = motion.sample(t), MOTION.sample(t)
+        assert all(np.array_equal(x, y) for x, y in ((a.position, b.position), (a.velocity, b.velocity),
+                                                     (a.acceleration, b.acceleration)))
+
+
+@pytest.mark.unit
+def test_heart_rate_variability_gives_beat_intervals_of_that_spread_and_smooth_derivatives():
+    from kb_tissue_sim.rhythm import Rhythm
+    rhythm = Rhythm(1 / 1.2, 0.05, [1, 2])
+    rhythm.count(600.0)
+    intervals = rhythm._lengths[:720]
+    assert intervals.std() / intervals.mean() == pytest.approx(0.05, rel=0.15)
+    assert rhythm.count(float(rhythm._starts[100]))[0] == pytest.approx(100.0, abs=1e-9)  # exact at each beat
+    motion = _motion(heart_rate_variability=0.05, respiration_variability=0.1, respiration_depth_variability=0.1,
+                     ectopic_beat_rate=0.05)
+    assert np.allclose(motion.sample(0.0).position, 0.0)
+    h = 1e-6
+    for t in np.linspace(0.01, 20.0, 400):
+        m, mp, mm = motion.sample(t), motion.sample(t + h), motion.sample(t - h)
+        assert np.allclose((mp.position - mm.position) / (2 * h), m.velocity, atol=1e-8)
+        assert np.allclose((mp.velocity - mm.velocity) / (2 * h), m.acceleration, atol=1e-6)
+
+
+@pytest.mark.unit
+def test_an_ectopic_beat_comes_early_and_its_pause_makes_up_the_two():
+    from kb_tissue_sim.rhythm import ECTOPIC, Rhythm
+    rhythm = Rhythm(1.0, 0.0, [1, 2], ectopic_rate=0.1)
+    early = np.flatnonzero(np.isclose(rhythm._lengths, ECTOPIC))
+    assert early.size > 20
+    assert np.allclose(rhythm._lengths[early] + rhythm._lengths[early + 1], 2.0)
+
+
+@pytest.mark.unit
+def test_a_variability_of_a_still_rhythm_is_refused():
+    from kb_common.spec import resolve
+    from kb_tissue_sim import config
+    values = resolve(config.TISSUE_PARAMS, {"heart_frequency": 0.0, "heart_rate_variability": 0.05})
+    assert "needs heart_frequency > 0" in config.check_tissue(values)

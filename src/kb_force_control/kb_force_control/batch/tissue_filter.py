@@ -27,7 +27,8 @@ class TissueFilterBatch:
         if self._state is not None:
             self._state = tuple(x[idx] for x in self._state)
 
-    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple:
+    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured, now) -> tuple:
+        """captured, now: the samples' capture times and the period's time, s (unused by these modes)."""
         if self.passthrough:
             return p, v, a
         if self._state is None:
@@ -54,10 +55,10 @@ class SampledFilterBatch(TissueFilterBatch):
         if self._last_p is not None:
             self._last_p = self._last_p[idx]
 
-    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple:
+    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured, now) -> tuple:
         if self._last_p is None:
             self._last_p = np.array(p, float)
-        return super().update(p, v, a)
+        return super().update(p, v, a, captured, now)
 
     def step(self, p: np.ndarray) -> tuple:
         predicted = predict(self._state, self.period)
@@ -69,8 +70,11 @@ class SampledFilterBatch(TissueFilterBatch):
         return tuple(np.where(new, c, x) for c, x in zip(corrected, predicted))
 
 
-def make_tissue_filter_batch(vs: list) -> TissueFilterBatch:
-    """The adaptive_force_controller dicts of N runs (all of one mode: the block's structure)."""
+def make_tissue_filter_batch(vs: list) -> TissueFilterBatch | None:
+    """The adaptive_force_controller dicts of N runs (all of one mode: the block's structure); None
+    for the harmonic mode, which has no twin (kb_suite runs it run by run)."""
+    if vs[0]["tissue_filter_mode"] == "harmonic":
+        return None
     singles = [config.make_tissue_filter(v) for v in vs]
     kinds = {type(f) for f in singles}
     if len(kinds) > 1:

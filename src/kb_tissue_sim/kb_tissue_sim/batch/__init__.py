@@ -17,8 +17,9 @@ class BatchContact:
     tracked_p: np.ndarray  # (N, 3) what the tracker reports: position, m
     tracked_v: np.ndarray  # (N, 3) m/s
     tracked_a: np.ndarray  # (N, 3) m/s²
+    tracked_at: np.ndarray  # (N,) s, when the tracker took the sample it reports
 
     def take(self, idx) -> "BatchContact":
         """Only the runs idx, in that order."""
         return BatchContact(*(x[idx] for x in (self.force, self.measured, self.tracked_p, self.tracked_v,
-                                               self.tracked_a)))
+                                               self.tracked_a, self.tracked_at)))

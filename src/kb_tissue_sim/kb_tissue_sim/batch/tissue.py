@@ -77,11 +77,10 @@ class TissueBatch:
             self._last = (t, drive[idx], f_e[idx])
 
     def _motion(self, t: float) -> tuple:
-        """PhysiologicalMotion.sample over runs; a replayed motion is the block's one file (a str: structure)."""
-        if not self.synthetic:
-            m = self.contacts[0].motion.sample(t)
-            n = len(self.contacts)
-            return tuple(np.broadcast_to(x, (n, 3)) for x in (m.position, m.velocity, m.acceleration))
+        """PhysiologicalMotion.sample over runs; any other motion (a replay, VariableMotion), run by run."""
+        if not self.synthetic:  # a replayed file, or a varying rhythm: each run's own
+            m = [c.motion.sample(t) for c in self.contacts]
+            return tuple(np.array([getattr(x, f) for x in m]) for f in ("position", "velocity", "acceleration"))
         w, amp, phase, sin_0, amp_w, amp_w2 = self.motion_terms
         arg = w * t + phase
         sin, cos = np.sin(arg), np.cos(arg)
@@ -112,11 +111,12 @@ class TissueBatch:
         measured[(self.dropout[:, 0] <= t) & (t < self.dropout[:, 1])] = np.nan
         tissue = (self._rest + position, velocity, acceleration)
         if self.exact:
-            return BatchContact(force, measured, *tissue)
+            return BatchContact(force, measured, *tissue, np.full(len(f_e), t))
         ns = round(t * NS)
         tracked = [c.tracker.update(ns, MotionSample(*(x[i] for x in tissue))) for i, c in enumerate(self.contacts)]
         return BatchContact(force, measured, *(np.array([getattr(m, f) for m in tracked])
-                                               for f in ("position", "velocity", "acceleration")))
+                                               for f in ("position", "velocity", "acceleration")),
+                            np.array([c.tracker.sample_ns / NS for c in self.contacts]))
 
 
 def make_tissue_batch(vs: list) -> TissueBatch:
