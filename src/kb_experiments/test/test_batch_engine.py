@@ -73,6 +73,22 @@ def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
         assert_same(got, want)
 
 
+def test_a_block_of_harmonic_estimator_runs_on_varying_hearts_ends_as_its_single_runs():
+    """The harmonic estimator (run by run) behind a late, noisy 30 Hz camera, on hearts of their own
+    seeded variability (the tissue's motion run by run), in one block; a metronome's run is of
+    another structure."""
+    vs = [values({"tissue_sim": {"tracking_rate": 30.0, "tracking_delay": 0.04, "tracking_noise": 1e-4, "seed": seed,
+                                 "heart_rate_variability": hrv, "respiration_variability": 0.1},
+                  "adaptive_force_controller": {"tissue_filter_mode": "harmonic"}})
+          for seed, hrv in ((3, 0.05), (4, 0.08))]
+    assert len({batch_engine.structure(v) for v in vs}) == 1
+    metronome = values({"tissue_sim": {"tracking_rate": 30.0}, "adaptive_force_controller": {"tissue_filter_mode":
+                                                                                            "harmonic"}})
+    assert batch_engine.structure(metronome) != batch_engine.structure(vs[0])
+    for got, want in zip(batch(vs, 0.1), [single(v, 0.1) for v in vs]):
+        assert_same(got, want)
+
+
 class Exploding(KelvinBoltzmann):
     """Kelvin-Boltzmann tissue whose force turns NaN above 1.5 N when its alpha is above 0.06 s
     (the marked runs only)."""

@@ -16,12 +16,14 @@ from kb_common.stamps import period_ns, seconds
 from kb_force_control.batch import BatchMeasurement
 from kb_suite import batch_perrun as per_run
 from kb_suite import batch_twins, engine
+from kb_tissue_sim import config as world
 from kb_suite.batch_summary import RunEnd, Running
 
 # numeric parameters a block shares besides the structure: the lock-step period, and integers that
 # change array shapes or loop counts
 SHARED = {"d2m2_plant": ("control_rate", "substeps", "command_delay"), "force_reference": ("random.components",)}
-ZERO_OR_NOT = {"adaptive_force_controller": ("tissue_filter_bandwidth",)}  # 0: a pass-through, else an observer
+ZERO_OR_NOT = {"adaptive_force_controller": ("tissue_filter_bandwidth",),  # 0: a pass-through, else an observer
+               "tissue_sim": world.VARIABILITY}  # all 0: the periodic motion, which the tissue's twin sums over runs
 
 
 def structure(values: dict) -> tuple:
