@@ -83,7 +83,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, CONTROLLER_PARAMS, check_controller)
-        if self.params["tissue_filter_mode"] == "harmonic" and not self.params["realtime"]:
+        if self.params["tissue_filter_mode"] == "harmonic" and self.params["tissue_filter_bandwidth"] > 0 and \
+                not self.params["realtime"]:
             raise ConfigError(NO_CAPTURE_STAMPS)
         self.controller = None
         self.commanding = False  # active, or deactivated after being active (commanding the safe stop)
