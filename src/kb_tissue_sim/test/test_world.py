@@ -62,11 +62,11 @@ def test_the_tissue_filter_recovers_velocity_and_acceleration_of_a_heartbeat():
     f = TissueMotionFilter(10.0, dt)
     for i in range(5000):
         t = i * dt
-        p, v, a = f.update(np.full(3, 0.002 * math.sin(w * t)), np.zeros(3), np.zeros(3))
+        p, v, a = f.update(np.full(3, 0.002 * math.sin(w * t)), np.zeros(3), np.zeros(3), t, t)
     assert v[2] == pytest.approx(0.002 * w * math.cos(w * t), abs=0.05 * 0.002 * w)
     # â lags: a triple pole at ω gives 3·atan(1.2/10) = 0.36 rad at 1.2 Hz, an error up to ~36 %
     assert a[2] == pytest.approx(-0.002 * w * w * math.sin(w * t), abs=0.4 * 0.002 * w * w)
-    passthrough = TissueMotionFilter(0.0, dt).update(np.ones(3), np.full(3, 2.0), np.full(3, 3.0))
+    passthrough = TissueMotionFilter(0.0, dt).update(np.ones(3), np.full(3, 2.0), np.full(3, 3.0), 0.0, 0.0)
     assert [x[0] for x in passthrough] == [1.0, 2.0, 3.0]
 
 
