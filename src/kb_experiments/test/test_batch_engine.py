@@ -73,6 +73,7 @@ def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
         assert_same(got, want)
 
 
+@pytest.mark.unit
 def test_a_block_of_harmonic_estimator_runs_on_varying_hearts_ends_as_its_single_runs():
     """The harmonic estimator (run by run) behind a late, noisy 30 Hz camera, on hearts of their own
     seeded variability (the tissue's motion run by run), in one block; a metronome's run is of

@@ -124,7 +124,6 @@ def _motion(**changes):
     return config.make_motion(resolve(config.TISSUE_PARAMS, changes))
 
 
-@pytest.mark.unit
 def test_without_variability_the_motion_is_the_papers_metronome_bit_for_bit():
     motion = _motion()
     assert type(motion) is PhysiologicalMotion
@@ -134,7 +133,6 @@ def test_without_variability_the_motion_is_the_papers_metronome_bit_for_bit():
                                                      (a.acceleration, b.acceleration)))
 
 
-@pytest.mark.unit
 def test_heart_rate_variability_gives_beat_intervals_of_that_spread_and_smooth_derivatives():
     from kb_tissue_sim.rhythm import Rhythm
     rhythm = Rhythm(1 / 1.2, 0.05, [1, 2])
@@ -152,7 +150,6 @@ def test_heart_rate_variability_gives_beat_intervals_of_that_spread_and_smooth_d
         assert np.allclose((mp.velocity - mm.velocity) / (2 * h), m.acceleration, atol=1e-6)
 
 
-@pytest.mark.unit
 def test_an_ectopic_beat_comes_early_and_its_pause_makes_up_the_two():
     from kb_tissue_sim.rhythm import ECTOPIC, Rhythm
     rhythm = Rhythm(1.0, 0.0, [1, 2], ectopic_rate=0.1)
@@ -161,7 +158,6 @@ def test_an_ectopic_beat_comes_early_and_its_pause_makes_up_the_two():
     assert np.allclose(rhythm._lengths[early] + rhythm._lengths[early + 1], 2.0)
 
 
-@pytest.mark.unit
 def test_a_variability_of_a_still_rhythm_is_refused():
     from kb_common.spec import resolve
     from kb_tissue_sim import config
