@@ -14,12 +14,12 @@ theta_hat is zeros.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_nonnegative
-
-NO_MODEL = np.zeros(3)
+from kb_force_control.force_law import ForceInputs, KernelLaw, check_finite_nonnegative
+from kb_force_control.pi_force import no_model
 
 
 @dataclass(frozen=True)
@@ -36,29 +36,34 @@ class AdmittanceGains:
             raise ValueError("the admittance mass must be finite and > 0")
 
 
-class AdmittanceLaw:
+class AdmittanceState(NamedTuple):
+    x_a: float  # m, the admittance's compression
+    x_a_dot: float  # m/s
+    scale: float  # soften: 1/m_a's multiplier (a heavier admittance: the crossover falls with 1/m_a)
+
+
+def step(g: AdmittanceGains, state: AdmittanceState, m: ForceInputs, period: float):
+    """u, then the admittance's semi-implicit Euler step (force_law.KernelLaw.step)."""
+    delta_f = m.f_e - m.f_d
+    x_a_ddot = (-delta_f - g.damping * state.x_a_dot - g.stiffness * state.x_a) * state.scale / g.mass
+    x_c_dot = m.x_dot + m.x_t_dot
+    u = x_a_ddot - m.x_t_ddot + g.kd * (state.x_a_dot - x_c_dot) + g.kp * (state.x_a - m.x_c)
+    x_a_dot = state.x_a_dot + period * x_a_ddot
+    return u, m.f_e_dot - m.f_d_dot, delta_f, AdmittanceState(state.x_a + period * x_a_dot, x_a_dot, state.scale)
+
+
+class AdmittanceLaw(KernelLaw):
+    step, theta_of = staticmethod(step), staticmethod(no_model)
+
     def __init__(self, gains: AdmittanceGains):
         self.gains = gains
         self.reset()
 
-    theta_hat = property(lambda self: NO_MODEL.copy())
+    x_a = property(lambda self: self.state.x_a)
+    x_a_dot = property(lambda self: self.state.x_a_dot)
 
     def configure(self, gains: AdmittanceGains):
         self.gains = gains
 
     def reset(self):
-        self.x_a, self.x_a_dot, self.scale = 0.0, 0.0, 1.0
-
-    def soften(self, factor: float):
-        """A heavier admittance: the force loop's crossover falls with 1/m_a."""
-        self.scale *= factor
-
-    def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        g = self.gains
-        delta_f = m.f_e - m.f_d
-        x_a_ddot = (-delta_f - g.damping * self.x_a_dot - g.stiffness * self.x_a) * self.scale / g.mass
-        x_c_dot = m.x_dot + m.x_t_dot
-        u = x_a_ddot - m.x_t_ddot + g.kd * (self.x_a_dot - x_c_dot) + g.kp * (self.x_a - m.x_c)
-        self.x_a_dot += period * x_a_ddot
-        self.x_a += period * self.x_a_dot
-        return ForceOutput(u=u, s=m.f_e_dot - m.f_d_dot, delta_f=delta_f, theta_hat=NO_MODEL.copy())
+        self.state = AdmittanceState(0.0, 0.0, 1.0)

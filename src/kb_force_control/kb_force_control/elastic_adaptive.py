@@ -13,10 +13,12 @@ no term for the force the tissue's own motion makes (θ3·ẋc of eq. 14).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_nonnegative, sliding
+from kb_common.runs import clip
+from kb_force_control.force_law import ForceInputs, KernelLaw, check_finite_nonnegative, sliding
 
 
 @dataclass(frozen=True)
@@ -34,32 +36,39 @@ class ElasticGains:
             raise ValueError("the compliance bounds must satisfy 0 < c_min <= c_0 <= c_max")
 
 
-class ElasticAdaptiveLaw:
+class ElasticState(NamedTuple):
+    c_hat: float  # m/N
+    scale: float  # the multiplier of k (soften)
+
+
+def step(g: ElasticGains, state: ElasticState, m: ForceInputs, period: float):
+    """u, then ĉ's Euler step clipped to [c_min, c_max] (force_law.KernelLaw.step)."""
+    q = sliding(m, g.a)
+    u = -m.x_t_ddot + state.c_hat * q.f_s_ddot - g.k * state.scale * q.s
+    c = state.c_hat - period * g.L * q.s * m.f_d_ddot
+    return u, q.s, q.delta_f, ElasticState(clip(c, g.c_min, g.c_max), state.scale)
+
+
+def theta_of(state: ElasticState) -> np.ndarray:
+    """Its model in the paper's θ: θ1 = ĉ, θ2 = θ3 = 0."""
+    zero = np.zeros_like(state.c_hat)
+    return np.array((state.c_hat, zero, zero))
+
+
+class ElasticAdaptiveLaw(KernelLaw):
+    step, theta_of = staticmethod(step), staticmethod(theta_of)
+
     def __init__(self, gains: ElasticGains):
-        self.k_scale = 1.0
-        self.c_hat = gains.c_0
+        self.state = ElasticState(gains.c_0, 1.0)
         self.configure(gains)
 
     @property
-    def theta_hat(self) -> np.ndarray:
-        """Its model in the paper's θ: θ1 = ĉ, θ2 = θ3 = 0."""
-        return np.array((self.c_hat, 0.0, 0.0))
+    def c_hat(self) -> float:
+        return self.state.c_hat
 
     def configure(self, gains: ElasticGains):
         self.gains = gains
-        self.c_hat = min(max(self.c_hat, gains.c_min), gains.c_max)
+        self.state = self.state._replace(c_hat=clip(self.state.c_hat, gains.c_min, gains.c_max))
 
     def reset(self):
-        self.c_hat, self.k_scale = self.gains.c_0, 1.0
-
-    def soften(self, factor: float):
-        self.k_scale *= factor
-
-    def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        g = self.gains
-        q = sliding(m, g.a)
-        u = -m.x_t_ddot + self.c_hat * q.f_s_ddot - g.k * self.k_scale * q.s
-        out = ForceOutput(u=u, s=q.s, delta_f=q.delta_f, theta_hat=self.theta_hat)
-        c = self.c_hat - period * g.L * q.s * m.f_d_ddot
-        self.c_hat = min(max(c, g.c_min), g.c_max)
-        return out
+        self.state = ElasticState(self.gains.c_0, 1.0)

@@ -52,11 +52,39 @@ class Sliding:
     s: float  # N/s, s = Ḟe − Ḟs = ΔḞ + a·ΔF (eq. 12-13)
 
 
-def sliding(m: ForceInputs, a: float) -> Sliding:
+def sliding(m: ForceInputs, a) -> Sliding:
     delta_f = m.f_e - m.f_d
     delta_f_dot = m.f_e_dot - m.f_d_dot
     return Sliding(delta_f, delta_f_dot, m.f_d_dot - a * delta_f, m.f_d_ddot - a * delta_f_dot,
                    delta_f_dot + a * delta_f)
+
+
+def eq14(m: ForceInputs, q: Sliding, theta_1, theta_2, theta_3, k):
+    """u = −ẍt − θ̂3·ẋc + θ̂1·F̈s + θ̂2·Ḟs − k·s (eq. 14), ẋc = ẋ + ẋt; floats or (N,) arrays."""
+    return -m.x_t_ddot - theta_3 * (m.x_dot + m.x_t_dot) + theta_1 * q.f_s_ddot + theta_2 * q.f_s_dot - k * q.s
+
+
+class KernelLaw:
+    """A force law whose arithmetic is its module's kernel, one function for one run or N
+    (kb_common.runs: the batched engine stacks the runs' gains and states and calls it too):
+
+        step(gains, state, inputs, period) -> (u, s, ΔF, the next state)
+        theta_of(state) -> θ̂ of the state, (3,) (or (3, N))
+
+    The state is a NamedTuple with a field `scale`, the loop gain's multiplier (soften)."""
+    step = theta_of = None
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        return self.theta_of(self.state)
+
+    def soften(self, factor: float):
+        self.state = self.state._replace(scale=self.state.scale * factor)
+
+    def update(self, m: ForceInputs, period: float) -> ForceOutput:
+        theta = self.theta_hat
+        u, s, delta_f, self.state = self.step(self.gains, self.state, m, period)
+        return ForceOutput(u=u, s=s, delta_f=delta_f, theta_hat=theta)
 
 
 def check_finite_nonnegative(names: str, *values):

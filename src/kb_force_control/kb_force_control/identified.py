@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_nonnegative, sliding
+from kb_common.runs import clip, select
+from kb_force_control.force_law import ForceInputs, KernelLaw, check_finite_nonnegative, eq14, sliding
 from kb_force_control.kb_adaptive import true_theta
 
 P_SPREAD = 100.0  # initial covariance: (10 × the initial guess)² per parameter
@@ -68,7 +70,71 @@ def tissue_of(theta) -> np.ndarray:
     return np.array((th1 / th2, 1.0 / th2, th3 / th2))
 
 
-class IdentifiedForceLaw:
+class IdentifiedState(NamedTuple):
+    t: float  # s since the start
+    scale: float  # the multiplier of k (soften)
+    theta_hat: np.ndarray  # (3,)
+    p: np.ndarray  # (3,): the fit's (γ, β, α)
+    P: np.ndarray  # (3, 3): its covariance
+    p_scale: np.ndarray  # (3,): p0², the units of P's trace bound
+    filtered: np.ndarray  # (2,): H·(Fe, xc), 0 at first contact, as Fe and xc
+    contact_time: float  # s in contact (Fe > id_min_force) without a break
+
+
+def k_of(g: IdentifiedGains, state: IdentifiedState):
+    """k: k_start in the warm-up, then scheduled on the pole."""
+    th1, th2, _ = state.theta_hat
+    return select(state.t < g.warmup, g.k_start, clip(g.pole * th1 - th2, 0.0, g.k_max)) * state.scale
+
+
+def step(g: IdentifiedGains, state: IdentifiedState, m: ForceInputs, period: float):
+    """Eq. 14 with θ̂ and the scheduled k, then the fit's step (force_law.KernelLaw.step)."""
+    q = sliding(m, select(state.t < g.warmup, g.a_start, g.a))
+    th1, th2, th3 = state.theta_hat
+    u = eq14(m, q, th1, th2, th3, k_of(g, state))
+    filtered, p, P, contact_time = identify(g, state, m.f_e, m.x_c, period)
+    t = state.t + period
+    gamma, beta, alpha = p
+    theta = select(t >= g.warmup, np.array(true_theta(alpha, beta, gamma)), state.theta_hat)
+    return u, q.s, q.delta_f, state._replace(t=t, theta_hat=theta, p=p, P=P, filtered=filtered,
+                                             contact_time=contact_time)
+
+
+def identify(g: IdentifiedGains, state: IdentifiedState, f_e, x_c, period: float):
+    """One step of the state-variable filter and, in settled contact, of the fit: (filtered, p, P,
+    contact time). Over the step the filtered eq. 6 is integrated: α·ΔH·Fe + T·mean(H·Fe) =
+    γ·T·mean(H·xc) + β·ΔH·xc, divided by T (the rates as differences, the values as the step's
+    mean: second-order accurate)."""
+    z, zf = np.array((f_e, x_c)), state.filtered
+    decay = np.exp(-period / g.filter_time)
+    filtered = decay * zf + (1.0 - decay) * z
+    rates, means = (filtered - zf) / period, 0.5 * (filtered + zf)  # H·(Ḟe, ẋc), H·(Fe, xc)
+    contact_time = select(f_e > g.min_force, state.contact_time + period, 0.0)
+    fit = contact_time > SETTLE * g.filter_time
+    p, P = state.p, state.P
+    if np.any(fit):
+        phi = np.array((means[1], rates[1], -rates[0]))
+        p_fit, P_fit = rls(g, state, means[0], phi, np.exp(-period / g.forgetting_time))
+        p, P = select(fit, p_fit, p), select(fit, P_fit, P)
+    return filtered, p, P, contact_time
+
+
+def rls(g: IdentifiedGains, state: IdentifiedState, y, phi: np.ndarray, forget):
+    """Recursive least squares with forgetting, p projected onto the bounds: (p, P)."""
+    P = state.P
+    P_phi = np.einsum("ij...,j...->i...", P, phi)
+    gain = P_phi / (forget + np.einsum("i...,i...->...", phi, P_phi))
+    p = clip(state.p + gain * (y - np.einsum("i...,i...->...", phi, state.p)), g.bounds_min[::-1],
+             g.bounds_max[::-1])
+    P = P - gain[:, None] * P_phi[None, :]
+    P = 0.5 * (P + P.swapaxes(0, 1))  # rounding leaves P a little asymmetric and 1/forget grows that part: keep P symmetric
+    trace = np.sum(np.einsum("ii...->i...", P) / state.p_scale, axis=0)
+    return p, select(trace < P_TRACE_MAX, P / forget, P)
+
+
+class IdentifiedForceLaw(KernelLaw):
+    step, theta_of = staticmethod(step), staticmethod(lambda state: state.theta_hat)
+
     def __init__(self, gains: IdentifiedGains, theta_hat_0):
         theta = np.asarray(theta_hat_0, float)
         if theta.shape != (3,) or not np.all(np.isfinite(theta)) or theta[1] <= 0:
@@ -79,62 +145,16 @@ class IdentifiedForceLaw:
 
     def configure(self, gains: IdentifiedGains):
         self.gains = gains
-        self._lo, self._hi = np.array(gains.bounds_min, float), np.array(gains.bounds_max, float)
 
     def reset(self):
-        self.t, self.k_scale = 0.0, 1.0
-        self.theta_hat = self.theta_hat_0.copy()
-        p0 = np.clip(tissue_of(self.theta_hat_0)[::-1], self._lo[::-1], self._hi[::-1])  # (γ, β, α)
-        self.p = p0
-        self._scale = p0 * p0
-        self.P = np.diag(P_SPREAD * self._scale)
-        self._filtered = np.zeros(2)  # H·(Fe, xc): 0 at first contact, as Fe and xc
-        self._contact_time = 0.0  # s in contact (Fe > id_min_force) without a break
+        lo, hi = np.array(self.gains.bounds_min, float), np.array(self.gains.bounds_max, float)
+        p0 = np.clip(tissue_of(self.theta_hat_0)[::-1], lo[::-1], hi[::-1])  # (γ, β, α)
+        self.state = IdentifiedState(t=0.0, scale=1.0, theta_hat=self.theta_hat_0.copy(), p=p0,
+                                     P=np.diag(P_SPREAD * p0 * p0), p_scale=p0 * p0, filtered=np.zeros(2),
+                                     contact_time=0.0)
 
-    def soften(self, factor: float):
-        self.k_scale *= factor
+    p = property(lambda self: self.state.p)  # the fit's (γ, β, α)
 
     @property
     def k(self) -> float:
-        g = self.gains
-        if self.t < g.warmup:
-            return g.k_start * self.k_scale
-        th1, th2, _ = self.theta_hat
-        return min(max(g.pole * th1 - th2, 0.0), g.k_max) * self.k_scale
-
-    def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        q = sliding(m, self.gains.a if self.t >= self.gains.warmup else self.gains.a_start)
-        th1, th2, th3 = self.theta_hat
-        u = -m.x_t_ddot - th3 * (m.x_dot + m.x_t_dot) + th1 * q.f_s_ddot + th2 * q.f_s_dot - self.k * q.s  # eq. 14
-        out = ForceOutput(u=u, s=q.s, delta_f=q.delta_f, theta_hat=self.theta_hat.copy())
-        self._identify(m.f_e, m.x_c, period)
-        self.t += period
-        if self.t >= self.gains.warmup:
-            gamma, beta, alpha = self.p
-            self.theta_hat = np.array(true_theta(alpha, beta, gamma))
-        return out
-
-    def _identify(self, f_e: float, x_c: float, period: float):
-        """One step of the state-variable filter and, in contact, of the fit. Over the step the
-        filtered eq. 6 is integrated: α·ΔH·Fe + T·mean(H·Fe) = γ·T·mean(H·xc) + β·ΔH·xc, divided
-        by T (the rates as differences, the values as the step's mean: second-order accurate)."""
-        g = self.gains
-        z = np.array((f_e, x_c))
-        zf = self._filtered
-        decay = math.exp(-period / g.filter_time)
-        self._filtered = decay * zf + (1.0 - decay) * z
-        rates, means = (self._filtered - zf) / period, 0.5 * (self._filtered + zf)  # H·(Ḟe, ẋc), H·(Fe, xc)
-        self._contact_time = self._contact_time + period if f_e > g.min_force else 0.0
-        if self._contact_time > SETTLE * g.filter_time:
-            self._rls(means[0], np.array((means[1], rates[1], -rates[0])), math.exp(-period / g.forgetting_time))
-
-    def _rls(self, y: float, phi: np.ndarray, forget: float):
-        P = self.P
-        P_phi = P @ phi
-        gain = P_phi / (forget + phi @ P_phi)
-        self.p = np.clip(self.p + gain * (y - phi @ self.p), self._lo[::-1], self._hi[::-1])
-        P = P - np.outer(gain, P_phi)
-        P = 0.5 * (P + P.T)  # rounding leaves P a little asymmetric and 1/forget grows that part: keep P symmetric
-        if np.sum(np.diag(P) / self._scale) < P_TRACE_MAX:
-            P = P / forget
-        self.P = P
+        return k_of(self.gains, self.state)

@@ -14,10 +14,12 @@ clipped to it (docs/CONTROL.md gives why it keeps the Lyapunov argument). 'box' 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
-from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_nonnegative, sliding
+from kb_force_control.force_law import ForceInputs, KernelLaw, check_finite_nonnegative, eq14, sliding
 
 REGRESSORS = ("reference", "sliding")
 PROJECTIONS = ("box", "physical")
@@ -48,7 +50,7 @@ class ForceGains:
         if not np.all(lo < hi):
             raise ValueError("theta_min (raised to theta_floor by the physical projection) must be below theta_max")
 
-    @property
+    @cached_property
     def box(self) -> tuple[np.ndarray, np.ndarray]:
         lo = np.array(self.theta_min, float)
         if self.projection == "physical":
@@ -56,51 +58,52 @@ class ForceGains:
         return lo, np.array(self.theta_max, float)
 
 
-class AdaptiveForceLaw:
+class AdaptiveState(NamedTuple):
+    theta_hat: np.ndarray  # (3,): θ̂1, θ̂2, θ̂3
+    scale: float  # the multiplier of k (soften)
+
+
+def step(g: ForceGains, state: AdaptiveState, m: ForceInputs, period: float):
+    """Eq. 10-17 for one period (force_law.KernelLaw.step): u from θ̂, then θ̂'s Euler step
+    clipped to the box."""
+    q = sliding(m, g.a)
+    theta = state.theta_hat
+    th1, th2, th3 = theta
+    u = eq14(m, q, th1, th2, th3, g.k * state.scale)
+    if g.regressor == "reference":  # desired-compensation variant of eq. 15-16
+        r1, r2 = m.f_d_ddot, m.f_d_dot
+    else:
+        r1, r2 = q.f_s_ddot, q.f_s_dot
+    s, (L1, L2, L3) = q.s, g.L
+    theta_hat_dot = np.array((-L1 * s * r1, -L2 * s * r2, L3 * s * (m.x_dot + m.x_t_dot)))  # eq. 15-17
+    lo, hi = g.box
+    return u, s, q.delta_f, AdaptiveState(project(theta + period * theta_hat_dot, lo, hi), state.scale)
+
+
+def project(theta: np.ndarray, lo, hi) -> np.ndarray:
+    return np.minimum(np.maximum(theta, lo), hi)  # np.clip, at a third of its cost
+
+
+class AdaptiveForceLaw(KernelLaw):
     """configure(gains), reset(), update(inputs, period) -> ForceOutput; θ̂ starts at theta_hat_0."""
+    step, theta_of = staticmethod(step), staticmethod(lambda state: state.theta_hat)
 
     def __init__(self, gains: ForceGains, theta_hat_0):
         theta = np.asarray(theta_hat_0, float)
         if theta.shape != (3,) or not np.all(np.isfinite(theta)):
             raise ValueError(f"theta_hat_0 must be 3 finite numbers, got {theta_hat_0}")
         self.theta_hat_0 = theta
-        self.theta_hat = theta.copy()
-        self.k_scale = 1.0
+        self.state = AdaptiveState(theta.copy(), 1.0)
         self.configure(gains)
         self.reset()
 
     def configure(self, gains: ForceGains):
         """New gains take effect at the next update; θ̂ is kept (projected into the new box)."""
         self.gains = gains
-        self._box = gains.box
-        self.theta_hat = self._project(self.theta_hat)
+        self.state = self.state._replace(theta_hat=project(self.state.theta_hat, *gains.box))
 
     def reset(self):
-        self.theta_hat = self._project(self.theta_hat_0)
-        self.k_scale = 1.0
-
-    def soften(self, factor: float):
-        self.k_scale *= factor
-
-    def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        g = self.gains
-        q = sliding(m, g.a)
-        x_c_dot = m.x_dot + m.x_t_dot
-        th1, th2, th3 = self.theta_hat
-        u = -m.x_t_ddot - th3 * x_c_dot + th1 * q.f_s_ddot + th2 * q.f_s_dot - g.k * self.k_scale * q.s  # eq. 14
-        out = ForceOutput(u=u, s=q.s, delta_f=q.delta_f, theta_hat=self.theta_hat.copy())
-        if g.regressor == "reference":  # desired-compensation variant of eq. 15-16
-            r1, r2 = m.f_d_ddot, m.f_d_dot
-        else:
-            r1, r2 = q.f_s_ddot, q.f_s_dot
-        s = q.s
-        theta_hat_dot = np.array([-g.L[0] * s * r1, -g.L[1] * s * r2, g.L[2] * s * x_c_dot])  # eq. 15-17
-        self.theta_hat = self._project(self.theta_hat + period * theta_hat_dot)
-        return out
-
-    def _project(self, theta: np.ndarray) -> np.ndarray:
-        lo, hi = self._box
-        return np.minimum(np.maximum(theta, lo), hi)  # np.clip, at a third of its cost
+        self.state = AdaptiveState(project(self.theta_hat_0, *self.gains.box), 1.0)
 
 
 def true_theta(alpha: float, beta: float, gamma: float) -> tuple[float, float, float]:

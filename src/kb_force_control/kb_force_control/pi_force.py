@@ -12,12 +12,11 @@ u is computed from it and advanced after (forward Euler). No tissue model: theta
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from kb_force_control.force_law import ForceInputs, ForceOutput, check_finite_nonnegative
-
-NO_MODEL = np.zeros(3)
+from kb_force_control.force_law import ForceInputs, KernelLaw, check_finite_nonnegative
 
 
 @dataclass(frozen=True)
@@ -30,26 +29,37 @@ class PIGains:
         check_finite_nonnegative("the PI gains", self.kp, self.ki, self.kv)
 
 
-class PIForceLaw:
+class PIState(NamedTuple):
+    integral: float  # N·s, ∫e dt
+    scale: float  # the multiplier of the PI gains (soften)
+
+
+def step(g: PIGains, state: PIState, m: ForceInputs, period: float):
+    """u from the integral, then the integral's Euler step (force_law.KernelLaw.step)."""
+    e = m.f_d - m.f_e
+    x_c_dot_r = (g.kp * e + g.ki * state.integral) * state.scale
+    u = -m.x_t_ddot + g.kv * (x_c_dot_r - (m.x_dot + m.x_t_dot))
+    return u, m.f_e_dot - m.f_d_dot, -e, PIState(state.integral + period * e, state.scale)
+
+
+def no_model(state) -> np.ndarray:
+    """θ̂ of a law without a tissue model: zeros, (3,) (or (3, N))."""
+    return np.zeros((3, *np.shape(state.scale)))
+
+
+class PIForceLaw(KernelLaw):
+    step, theta_of = staticmethod(step), staticmethod(no_model)
+
     def __init__(self, gains: PIGains):
         self.gains = gains
         self.reset()
 
-    theta_hat = property(lambda self: NO_MODEL.copy())
+    @property
+    def integral(self) -> float:
+        return self.state.integral
 
     def configure(self, gains: PIGains):
         self.gains = gains
 
     def reset(self):
-        self.integral, self.scale = 0.0, 1.0  # N·s, ∫e dt
-
-    def soften(self, factor: float):
-        self.scale *= factor
-
-    def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        g = self.gains
-        e = m.f_d - m.f_e
-        x_c_dot_r = (g.kp * e + g.ki * self.integral) * self.scale
-        u = -m.x_t_ddot + g.kv * (x_c_dot_r - (m.x_dot + m.x_t_dot))
-        self.integral += period * e
-        return ForceOutput(u=u, s=m.f_e_dot - m.f_d_dot, delta_f=-e, theta_hat=NO_MODEL.copy())
+        self.state = PIState(0.0, 1.0)

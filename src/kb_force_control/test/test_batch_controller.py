@@ -40,8 +40,8 @@ def _runs(law, rng, **structure):
 
 
 class Twins:
-    def __init__(self, vs, per_run_law=False):
-        self.batch = ControllerBatch(vs, per_run_law)
+    def __init__(self, vs):
+        self.batch = ControllerBatch(vs)
         self.singles = [config.make_controller(v) for v in vs]
 
     def step(self, t, m: BatchMeasurement):
@@ -119,13 +119,3 @@ def test_closed_loop_with_a_toy_plant(law, structure):
     _closed_loop(twins, rng)
     modes = {c.safety.mode.value for c in twins.singles}
     assert "tracking" in modes and len(modes) > 1  # some runs stopped (retract, and for most laws hold), others go on
-
-
-@pytest.mark.parametrize("law", ["kb_adaptive", "kb_identified"])
-def test_the_per_run_law_adapter_equals_the_vectorised_law(law):
-    rng = np.random.default_rng(13)
-    vs = _runs(law, rng)
-    twins, per_run = Twins(vs), ControllerBatch(vs, per_run_law=True)
-    for i in range(100):
-        m = _measurement(rng, N, np.column_stack([np.zeros((N, 2)), rng.uniform(0, 9, N)]))
-        assert_close(per_run.update(i * DT, m, DT).wrench, twins.step(i * DT, m).wrench, "wrench")

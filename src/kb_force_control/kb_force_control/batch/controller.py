@@ -24,10 +24,10 @@ NON_FINITE = "the force law gave a non-finite command"
 
 
 class ControllerBatch:
-    def __init__(self, vs: list, per_run_law: bool = False):
+    def __init__(self, vs: list):
         self.dynamics = Dynamics(load_model())  # the runs' models are this one, mass-scaled
         self.scale = np.array([v["model_mass_scale"] for v in vs], float)
-        self.law = make_law_batch(vs, per_run_law)
+        self.law = make_law_batch(vs)
         gains = [config.tracking_gains(v) for v in vs]
         self.gains = np.array([(g.kp, g.kd, g.kp_axis, g.kd_axis) for g in gains], float)  # (N, 4)
         self.safety = SafetyBatch([config.safety_limits(v) for v in vs])

@@ -1,51 +1,44 @@
-"""The controller twin's force law over N runs, chosen by the block's `law`: a vectorised twin
-where there is one, else PerRunLaws (the single law objects one by one)."""
+"""The controller batch's force law: N single laws of one `law` as one, their gains and states
+stacked (kb_common.runs) and advanced by the law's own kernel (force_law.KernelLaw)."""
 from __future__ import annotations
 
 import numpy as np
 
-from kb_force_control.batch.identified import IdentifiedLawBatch
-from kb_force_control.batch.kb_adaptive import AdaptiveLawBatch
-from kb_force_control.batch.other_laws import AdmittanceBatch, ElasticLawBatch, PIBatch
+from kb_common import runs
 from kb_force_control.force_law import ForceInputs
-from kb_force_control.laws import PAPER_LAWS, make_law
+from kb_force_control.laws import make_law
 
 
-class PerRunLaws:
-    """N single laws behind the batch law's interface (update / soften / theta_hat / keep)."""
+class LawBatch:
+    """update(m, period, active) -> (u (N,), θ̂ used (N, 3)); soften(mask, factor); theta_hat (N, 3)."""
 
     def __init__(self, singles: list):
-        self.singles = singles
+        """singles: the runs' laws, fresh, all of one class (their str settings equal: ValueError if not)."""
+        if len({type(law) for law in singles}) != 1:
+            raise ValueError("a controller batch holds runs of one law")
+        self.step, self.theta_of = singles[0].step, singles[0].theta_of
+        self.gains = runs.stack([law.gains for law in singles])
+        self.state = runs.stack([law.state for law in singles])
 
     def keep(self, idx):
-        self.singles = [self.singles[i] for i in idx]
+        self.gains, self.state = runs.take(self.gains, idx), runs.take(self.state, idx)
 
     @property
     def theta_hat(self) -> np.ndarray:
-        return np.array([law.theta_hat for law in self.singles], float)
+        return self.theta_of(self.state).T
 
     def soften(self, mask: np.ndarray, factor: np.ndarray):
-        for i in np.flatnonzero(mask):
-            self.singles[i].soften(factor[i])
+        self.state = runs.where(mask, self.state._replace(scale=self.state.scale * factor), self.state)
 
     def update(self, m: ForceInputs, period: float, active: np.ndarray):
-        u, theta = np.full(len(self.singles), np.nan), self.theta_hat
-        for i in np.flatnonzero(active):
-            out = self.singles[i].update(ForceInputs(*(getattr(m, f)[i] for f in ForceInputs.__dataclass_fields__)),
-                                         period)
-            u[i], theta[i] = out.u, out.theta_hat
+        theta = self.theta_hat
+        u, _, _, state = self.step(self.gains, self.state, m, period)
+        self.state = runs.where(active, state, self.state)
         return u, theta
 
 
-VECTORISED = {**{law: AdaptiveLawBatch for law in PAPER_LAWS}, "kb_identified": IdentifiedLawBatch,
-              "elastic_adaptive": ElasticLawBatch, "pi": PIBatch, "impedance": AdmittanceBatch}
-
-
-def make_law_batch(vs: list, per_run: bool = False):
-    """The laws of N runs' controller dicts, all of one `law`; per_run: PerRunLaws whatever the law."""
-    names = {v["law"] for v in vs}
-    if len(names) != 1:
+def make_law_batch(vs: list) -> LawBatch:
+    """The laws of N runs' controller dicts, all of one `law`."""
+    if len({v["law"] for v in vs}) != 1:
         raise ValueError("a controller batch holds runs of one law")
-    singles = [make_law(v) for v in vs]
-    twin = None if per_run else VECTORISED.get(names.pop())
-    return twin(singles) if twin else PerRunLaws(singles)
+    return LawBatch([make_law(v) for v in vs])

@@ -1,0 +1,86 @@
+"""Many runs as one object: the state layout of the batched engine, for any single-run class.
+
+A kernel (an update's arithmetic, written once) takes a state and settings object whose numeric
+fields are floats and small arrays for one run, or the same fields with a trailing run axis N
+for N runs: a float becomes (N,), a (3,) vector (3, N), a (3, 3) matrix (3, 3, N). With the run
+axis last, the kernel's plain operators, its unpacking (`a, b, c = theta`) and numpy's
+broadcasting work on both, and a run mask (N,) broadcasts against every field as it is.
+
+    stack(items)              the runs' single objects -> one object of N runs
+    take(obj, idx)            only the runs idx, in that order
+    where(mask, new, old)     new for the runs of mask, old for the others (the runs not active)
+
+str and bool fields are a block's structure: equal in every run, they stay single values.
+select and clip are the kernels' branches, a Python branch on one run and numpy's on N.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+def _fields(kind) -> tuple:
+    if dataclasses.is_dataclass(kind):
+        return tuple(f.name for f in dataclasses.fields(kind))
+    return kind._fields  # a NamedTuple
+
+
+def _build(kind, values: dict):
+    """An object of kind with these field values, without its constructor's checks (each run's
+    object passed them; the stacked arrays would not)."""
+    if not dataclasses.is_dataclass(kind):
+        return kind(**values)
+    obj = object.__new__(kind)
+    for name, value in values.items():
+        object.__setattr__(obj, name, value)
+    return obj
+
+
+def _single(value) -> bool:
+    return value is None or isinstance(value, (str, bool, np.bool_))
+
+
+def stack(items: list):
+    """One object of the items' class, each numeric field the runs' values on a trailing run axis;
+    ValueError naming a str or bool field whose value differs between the runs."""
+    kind = type(items[0])
+    values = {}
+    for name in _fields(kind):
+        column = [getattr(x, name) for x in items]
+        if _single(column[0]):
+            if any(c != column[0] for c in column):
+                raise ValueError(f"a batch holds runs of one {name}, got {sorted(set(map(str, column)))}")
+            values[name] = column[0]
+        else:
+            values[name] = np.stack([np.asarray(c) for c in column], axis=-1)
+    return _build(kind, values)
+
+
+def take(obj, idx):
+    """obj with only the runs idx, in that order."""
+    idx = np.asarray(idx, int)
+    kind = type(obj)
+    return _build(kind, {name: v if _single(v) else v[..., idx]
+                         for name in _fields(kind) for v in (getattr(obj, name),)})
+
+
+def where(mask: np.ndarray, new, old):
+    """new's fields for the runs of mask (N,), old's for the others."""
+    kind = type(new)
+    return _build(kind, {name: n if _single(n) else np.where(mask, n, getattr(old, name))
+                         for name in _fields(kind) for n in (getattr(new, name),)})
+
+
+def select(condition, a, b):
+    """a where condition holds, else b: a Python branch for one run (bool), np.where for N."""
+    if isinstance(condition, np.ndarray) and condition.ndim:
+        return np.where(condition, a, b)
+    return a if condition else b
+
+
+def clip(x, lo, hi):
+    """x within [lo, hi] (nan stays nan): min/max on floats, numpy's on arrays."""
+    if isinstance(x, float) and isinstance(lo, float) and isinstance(hi, float):
+        return min(max(x, lo), hi)
+    return np.minimum(np.maximum(x, lo), hi)
