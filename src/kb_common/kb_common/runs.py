@@ -11,7 +11,8 @@ broadcasting work on both, and a run mask (N,) broadcasts against every field as
     where(mask, new, old)     new for the runs of mask, old for the others (the runs not active)
 
 str and bool fields are a block's structure: equal in every run, they stay single values.
-select and clip are the kernels' branches, a Python branch on one run and numpy's on N.
+select and clip are the kernels' branches, a Python branch on one run and numpy's on N; matvec
+and dot their products, numpy's @ on one run (its cost on a 3-vector is half einsum's).
 """
 from __future__ import annotations
 
@@ -84,3 +85,13 @@ def clip(x, lo, hi):
     if isinstance(x, float) and isinstance(lo, float) and isinstance(hi, float):
         return min(max(x, lo), hi)
     return np.minimum(np.maximum(x, lo), hi)
+
+
+def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A·x for one run (A (n, n), x (n,)) or for each of N (A (n, n, N), x (n, N))."""
+    return A @ x if A.ndim == 2 else np.einsum("ij...,j...->i...", A, x)
+
+
+def dot(a: np.ndarray, b: np.ndarray):
+    """a·b for one run ((n,) each) or for each of N ((n, N) each)."""
+    return a @ b if a.ndim == 1 else np.einsum("i...,i...->...", a, b)

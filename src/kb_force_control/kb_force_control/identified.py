@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kb_common.runs import clip, select
+from kb_common.runs import clip, dot, matvec, select
 from kb_force_control.force_law import ForceInputs, KernelLaw, check_finite_nonnegative, eq14, sliding
 from kb_force_control.kb_adaptive import true_theta
 
@@ -112,7 +112,7 @@ def identify(g: IdentifiedGains, state: IdentifiedState, f_e, x_c, period: float
     contact_time = select(f_e > g.min_force, state.contact_time + period, 0.0)
     fit = contact_time > SETTLE * g.filter_time
     p, P = state.p, state.P
-    if np.any(fit):
+    if fit.any() if isinstance(fit, np.ndarray) else fit:
         phi = np.array((means[1], rates[1], -rates[0]))
         p_fit, P_fit = rls(g, state, means[0], phi, np.exp(-period / g.forgetting_time))
         p, P = select(fit, p_fit, p), select(fit, P_fit, P)
@@ -122,13 +122,13 @@ def identify(g: IdentifiedGains, state: IdentifiedState, f_e, x_c, period: float
 def rls(g: IdentifiedGains, state: IdentifiedState, y, phi: np.ndarray, forget):
     """Recursive least squares with forgetting, p projected onto the bounds: (p, P)."""
     P = state.P
-    P_phi = np.einsum("ij...,j...->i...", P, phi)
-    gain = P_phi / (forget + np.einsum("i...,i...->...", phi, P_phi))
-    p = clip(state.p + gain * (y - np.einsum("i...,i...->...", phi, state.p)), g.bounds_min[::-1],
+    P_phi = matvec(P, phi)
+    gain = P_phi / (forget + dot(phi, P_phi))
+    p = clip(state.p + gain * (y - dot(phi, state.p)), g.bounds_min[::-1],
              g.bounds_max[::-1])
     P = P - gain[:, None] * P_phi[None, :]
     P = 0.5 * (P + P.swapaxes(0, 1))  # rounding leaves P a little asymmetric and 1/forget grows that part: keep P symmetric
-    trace = np.sum(np.einsum("ii...->i...", P) / state.p_scale, axis=0)
+    trace = np.sum(np.diagonal(P, 0, 0, 1) / state.p_scale.T, axis=-1)  # trace(D⁻¹·P); the diagonal comes run-first
     return p, select(trace < P_TRACE_MAX, P / forget, P)
 
 
