@@ -16,7 +16,7 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.parameter import Parameter
 
 from kb_common import param_file
-from kb_common.spec import ROS_OWN, SEQUENCES, ConfigError, Param
+from kb_common.spec import ROS_OWN, SEQUENCES, ConfigError, Param, given_text
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
@@ -133,10 +133,6 @@ def _warn_shadowed(node, values: dict):
             node.get_logger().warning(f"-p {name}:={text} is not used: the node runs with {name} = {given_text(got)} "
                                       "from its parameter file, which rcl applied over -p; give the value in a "
                                       "later --params-file")
-
-
-def given_text(value) -> str:
-    return repr(list(value)) if isinstance(value, SEQUENCES) else repr(value)
 
 
 def _refuse(node, unknown: set, where: str, by_name):

@@ -12,6 +12,22 @@ from typing import Any, Callable
 
 
 SEQUENCES = (list, tuple, array.array)  # rclpy hands double arrays over as array('d')
+QUOTE_CHARS = 80  # the longest value an error message quotes in full
+
+
+def quote(value) -> str:
+    """repr(value), cut to QUOTE_CHARS characters with its length said (a refused 5 MB string is
+    not echoed whole)."""
+    text = given_text(value)
+    if len(text) <= QUOTE_CHARS:
+        return text
+    return f"{text[:QUOTE_CHARS - 20]}... ({len(text)} characters)"
+
+
+def given_text(value) -> str:
+    return repr(list(value)) if isinstance(value, SEQUENCES) else repr(value)
+
+
 # What rclpy declares on every node (so `kb_param dump` writes them), with the value the suite runs with.
 ROS_OWN = {"use_sim_time": False, "start_type_description_service": True}
 
@@ -35,23 +51,23 @@ class Param:
     def problem(self, value) -> str | None:
         """Why value is not acceptable, or None."""
         if not _same_type(self.default, value):
-            return f"{self.name}={value!r} has the wrong type: expected {_type_name(self.default)}"
+            return f"{self.name}={quote(value)} has the wrong type: expected {_type_name(self.default)}"
         if self.choices and value not in self.choices:
-            return f"{self.name}={value!r} is not one of {list(self.choices)}"
+            return f"{self.name}={quote(value)} is not one of {list(self.choices)}"
         numbers = value if isinstance(value, SEQUENCES) else [value]
         for v in numbers:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 continue
             if not math.isfinite(v):
-                return f"{self.name}={value!r} must be finite"
+                return f"{self.name}={quote(value)} must be finite"
             if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
-                return f"{self.name}={value!r} is outside [{self.lo}, {self.hi}]"
+                return f"{self.name}={quote(value)} is outside [{self.lo}, {self.hi}]"
         return self.validate(value) if self.validate else None
 
     def live_problem(self, current, value) -> str | None:
         """Why a live change from current to value is refused (a safety limit loosened), or None."""
         if self.lower_only and value > current:
-            return (f"{self.name}={value!r} would loosen a safety limit while running ({current!r} now): "
+            return (f"{self.name}={quote(value)} would loosen a safety limit while running ({current!r} now): "
                     "it can only be lowered live; give a higher value in the scenario of a new run")
         return None
 
@@ -75,7 +91,7 @@ def _ros_own(overrides: dict, where: str) -> dict:
     a value the suite does not run with is refused rather than ignored."""
     for name, value in ROS_OWN.items():
         if name in overrides and overrides[name] is not value:
-            raise ConfigError(f"{name}={overrides[name]!r} is not supported: the suite runs with {name}: "
+            raise ConfigError(f"{name}={quote(overrides[name])} is not supported: the suite runs with {name}: "
                               f"{str(value).lower()} (its nodes stamp every message with the plant's simulated "
                               f"time themselves){where}")
     return {k: v for k, v in overrides.items() if k not in ROS_OWN}

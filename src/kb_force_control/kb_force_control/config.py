@@ -13,7 +13,7 @@ from kb_common.realtime import PROCESS_PARAMS
 from kb_common.spec import Param
 from kb_force_control.cartesian import CartesianController, TrackingGains
 from kb_force_control.kb_adaptive import REGRESSORS
-from kb_force_control.kalman import ForceFilter
+from kb_force_control.kalman import SENSOR_RANGE, ForceFilter
 from kb_force_control.oscillation_guard import GuardSettings, OscillationGuard
 from kb_force_control.laws import LAW_PARAMS, check_laws, make_law
 from kb_force_control.reference import PROFILES, ForceReference, StepsReference, random_reference
@@ -35,7 +35,10 @@ FILTER_PARAMS = (
     *PROCESS_PARAMS,
     Param("jerk_density", 1.0e8, "Kalman process noise: spectral density of the force jerk, N²/s⁵", 1e-6, 1e20),
     Param("measurement_std", 0.01 / math.sqrt(3.0), "Kalman measurement noise standard deviation, N", 1e-9, 100.0),
-    Param("max_coast", 5, "rejected readings in a row the filter predicts over before it stops the run", 0, 1000),
+    Param("max_coast", 5, "rejected readings in a row the filter predicts over before it stops the run", 0, 1000,
+          read_only=True),
+    Param("sensor_range", SENSOR_RANGE, "the force sensor's measuring range, N per axis: a reading beyond it is "
+          "rejected (coasted over) before it enters the filter", 1e-3, 1e6, read_only=True),
 )
 
 FORCE_LIMIT = Param("force_limit", 8.0, "contact force above which the controller latches the safe stop, N "
@@ -114,14 +117,17 @@ CONTROLLER_PARAMS = (
     Param("model_mass_scale", 1.0, "mass scale of the controller's model vs the robot (calibration error)",
           0.1, 10.0, read_only=True),
     *LAW_PARAMS,
-    Param("guard_enabled", True, "oscillation guard: lower the gain, then stop, on a growing force oscillation"),
+    # the oscillation guard is a safety function: none of its settings changes live
+    Param("guard_enabled", True, "oscillation guard: lower the gain, then stop, on a growing force oscillation",
+          read_only=True),
     Param("guard_window", 0.01, "oscillation guard: window of the energy of the command's second difference, s",
-          1e-4, 10.0),
+          1e-4, 10.0, read_only=True),
     Param("guard_threshold", 8.0, "oscillation guard: rms of the second difference of the law's u that counts "
-          "as an oscillation, m/s²", 1e-6, 1e6),
-    Param("guard_factor", 0.5, "oscillation guard: the gain's multiplier at each step", 0.01, 0.99),
-    Param("guard_steps", 4, "oscillation guard: gain steps before the safe stop", 0, 100),
-    Param("guard_hold", 0.05, "oscillation guard: time after a step before the next judgement, s", 0.0, 100.0),
+          "as an oscillation, m/s²", 1e-6, 1e6, read_only=True),
+    Param("guard_factor", 0.5, "oscillation guard: the gain's multiplier at each step", 0.01, 0.99, read_only=True),
+    Param("guard_steps", 4, "oscillation guard: gain steps before the safe stop", 0, 100, read_only=True),
+    Param("guard_hold", 0.05, "oscillation guard: time after a step before the next judgement, s", 0.0, 100.0,
+          read_only=True),
 )
 
 
@@ -176,7 +182,8 @@ def check_reference_limit(reference: dict, controller: dict) -> str | None:
 
 
 def make_filter(v: dict) -> ForceFilter:
-    return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"], v["max_coast"])
+    return ForceFilter(1.0 / v["control_rate"], v["jerk_density"], v["measurement_std"], v["max_coast"],
+                       v["sensor_range"])
 
 
 def make_reference(v: dict):

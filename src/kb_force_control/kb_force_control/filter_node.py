@@ -14,7 +14,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from kb_common import msgs, node_main
-from kb_common.diagnostics import OK, WARN, NodeDiagnostics
+from kb_common.diagnostics import ERROR, OK, WARN, NodeDiagnostics
 from kb_common.graph_watch import watch_inputs
 from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
@@ -76,6 +76,8 @@ class ForceFilterNode(LifecycleNode):
     def _status(self):
         if not self.active:
             return WARN, "inactive (lifecycle): not filtering", {"coasted periods": 0}
+        if self.filter.faulted:
+            return ERROR, "faulted: the filter's state is not finite", {"coasted periods": self.filter.coasted}
         coasted = self.filter.coasted
         if coasted:
             return WARN, f"coasted over {coasted} rejected measurement(s)", {"coasted periods": coasted}

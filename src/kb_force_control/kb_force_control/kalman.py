@@ -8,6 +8,11 @@ bit for bit unchanged (with the paper's settings, early in a run), the filter go
 filterpy's steady-state predict/update (the same state arithmetic without the P and K work, so
 the same estimates to the last bit) until a coasted period or a retune moves P again. Settings
 whose P keeps flipping a last bit stay on the full filter.
+
+A reading enters the state only if it is finite and within the sensor's range on every axis
+(`accepted`, the one check of the single and the batched filter): beyond it, the filter coasts as
+over a rejected reading. The arithmetic runs under numpy errstate (no warning reaches the
+terminal); a state that is not finite afterwards is a SensorFault, and `faulted` says so.
 """
 from __future__ import annotations
 
@@ -17,24 +22,35 @@ from filterpy.kalman import KalmanFilter
 
 AXES = 3
 ORDER = 3  # F, Ḟ, F̈
+SENSOR_RANGE = 100.0  # N per axis: the default measuring range of the force sensor (force_filter.sensor_range)
 
 
 class SensorFault(Exception):
     """The sensor gave no valid reading for longer than the filter may extrapolate."""
 
 
+def accepted(z: np.ndarray, sensor_range: float) -> np.ndarray:
+    """Whether a reading z (3,) or each of N readings (N, 3) may enter the filter: finite and
+    within ±sensor_range N on every axis (sensor_range: a float, or (N, 1) for N readings)."""
+    with np.errstate(invalid="ignore"):
+        return np.all(np.abs(z) <= sensor_range, axis=-1)  # NaN compares False
+
+
 class ForceFilter:
     """update(z (3,) or None) -> (F̂ (3,), dF̂/dt (3,)); retune(q, std) keeps the state.
 
-    A rejected reading (None) is coasted over by prediction, at most `max_coast` periods in a row:
-    a constant-acceleration prediction runs away quickly, so beyond that SensorFault is raised.
+    A rejected reading (None, or not `accepted`) is coasted over by prediction, at most `max_coast`
+    periods in a row: a constant-acceleration prediction runs away quickly, so beyond that
+    SensorFault is raised.
     """
 
-    def __init__(self, period: float, jerk_density: float, measurement_std: float, max_coast: int = 5):
+    def __init__(self, period: float, jerk_density: float, measurement_std: float, max_coast: int = 5,
+                 sensor_range: float = SENSOR_RANGE):
         if not period > 0:
             raise ValueError(f"filter period must be > 0, got {period}")
         self.period = period
         self.max_coast = max_coast
+        self.sensor_range = sensor_range
         self.coasting = 0  # rejected readings in a row
         self.coasted = 0  # in all
         kf = KalmanFilter(dim_x=AXES * ORDER, dim_z=AXES)
@@ -56,7 +72,22 @@ class ForceFilter:
 
     def update(self, z: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Predict to this sample and correct with the measured force z (N, 3 axes); z None (a
-        rejected measurement): predict only, the filter coasts."""
+        rejected measurement, or one beyond the sensor's range): predict only, the filter coasts."""
+        if z is not None and not accepted(np.asarray(z, float), self.sensor_range):
+            z = None
+        with np.errstate(all="ignore"):
+            self._step(z)
+        if not self.faulted:
+            x = self.kf.x.reshape(AXES, ORDER)
+            return x[:, 0].copy(), x[:, 1].copy()
+        raise SensorFault("the filter's state is not finite; the filter stops")
+
+    @property
+    def faulted(self) -> bool:
+        """The state or its covariance holds a value that is not finite."""
+        return not (np.isfinite(self.kf.x).all() and np.isfinite(self.kf.P).all())
+
+    def _step(self, z: np.ndarray | None):
         if z is None:
             self.coasting += 1
             self.coasted += 1
@@ -68,8 +99,6 @@ class ForceFilter:
         else:
             self.coasting = 0
             self._correct(np.asarray(z, float))
-        x = self.kf.x.reshape(AXES, ORDER)
-        return x[:, 0].copy(), x[:, 1].copy()
 
     def _correct(self, z: np.ndarray):
         """Predict and update with z: filterpy's full filter until K and P stop changing."""

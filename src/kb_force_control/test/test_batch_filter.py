@@ -14,7 +14,8 @@ N = 12
 
 def _params(rng):
     return [{"control_rate": float(rng.choice([500.0, 1000.0, 2000.0])), "jerk_density": 10 ** rng.uniform(4, 9),
-             "measurement_std": 10 ** rng.uniform(-3, -1), "max_coast": int(rng.integers(0, 6))} for _ in range(N)]
+             "measurement_std": 10 ** rng.uniform(-3, -1), "max_coast": int(rng.integers(0, 6)), "sensor_range": float(rng.choice([10.0, 100.0]))}
+            for _ in range(N)]
 
 
 def _single_step(f, z, ok):
@@ -48,7 +49,9 @@ class Twins:
         return f_hat[live], live
 
 
-def test_random_readings_with_dropouts_and_faults():
+def test_random_readings_with_dropouts_faults_and_readings_beyond_the_sensor_range():
+    """Beyond the range (a finite 1e308 or 150 N, periods 300 to 360) a reading never enters the
+    state, in both filters."""
     rng = np.random.default_rng(3)
     twins = Twins(_params(rng))
     for i in range(400):
@@ -56,7 +59,10 @@ def test_random_readings_with_dropouts_and_faults():
         z = rng.normal(2.0, 0.5, (n, 3))
         valid = rng.random(n) > (0.6 if 200 <= i < 210 else 0.1)  # a burst of dropouts ends some runs
         z[~valid] = np.nan  # what a rejected reading looks like to the engine
-        twins.step(z, valid)
+        if 300 <= i < 360:
+            z[valid & (rng.random(n) < 0.2), 2] = rng.choice([1e308, -1e308, 150.0])
+        f_hat, _ = twins.step(z, valid)
+        assert np.isfinite(f_hat).all() and np.abs(f_hat).max() < 20.0
     assert twins.faults > 0 and len(twins.singles) > 0
 
 

@@ -1,8 +1,10 @@
 """The 3-axis Kalman force filter (filterpy): convergence, rate estimate, live retune."""
+import warnings
+
 import numpy as np
 import pytest
 
-from kb_force_control.kalman import ForceFilter
+from kb_force_control.kalman import ForceFilter, SensorFault
 
 pytestmark = pytest.mark.unit
 
@@ -73,3 +75,27 @@ def test_the_steady_state_filter_gives_the_full_filters_estimates_bit_for_bit():
         assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), i
         steady.append(f.steady)
     assert steady[1499] and not steady[1502] and steady[2199] and not steady[2200] and steady[-1]
+
+
+def test_a_finite_reading_beyond_the_sensor_range_is_coasted_over_without_a_numpy_warning():
+    """One raw reading of 1e308 N overflowed the filter's state (non-finite estimates ever after)."""
+    f = ForceFilter(DT, jerk_density=1e8, measurement_std=0.0058, sensor_range=100.0)
+    for _ in range(200):
+        f.update(np.array([0.0, 0.0, 2.0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy RuntimeWarning fails the test
+        f.update(np.array([0.0, 0.0, 1e308]))
+        for _ in range(50):
+            f_hat, f_dot = f.update(np.array([0.0, 0.0, 2.0]))
+    assert f.coasted == 1 and not f.faulted
+    assert f_hat == pytest.approx([0.0, 0.0, 2.0], abs=0.01) and np.isfinite(f_dot).all()
+
+
+def test_a_state_that_is_not_finite_is_a_sensor_fault():
+    f = ForceFilter(DT, jerk_density=1e8, measurement_std=0.0058)
+    f.kf.x[0, 0] = np.inf  # as an arithmetic overflow would leave it
+    assert f.faulted
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SensorFault, match="state is not finite"):
+            f.update(np.array([0.0, 0.0, 2.0]))

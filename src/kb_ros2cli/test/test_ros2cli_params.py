@@ -45,3 +45,12 @@ def test_param_load_sets_live_names_what_was_refused_and_lifecycle_lists(procs, 
     assert ok(nodes).split() == [f"/{CTRL}"]
     assert "- deactivate [4]\n\tStart: active\n\tGoal: deactivating" in ok(transitions)  # autostart: active
     error(plain, "does not answer", "the managed nodes are force_filter, adaptive_force_controller")
+
+
+def test_a_refusal_for_an_undeclared_parameter_names_it():
+    """rclpy's reason names no parameter ("Invalid access to undeclared parameter(s): []")."""
+    from rclpy.exceptions import ParameterNotDeclaredException
+
+    from kb_ros2cli.api.param_client import refusal
+    assert refusal("k_typo", str(ParameterNotDeclaredException([]))) == "the node has no parameter k_typo"
+    assert refusal("k", "k=-1.0 is outside [0.0, 10.0]") == "k=-1.0 is outside [0.0, 10.0]"

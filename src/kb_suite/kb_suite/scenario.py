@@ -6,7 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from kb_common import param_file
-from kb_common.spec import ConfigError, resolve
+from kb_common.spec import ConfigError, quote, resolve
 from kb_suite.suite import CONTROLLER, NODES
 from kb_force_control.config import check_reference_limit
 from kb_force_control.laws import LAW_NAMES, TRUE_TISSUE
@@ -22,10 +22,13 @@ CONTROLLERS = (*PAPER_RUNS, *LAW_NAMES)  # what a plan's controller may be besid
 def find_scenario(name: str) -> Path:
     """A path, or the name of a file in config/ (with or without .yaml)."""
     for candidate in (Path(name), CONFIG_DIR / name, CONFIG_DIR / f"{name}.yaml"):
-        if candidate.is_file():
-            return candidate.resolve()
+        try:
+            if candidate.is_file():
+                return candidate.resolve()
+        except OSError:  # e.g. a name longer than a path may be
+            continue
     known = ", ".join(sorted(p.stem for p in CONFIG_DIR.glob("*.yaml")))
-    raise ConfigError(f"unknown scenario '{name}': no such file, and not in {CONFIG_DIR} (known: {known})")
+    raise ConfigError(f"unknown scenario {quote(name)}: no such file, and not in {CONFIG_DIR} (known: {known})")
 
 
 @dataclass

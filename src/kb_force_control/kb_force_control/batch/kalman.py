@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from kb_force_control import config
-from kb_force_control.kalman import AXES, ORDER
+from kb_force_control.kalman import AXES, ORDER, accepted
 
 
 class ForceFilterBatch:
@@ -23,6 +23,7 @@ class ForceFilterBatch:
         """singles: the runs' ForceFilter objects, fresh (their first axis block is every axis')."""
         block = slice(0, ORDER)
         self.max_coast = np.array([f.max_coast for f in singles])
+        self.sensor_range = np.array([f.sensor_range for f in singles])
         self.coasting = np.zeros(len(singles), int)
         self.F = np.array([f.kf.F[block, block] for f in singles])
         self.Q = np.array([f.kf.Q[block, block] for f in singles])
@@ -31,20 +32,25 @@ class ForceFilterBatch:
         self.x = np.zeros((len(singles), AXES, ORDER))
 
     def keep(self, idx):
-        for name in ("max_coast", "coasting", "F", "Q", "R", "P", "x"):
+        for name in ("max_coast", "sensor_range", "coasting", "F", "Q", "R", "P", "x"):
             setattr(self, name, getattr(self, name)[idx])
 
     def update(self, measured: np.ndarray, valid: np.ndarray):
+        valid = valid & accepted(measured, self.sensor_range[:, None])
         self.coasting = np.where(valid, 0, self.coasting + 1)
         fault = self.coasting > self.max_coast
         F = self.F
         x = self.x @ F.transpose(0, 2, 1)  # predict: F·x per axis
         P = F @ self.P @ F.transpose(0, 2, 1) + self.Q
-        x_upd, P_upd = _correct(x, P, self.R, np.where(valid[:, None], measured, 0.0))
+        with np.errstate(all="ignore"):
+            x_upd, P_upd = _correct(x, P, self.R, np.where(valid[:, None], measured, 0.0))
         self.x = np.where(valid[:, None, None], x_upd, x)
         self.P = np.where(valid[:, None, None], P_upd, P)
+        broken = ~(np.isfinite(self.x).all(axis=(1, 2)) & np.isfinite(self.P).all(axis=(1, 2)))
         messages = [f"no valid force reading for {c} periods in a row; the filter stops rather than extrapolate"
-                    if f else "" for c, f in zip(self.coasting, fault)]
+                    if f else "the filter's state is not finite; the filter stops" if b else ""
+                    for c, f, b in zip(self.coasting, fault, broken)]
+        fault = fault | broken
         return self.x[:, :, 0].copy(), self.x[:, :, 1].copy(), fault, messages
 
 

@@ -7,6 +7,8 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 
+from kb_common.spec import quote
+
 
 class ParamError(Exception):
     """A parameter service did not answer or refused; the message says which and why."""
@@ -22,6 +24,7 @@ def node_path(name: str) -> str:
 # (a node up and serving can leave one list_parameters unanswered for 20 s). Fast DDS's server
 # drops a reply when it has not matched the client's reply reader within 100 ms of sending it.
 RETRY_S = 2.0
+UNDECLARED = "Invalid access to undeclared parameter(s)"  # rclpy's reason, which names no parameter
 
 
 class ParamClient:
@@ -97,12 +100,12 @@ class ParamClient:
             else:
                 msg = Parameter(name, value=value).to_parameter_msg()
         except (TypeError, ValueError) as err:
-            raise ParamError(f"cannot set {name} to {value!r}: {err}") from None
+            raise ParamError(f"cannot set {name} to {quote(value)}: {err}") from None
         reply = self._call(target, SetParameters, "set_parameters", SetParameters.Request(parameters=[msg]),
                            idempotent=False)
         result = reply.results[0]
         if not result.successful:
-            raise ParamError(f"{node_path(target)} refused {name}={value!r}: {result.reason}")
+            raise ParamError(f"{node_path(target)} refused {name}={quote(value)}: {refusal(name, result.reason)}")
 
     def descriptor(self, target: str, name: str):
         """The ParameterDescriptor of one parameter; ParamError if the node has no such parameter."""
@@ -124,6 +127,14 @@ class ParamClient:
         array of the parameter's type); refusals raise ParamError with the node's reason."""
         ptype = self.descriptor(target, name).type
         self.set(target, name, coerce(value, ptype), ptype)
+
+
+def refusal(name: str, reason: str) -> str:
+    """A node's reason for refusing `name`, the parameter named where rclpy names none (its
+    "undeclared parameter(s): []")."""
+    if reason.startswith(UNDECLARED):
+        return f"the node has no parameter {name}"
+    return reason
 
 
 def coerce(value, ptype: int):
