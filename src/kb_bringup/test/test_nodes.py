@@ -114,15 +114,6 @@ def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path,
     assert message.format(path=path) in err
 
 
-def test_the_lock_step_controller_refuses_the_harmonic_estimator_it_cannot_feed(procs):
-    """Its lock-step tracker pose carries the period's stamp, not the sample's capture time."""
-    proc = procs.node("adaptive_force_controller", "--ros-args", "-p", "tissue_filter_mode:=harmonic", "-p",
-                      "tissue_filter_bandwidth:=10.0")
-    _, err = proc.communicate(timeout=STARTUP_S)
-    assert proc.returncode == 2 and "Traceback" not in err
-    assert err.startswith("adaptive_force_controller: error: tissue_filter_mode 'harmonic' needs the tracker")
-
-
 def test_an_unknown_command_line_parameter_stops_the_node(procs):
     proc = procs.node("force_filter", "--ros-args", "-p", "jerk_densty:=1.0")
     _, err = proc.communicate(timeout=STARTUP_S)

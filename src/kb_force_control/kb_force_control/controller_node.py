@@ -33,13 +33,13 @@ from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS, input_qos
-from kb_common.spec import ConfigError
 from kb_common.stamps import period_ns, seconds, to_ns
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
 from kb_force_control.config import (CONTROLLER_PARAMS, check_controller, guard_settings, make_controller,
                                      make_tissue_filter, safety_limits, tracking_gains)
 from kb_force_control.laws import law_gains
+from kb_force_control.tissue_estimator import HeldSampleClock
 
 INPUTS = {  # the tracker's first (TRACKER): in real time it comes at its own rate, not each period
     "joints": (JointState, topics.JOINT_STATES),
@@ -55,21 +55,17 @@ INPUTS = {  # the tracker's first (TRACKER): in real time it comes at its own ra
 TRACKER = ("tissue_pose", "tissue_twist", "tissue_accel")
 
 
-# In lock-step the tracker pose is stamped with its period, not with the sample's capture time (a
-# driver's stamp, which the real-time inputs take), and the harmonic estimator fuses each sample at
-# its capture time: the lock-step node refuses that mode rather than fuse held samples as new ones.
-NO_CAPTURE_STAMPS = ("tissue_filter_mode 'harmonic' needs the tracker samples' capture stamps, which the "
-                     "lock-step pipeline does not carry: run it with kb_run --engine inprocess, or in real time "
-                     "against a driver that stamps each sample when it was taken")
-
-
-def measurement(ns: int, m: dict, tissue_filter) -> Measurement:
+def measurement(ns: int, m: dict, tissue_filter, clock: HeldSampleClock | None) -> Measurement:
+    """The law's inputs of period ns; the tracker sample's capture time is its header stamp (real
+    time: the driver's), or, by clock, the period's less the tracker's latency (lock-step, where the
+    held report is stamped with its period)."""
     joints = m["joints"]
     order = [list(joints.name).index(n) for n in JOINT_NAMES]
-    tissue_p, tissue_v, tissue_a = tissue_filter.update(msgs.vec(m["tissue_pose"].pose.position),
-                                                        msgs.vec(m["tissue_twist"].twist.linear),
-                                                        msgs.vec(m["tissue_accel"].accel.linear),
-                                                        seconds(to_ns(m["tissue_pose"].header.stamp)), seconds(ns))
+    p = msgs.vec(m["tissue_pose"].pose.position)
+    now = seconds(ns)
+    captured = seconds(to_ns(m["tissue_pose"].header.stamp)) if clock is None else clock.captured(p, now)
+    tissue_p, tissue_v, tissue_a = tissue_filter.update(p, msgs.vec(m["tissue_twist"].twist.linear),
+                                                        msgs.vec(m["tissue_accel"].accel.linear), captured, now)
     return Measurement(
         q=np.asarray(joints.position)[order], v=np.asarray(joints.velocity)[order],
         tissue_p=tissue_p, tissue_v=tissue_v, tissue_a=tissue_a,
@@ -83,9 +79,6 @@ class AdaptiveForceControllerNode(LifecycleNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, CONTROLLER_PARAMS, check_controller)
-        if self.params["tissue_filter_mode"] == "harmonic" and self.params["tissue_filter_bandwidth"] > 0 and \
-                not self.params["realtime"]:
-            raise ConfigError(NO_CAPTURE_STAMPS)
         self.controller = None
         self.commanding = False  # active, or deactivated after being active (commanding the safe stop)
         self._version = self.params.version
@@ -165,6 +158,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)
         self.tissue_filter = make_tissue_filter(self.params.values)
+        self.clock = None if self.params["realtime"] else HeldSampleClock(self.params["estimator_latency"])
         self._version = self.params.version
         if self._latched is not None:
             t, reason = self._latched
@@ -242,7 +236,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._command(ns, m)
 
     def _command(self, ns: int, m: dict):
-        cmd = self.controller.update(seconds(ns), measurement(ns, m, self.tissue_filter), self.period)
+        cmd = self.controller.update(seconds(ns), measurement(ns, m, self.tissue_filter, self.clock), self.period)
         if not np.isfinite(cmd.wrench).all():  # even the safe stop failed: send nothing, end the node
             raise RuntimeFailure(f"no finite command at t = {seconds(ns):.3f} s, not even the safe stop's; "
                                  "nothing was sent")

@@ -139,6 +139,9 @@ ESTIMATOR_PARAMS = (
           1e-7, 0.01, read_only=True),
     Param("estimator_frequency_drift", 0.003, "the harmonic estimator's random walk of each frequency, relative "
           "to its first guess, per √s", 0.0, 10.0, read_only=True),
+    Param("estimator_latency", 0.0, "lock-step nodes only, where the tracker is stamped with the period: the "
+          "tracker's latency, s; a new sample (a new value) is taken as captured this long before the period it "
+          "arrives in", 0.0, 1.0, read_only=True),
     Param("estimator_shape_drift", 3.0e-6, "the harmonic estimator's random walk of each Fourier coefficient, "
           "m per √s", 0.0, 0.01, read_only=True),
 )
@@ -151,6 +154,24 @@ def estimator_settings(v: dict) -> EstimatorSettings:
     return EstimatorSettings(tuple(v["estimator_frequencies"]), (v["estimator_respiration_harmonics"],
                              v["estimator_heart_harmonics"]), v["estimator_noise"], v["estimator_frequency_drift"],
                              v["estimator_shape_drift"])
+
+
+class HeldSampleClock:
+    """The capture time of a held tracker report stamped with its period (the lock-step nodes): a
+    report whose value differs from the previous one is a new sample, captured `latency` s before
+    now; otherwise the previous capture time holds. A new sample equal to the previous one to the
+    last bit (a still tissue seen without noise) counts as none, as in the sampled mode."""
+
+    def __init__(self, latency: float):
+        self.latency = latency
+        self._last = None  # (the report, its capture time)
+
+    def captured(self, p, now: float) -> float:
+        if self._last is None:
+            self._last = (np.array(p, float), now)  # the first report: the registration at first contact
+        elif not np.array_equal(p, self._last[0]):
+            self._last = (np.array(p, float), now - self.latency)
+        return self._last[1]
 
 
 class HarmonicMotionEstimator:

@@ -7,8 +7,8 @@ import pytest
 
 from kb_common.spec import resolve
 from kb_force_control.config import CONTROLLER_PARAMS, check_controller, make_tissue_filter
-from kb_force_control.tissue_estimator import (EstimatorSettings, HarmonicMotionEstimator, evaluate, fuse,
-                                               initial, propagate)
+from kb_force_control.tissue_estimator import (EstimatorSettings, HarmonicMotionEstimator, HeldSampleClock,
+                                               evaluate, fuse, initial, propagate)
 
 pytestmark = pytest.mark.unit
 
@@ -112,3 +112,12 @@ def test_the_mode_is_a_parameter_and_bandwidth_0_passes_the_exact_report_through
     assert isinstance(f, HarmonicMotionEstimator)
     assert [x[0] for x in f.update(np.ones(3), np.full(3, 2.0), np.full(3, 3.0), 0.0, 0.0)] == [1.0, 2.0, 3.0]
     assert "estimator_frequencies" in check_controller({**v, "estimator_frequencies": [1.2]})
+
+
+def test_a_held_report_stamped_with_its_period_is_given_its_capture_time_by_its_change():
+    """The lock-step nodes: a new value is a sample captured `latency` before the period it arrives in."""
+    clock = HeldSampleClock(0.04)
+    assert clock.captured(np.zeros(3), 0.0) == 0.0  # the registration at first contact
+    assert clock.captured(np.zeros(3), 0.02) == 0.0  # held
+    assert clock.captured(np.full(3, 1e-4), 0.074) == pytest.approx(0.034)  # new: captured 40 ms before
+    assert clock.captured(np.full(3, 1e-4), 0.08) == pytest.approx(0.034)

@@ -76,13 +76,15 @@ WORLD = {"tissue_sim": "    model: hunt_crossley\n    tracking_rate: 100.0\n    
          "d2m2_plant": "    command_delay: 1\n", "force_reference": "    profile: steps\n"}
 
 
-@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+@pytest.mark.parametrize("mode", ["continuous", "sampled", "harmonic"])
 def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path, mode):
-    """Another tissue model, an inexact tracker (the controller's own filter, in each of its modes),
-    a delay, steps of Fd; the scenario's own law, kb_identified (in its warm-up: eq. 14 with θ̂(0)
-    while the online fit runs)."""
+    """Another tissue model, an inexact tracker (the controller's own filter, in each of its modes;
+    the harmonic estimator's capture times: the tracker's in the engine, the held report's periods
+    less estimator_latency in the nodes), a delay, steps of Fd; the scenario's own law,
+    kb_identified (in its warm-up: eq. 14 with θ̂(0) while the online fit runs)."""
     text = (CONFIG / "paper.yaml").read_text()
-    for node, lines in {**WORLD, "adaptive_force_controller": f"    tissue_filter_mode: {mode}\n"}.items():
+    controller = f"    tissue_filter_mode: {mode}\n    estimator_latency: 0.005\n"  # the tracker's, for the lock-step nodes
+    for node, lines in {**WORLD, "adaptive_force_controller": controller}.items():
         text = text.replace(f"{node}:\n  ros__parameters:\n", f"{node}:\n  ros__parameters:\n{lines}")
     scenario = tmp_path / "world.yaml"
     scenario.write_text(text)
