@@ -12,6 +12,7 @@ import signal
 import pytest
 
 from node_procs import Procs, next_domain
+from simd_shift import other_cpu
 
 TIERS = ("unit", "process", "soak")
 LIMIT_S = {"unit": 120, "process": 600, "soak": 1800}  # pytest-timeout, per test
@@ -41,6 +42,18 @@ def pytest_runtest_makereport(item, call):
         limit = item.get_closest_marker("timeout").args[0]
         report.sections.append(("timeout", f"{item.nodeid} ran past its {tier_of(item)} tier's limit of {limit} s"))
     return report
+
+
+@pytest.fixture(autouse=True)
+def _simd_shift(request):
+    """KB_SIMD_SHIFT_ULPS=N: the `simd` tests run with numpy's transcendental functions N ulp off
+    (testing/simd_shift.py), as another CPU's SIMD kernels could give them."""
+    ulps = int(os.environ.get("KB_SIMD_SHIFT_ULPS", "0"))
+    if not ulps or request.node.get_closest_marker("simd") is None:
+        yield
+        return
+    with other_cpu(ulps):
+        yield
 
 
 @pytest.fixture

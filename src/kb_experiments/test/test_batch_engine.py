@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from batch_equal import assert_close, gap
+from ulp_growth import TIMES, nudged_every_period
 
 from node_procs import CONFIG
 from kb_experiments import study, sweep
@@ -37,24 +39,40 @@ def single(v, window=study.LAST_S, end_at_safe_stop=False):
     return study.summarize_run(v, DURATION, window, end_at_safe_stop)[0]
 
 
+def single_within(v, window=study.LAST_S, end_at_safe_stop=False) -> tuple:
+    """The single run's summary and the tolerance of its batched run: TIMES the gap the single run
+    opens when its robot is nudged by 1 ulp at every period (testing/ulp_growth.py)."""
+    want = single(v, window, end_at_safe_stop)
+    with nudged_every_period():
+        nudged = single(v, window, end_at_safe_stop)
+    return want, TIMES * max(gap(a, b) for a, b in zip(figures(nudged), figures(want)))
+
+
+def figures(s: study.Summary) -> tuple:
+    return (s.rms_error, s.peak_error, s.max_abs_f_e, s.max_abs_u, *s.theta_hat, s.safe_stop_at)
+
+
 def batch(vs, window=study.LAST_S, end_at_safe_stop=False, twins=batch_twins.TWINS):
     ends = batch_engine.run_block(vs, DURATION, [window] * len(vs), end_at_safe_stop, twins)
     return [study.summarize_end(end) for end in ends]
 
 
-def assert_same(a: study.Summary, b: study.Summary):
+def assert_same(a: study.Summary, b: tuple):
+    """a batched run's summary a against (its single run's summary, the tolerance) b (single_within)."""
+    b, rtol = b
     assert (a.outcome, a.detail) == (b.outcome, b.detail)
-    for x, y in zip((a.rms_error, a.peak_error, a.max_abs_f_e, a.max_abs_u, *a.theta_hat, a.safe_stop_at),
-                    (b.rms_error, b.peak_error, b.max_abs_f_e, b.max_abs_u, *b.theta_hat, b.safe_stop_at)):
-        assert (math.isnan(x) and math.isnan(y)) or x == pytest.approx(y, rel=1e-9, abs=0.0)
+    for name, x, y in zip(("rms_error", "peak_error", "max_abs_f_e", "max_abs_u", "theta_hat_1", "theta_hat_2",
+                           "theta_hat_3", "safe_stop_at"), figures(a), figures(b)):
+        assert_close(x, y, name, rtol)
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 @pytest.mark.parametrize("end_at_safe_stop", [False, True])
 def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
     vs = [values(c) for c in RUNS.values()]
-    expected = [single(v, 0.1, end_at_safe_stop) for v in vs]
-    outcomes = {name: s.outcome for name, s in zip(RUNS, expected)}
+    expected = [single_within(v, 0.1, end_at_safe_stop) for v in vs]
+    outcomes = {name: s.outcome for name, (s, _) in zip(RUNS, expected)}
     assert outcomes == {"ok": "ok", "ok, other gains": "ok", "safe stop": "safe stop", "fault": "fault",
                         "fault at the first period": "fault", "coasting, no fault": "ok",
                         "robot guard": "safe stop", "error": "error"}
@@ -62,6 +80,7 @@ def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
         assert_same(got, want)
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
     """The sampled mode behind a 30 Hz tracker: each run corrects at its own new samples."""
@@ -69,7 +88,7 @@ def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
                   "adaptive_force_controller": {"tissue_filter_mode": "sampled", "tissue_filter_bandwidth": hz}})
           for seed, hz in ((3, 10.0), (4, 20.0))]
     assert len({batch_engine.structure(v) for v in vs}) == 1
-    for got, want in zip(batch(vs, 0.1), [single(v, 0.1) for v in vs]):
+    for got, want in zip(batch(vs, 0.1), [single_within(v, 0.1) for v in vs]):
         assert_same(got, want)
 
 
@@ -98,6 +117,7 @@ class Exploding(KelvinBoltzmann):
         return math.nan if self.alpha > 0.06 and f_e > 1.5 else super().step(f_e, drive_0, drive_1, dt)
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch):
     """A NaN force is no limit's trip: the controller's non-finite command latches the safe stop
@@ -106,9 +126,9 @@ def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch)
     monkeypatch.setitem(tissue_models.CLASSES, "kelvin_boltzmann", Exploding)
     changes = {"force_filter": {"max_coast": 1000}}
     vs = [values({**changes, "tissue_sim": {"alpha": alpha, "seed": 2}}) for alpha in (0.0567, 0.07, 0.0567)]
-    expected = [single(v) for v in vs]
-    assert [s.outcome for s in expected] == ["ok", "safe stop", "ok"]
-    assert math.isnan(expected[1].max_abs_f_e)
+    expected = [single_within(v) for v in vs]
+    assert [s.outcome for s, _ in expected] == ["ok", "safe stop", "ok"]
+    assert math.isnan(expected[1][0].max_abs_f_e)
     per_run_tissue = {k: v for k, v in batch_twins.TWINS.items() if k != "tissue"}  # its own model: as the single
     for got, want in zip(batch(vs, twins=per_run_tissue), expected):
         assert_same(got, want)
@@ -126,6 +146,7 @@ def test_a_batched_run_is_judged_by_the_single_runs_rules():
     assert (ok.outcome, ok.rms_error, ok.peak_error) == ("ok", 0.5, 0.7)
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
     paper = values({})
@@ -138,7 +159,7 @@ def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
     assert batch_engine.blocks(runs, 2) == [[0, 2], [5], [1], [3], [4]]
     got = study.summarize_block(runs)
     for (summary, wall), run in zip(got, runs):
-        assert_same(summary, single(run[0], run[2]))
+        assert_same(summary, single_within(run[0], run[2]))
         assert wall > 0
 
 
@@ -161,10 +182,11 @@ class Raising:
         self.twin.advance(wrench, f_contact)
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 def test_a_block_whose_twin_raises_is_run_again_run_by_run(monkeypatch):
     runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2)]
-    expected = [single(run[0]) for run in runs]
+    expected = [single_within(run[0]) for run in runs]
     monkeypatch.setitem(batch_twins.TWINS, "plant", Raising)
     for (got, _), want in zip(study.summarize_block(runs), expected):
         assert_same(got, want)
@@ -181,11 +203,17 @@ def test_keep_drops_runs_and_keeps_the_others_in_the_order_given():
     assert [p is q for p, q in zip(loop.plant.objects, (loops[2].plant, loops[0].plant))] == [True, True]
 
 
+# The grid's runs are 0.3 s paper-tissue (Kelvin-Boltzmann) runs, as the mixed block's: nudged by 1 ulp
+# at every period, such a run moves at most 5.7e-12 of its scale (single_within), so TIMES that, rounded up.
+CSV_RTOL = 1e-10
+
+
 def _sweep(capsys, *args) -> list:
     assert sweep.main([*args, "--quiet"]) == 0
     return sorted(csv.DictReader(io.StringIO(capsys.readouterr().out)), key=lambda r: int(r["run"]))
 
 
+@pytest.mark.simd
 @pytest.mark.process
 def test_kb_sweep_gives_the_in_process_rows_through_the_batch(capsys, tmp_path):
     """A grid of every outcome but error over two workers, its blocks cut small: the same rows."""
@@ -202,8 +230,8 @@ def test_kb_sweep_gives_the_in_process_rows_through_the_batch(capsys, tmp_path):
     for got, want in zip(batched, single_rows):
         assert got.keys() == want.keys()
         for name in set(got) - {"wall_s"}:
-            a, b = got[name], want[name]
-            assert a == b or float(a) == pytest.approx(float(b), rel=1e-9, abs=0.0), name
+            if got[name] != want[name]:
+                assert_close(float(got[name]), float(want[name]), name, CSV_RTOL)
 
 
 @pytest.mark.unit
@@ -215,6 +243,7 @@ def test_kb_sweep_refuses_a_bad_engine_or_block_before_any_run(capsys, args, mes
     assert exc.value.code == 2 and message in capsys.readouterr().err
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 def test_a_structure_of_fewer_runs_than_min_batch_runs_run_by_run_with_the_same_rows(monkeypatch):
     runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2, 3)]
@@ -224,6 +253,6 @@ def test_a_structure_of_fewer_runs_than_min_batch_runs_run_by_run_with_the_same_
     got = study.summarize_block(runs, min_batch=2)
     assert batched == [3]  # the lone Maxwell run went through the single engine
     for (summary, _), run in zip(got, runs):
-        assert_same(summary, single(run[0], run[2]))
+        assert_same(summary, single_within(run[0], run[2]))
     # kb_sweep: without --block, a block of fewer than MIN_BATCH runs runs run by run; a --block given is batched
     assert study.block_sizes(None) == (study.BLOCK, study.MIN_BATCH) and study.block_sizes(3) == (3, 1)

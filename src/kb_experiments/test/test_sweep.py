@@ -18,6 +18,12 @@ K = "adaptive_force_controller.k"
 SEED = "tissue_sim.seed"
 
 
+# A row of kb_sweep (the batched engine) against engine.run: runs of at most 0.3 s on the paper's tissue
+# or Kelvin-Voigt (no Maxwell), whose single run moves at most 5.7e-12 of its scale when its robot is nudged by 1 ulp at every
+# period (testing/ulp_growth.py); ten times that, rounded up.
+ROW_RTOL = 1e-10
+
+
 def sweep_main(capsys, *args) -> tuple[int, list, str]:
     """kb_sweep's exit status, its CSV rows (dicts) and its stderr."""
     try:
@@ -32,6 +38,7 @@ def without_wall(rows) -> list:
     return sorted((tuple(v for k, v in r.items() if k != "wall_s") for r in rows), key=lambda r: int(r[0]))
 
 
+@pytest.mark.simd
 @pytest.mark.process
 def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(capsys):
     args = ("--param", K, "0.25", "0.5", "--param", SEED, "1", "2", "--duration", "0.3", "--quiet")
@@ -47,10 +54,11 @@ def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(cap
     assert by_run[0]["force_error_rms_window_N"] != by_run[1]["force_error_rms_window_N"]  # the seed reaches the tissue
     direct = study.summarize(engine.run(make_plan("paper", duration=0.3, changes={
         "adaptive_force_controller": {"k": 0.5}, "tissue_sim": {"seed": 2}}).values, 0.3))
-    assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)  # the batch
-    assert float(by_run[3]["theta_hat_3"]) == pytest.approx(direct.theta_hat[2], rel=1e-9)
+    assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=ROW_RTOL)  # the batch
+    assert float(by_run[3]["theta_hat_3"]) == pytest.approx(direct.theta_hat[2], rel=ROW_RTOL)
 
 
+@pytest.mark.simd
 @pytest.mark.process
 def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     code, rows, err = sweep_main(capsys, "--param", "control_rate", "500.0", "--duration", "0.3", "--quiet")
@@ -59,9 +67,10 @@ def test_a_shared_parameter_is_set_on_every_node_that_has_it(capsys):
     plan = make_plan("paper", changes={n: {"control_rate": 500.0} for n in (
         "d2m2_plant", "tissue_sim", "force_filter", "adaptive_force_controller")}, duration=0.3)
     direct = study.summarize(engine.run(plan.values, 0.3))
-    assert float(rows[0]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
+    assert float(rows[0]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=ROW_RTOL)
 
 
+@pytest.mark.simd
 @pytest.mark.process
 def test_a_tissue_models_dotted_parameter_is_swept_on_its_node(capsys):
     name = "tissue_sim.kelvin_voigt.stiffness"
@@ -72,7 +81,7 @@ def test_a_tissue_models_dotted_parameter_is_swept_on_its_node(capsys):
     assert [by_run[i][name] for i in (0, 1)] == ["60.0", "140.0"]
     direct = study.summarize(engine.run(make_plan("paper", duration=0.3, changes={
         "tissue_sim": {"model": "kelvin_voigt", "kelvin_voigt.stiffness": 140.0}}).values, 0.3))
-    assert float(by_run[1]["max_abs_f_e_N"]) == pytest.approx(direct.max_abs_f_e, rel=1e-9)
+    assert float(by_run[1]["max_abs_f_e_N"]) == pytest.approx(direct.max_abs_f_e, rel=ROW_RTOL)
     assert by_run[0]["max_abs_f_e_N"] != by_run[1]["max_abs_f_e_N"]  # the stiffness reaches the tissue
 
 
@@ -232,6 +241,7 @@ def test_a_closed_stdout_stops_the_study_quietly(procs, group_ended):
     assert "kb_sweep: stdout was closed" in err and "Traceback" not in err
 
 
+@pytest.mark.simd
 @pytest.mark.process
 def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_seeded(capsys):
     args = ("--sample", "tissue_sim.heart_frequency", "0.8", "2.0", "--sample", "d2m2_plant.command_delay", "0", "2",
@@ -255,7 +265,7 @@ def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_s
         "tissue_sim": {"heart_frequency": float(by_run[3][heart]), "seed": int(by_run[3][SEED])},
         "d2m2_plant": {"command_delay": int(by_run[3][delay])}})
     direct = study.summarize(engine.run(plan.values, 0.05))
-    assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=1e-9)
+    assert float(by_run[3]["force_error_rms_window_N"]) == pytest.approx(direct.rms_error, rel=ROW_RTOL)
 
 
 @pytest.mark.unit

@@ -12,7 +12,7 @@ from kb_force_control.batch.controller import NON_FINITE, ControllerBatch
 from kb_force_control.cartesian import Measurement
 from kb_force_control.laws import LAW_NAMES
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.simd]
 
 N = 8
 DT = 1e-3

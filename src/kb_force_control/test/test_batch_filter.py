@@ -7,7 +7,7 @@ from kb_force_control import config
 from kb_force_control.batch.kalman import make_filter_batch
 from kb_force_control.kalman import SensorFault
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.simd]
 
 N = 12
 

@@ -7,7 +7,7 @@ from kb_common.spec import resolve
 from kb_force_control import config
 from kb_force_control.batch.reference import make_reference_batch
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.simd]
 
 N = 9
 

@@ -6,7 +6,7 @@ from batch_equal import assert_close
 from kb_force_control import config
 from kb_force_control.batch.tissue_filter import make_tissue_filter_batch
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.simd]
 
 N = 8
 

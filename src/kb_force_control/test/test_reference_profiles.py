@@ -33,11 +33,15 @@ def test_the_derivatives_are_those_of_fd(name):
     assert np.max(np.abs((ahead[:, 1] - behind[:, 1]) / (2 * H) - got[:, 2])) < 1e-3 * scale[2]
 
 
+@pytest.mark.simd
 def test_the_default_is_eq_26():
     ref = make_reference(resolve(REFERENCE_PARAMS, {}))
     for t in (0.0, 1.3, 17.0):
         fd = 3 + 1.2 * math.sin(1.5 * t) + 0.5 * math.sin(t) + 0.8 * math.sin(2 * t)
-        assert ref.sample(t)[0] == pytest.approx(fd, rel=1e-15)
+        # numpy's sines and the C library's are each within 1 ulp of the exact one (2 ulp of 1 apart,
+        # times the amplitudes' 2.5: 1.1e-15), and each sum of four terms rounds three times (half an
+        # ulp of |Fd| < 8 each, both sums: 2.7e-15)
+        assert ref.sample(t)[0] == pytest.approx(fd, rel=0.0, abs=4e-15)
 
 
 def test_steps_hold_each_level_then_move_smoothly_to_the_next():

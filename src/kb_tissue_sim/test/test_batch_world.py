@@ -2,6 +2,7 @@
 objects fed the same inputs: kinematics, dynamics, the plant with its guard and delay, the tissue."""
 import numpy as np
 import pytest
+from batch_equal import assert_close
 
 from d2m2_description.batch import Chain, Dynamics
 from d2m2_description.model import dynamics_terms, forward_dynamics, load_model, tool_kinematics, working_pose
@@ -11,19 +12,25 @@ from kb_tissue_sim.batch.plant import make_plant_batch
 from kb_tissue_sim.batch.tissue import make_tissue_batch
 from kb_tissue_sim.tissue_models import NAMES
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.simd]
 
-REL = 1e-9
+# The plant's twin (numpy over runs) against Pinocchio, 200 periods: 6.0e-15 apart here, 2.9e-14 with
+# another CPU's numpy emulated (KB_SIMD_SHIFT_ULPS=2); 300 times that, for the BLAS kernels the
+# emulation leaves as they are.
+REL = 1e-11
+# The tissue's twin calls the single contact's functions (lag_step, the motion's numpy) on the same
+# operands: bit for bit, on any CPU.
+BIT = 0.0
 
 
 def close(a, b, rel=REL):
     """a equals b to rel, relative to the largest |b| (NaN where NaN)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    assert np.array_equal(np.isnan(a), np.isnan(b))
-    scale = max(np.nanmax(np.abs(b), initial=0.0), 1e-300)
-    assert np.nanmax(np.abs(a - b), initial=0.0) <= rel * scale
+    assert_close(a, b, rtol=rel)
 
 
+# One evaluation each, numpy against Pinocchio: kinematics and M, h round through some tens of
+# operations (at most 1.2e-15 of their scale apart, measured): 1e-14. The forward dynamics solves
+# M q̈ = τ − h, which multiplies that by up to cond(M) (276 at these poses; 1.9e-14 apart): 1e-13.
 def test_batched_kinematics_and_dynamics_are_pinocchios():
     model = load_model()
     data = model.createData()
@@ -101,12 +108,12 @@ def test_the_tissue_batch_senses_as_its_single_contacts(model, tracker):
         p = p + 1e-3 * tool_v
         got = batch.update(t, p, tool_v)
         want = [c.update(t, pi, vi) for c, pi, vi in zip(singles, p, tool_v)]
-        close(got.force, [w.force for w in want])
-        close(got.measured, [w.measured for w in want])
-        close(got.tracked_p, [w.tracked.position for w in want])
-        close(got.tracked_v, [w.tracked.velocity for w in want])
-        close(got.tracked_a, [w.tracked.acceleration for w in want])
-        close(got.tracked_at, [w.tracked_at for w in want])
+        close(got.force, [w.force for w in want], BIT)
+        close(got.measured, [w.measured for w in want], BIT)
+        close(got.tracked_p, [w.tracked.position for w in want], BIT)
+        close(got.tracked_v, [w.tracked.velocity for w in want], BIT)
+        close(got.tracked_a, [w.tracked.acceleration for w in want], BIT)
+        close(got.tracked_at, [w.tracked_at for w in want], BIT)
 
 
 def test_a_replayed_motion_is_the_blocks_one_file(tmp_path):
@@ -119,4 +126,4 @@ def test_a_replayed_motion_is_the_blocks_one_file(tmp_path):
     p, zero = np.array([[0.4, 0.0, 0.15]] * 2), np.zeros((2, 3))
     for k in range(300):
         got = batch.update(k * 1e-3, p, zero)
-        close(got.force, [c.update(k * 1e-3, pi, vi).force for c, pi, vi in zip(singles, p, zero)])
+        close(got.force, [c.update(k * 1e-3, pi, vi).force for c, pi, vi in zip(singles, p, zero)], BIT)

@@ -42,7 +42,7 @@ def _drive(model, x_c, x_c_dot):
 def _step(model, f, drive_0, drive_1, dt):
     if isinstance(model, Memoryless):
         return np.maximum(drive_1, 0.0)
-    return lag_step(f, drive_0, drive_1, dt, model.relaxation_time, np.exp, np.maximum)
+    return lag_step(f, drive_0, drive_1, dt, model.relaxation_time)
 
 
 class TissueBatch:
@@ -110,9 +110,9 @@ class TissueBatch:
         measured = force + self._draw_noise()
         measured[(self.dropout[:, 0] <= t) & (t < self.dropout[:, 1])] = np.nan
         tissue = (self._rest + position, velocity, acceleration)
-        if self.exact:
-            return BatchContact(force, measured, *tissue, np.full(len(f_e), t))
         ns = round(t * NS)
+        if self.exact:  # the capture time as the single contact's tracker gives it: t to the ns
+            return BatchContact(force, measured, *tissue, np.full(len(f_e), ns / NS))
         tracked = [c.tracker.update(ns, MotionSample(*(x[i] for x in tissue))) for i, c in enumerate(self.contacts)]
         return BatchContact(force, measured, *(np.array([getattr(m, f) for m in tracked])
                                                for f in ("position", "velocity", "acceleration")),
