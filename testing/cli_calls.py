@@ -3,6 +3,10 @@ from __future__ import annotations
 
 import re
 import subprocess
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
 
 from node_procs import BIN
 from kb_common import topics
@@ -19,6 +23,27 @@ def parallel(procs, *argvs, timeout=90.0):
         out, err = proc.communicate(timeout=timeout)
         results.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
     return results
+
+
+def settled(procs, *checks, timeout=60.0):
+    """Wait for the graph, not the clock: each check is (argv, done, what); its tool call is run again
+    (side by side with the other checks') until done(its stdout) holds, and the test fails at the
+    deadline naming what was not seen, with the last output. Their last CompletedProcess, in order."""
+    deadline = time.monotonic() + timeout
+    with ThreadPoolExecutor(len(checks)) as pool:
+        polls = [pool.submit(_until, procs, argv, done, what, deadline, timeout) for argv, done, what in checks]
+        return [poll.result() for poll in polls]
+
+
+def _until(procs, argv, done, what, deadline, timeout):
+    while True:
+        result = parallel(procs, argv)[0]
+        if result.returncode == 0 and done(result.stdout):
+            return result
+        if time.monotonic() > deadline:
+            pytest.fail(f"{' '.join(argv)}: {what} not seen by the deadline ({timeout:g} s); last output:\n"
+                        f"{result.stdout}{result.stderr}")
+        time.sleep(0.5)
 
 
 def start_controller(procs, *args, env=None):

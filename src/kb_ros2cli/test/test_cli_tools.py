@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from bag_io import custom_data
-from cli_calls import start_controller
+from cli_calls import settled, start_controller
 from node_procs import BIN, next_domain, wait_for
 from kb_ros2cli.verb import param as param_cli
 from kb_common.qos import LOOP_QOS
@@ -187,10 +187,15 @@ def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     # Up first (its imports take seconds on a busy machine): a list must not run before it exists.
     assert "offset" in ok(kb(procs, "kb_param", "list", "force_reference", "--timeout", "20")).split()
     # Independent looks at the running system, side by side (each one's cost is mostly discovery;
-    # some participants are found only at Fast DDS's next announcement, 3 s: hence --wait 3.5).
-    echo, clock3, typed, plain = kb_parallel(
-        procs, ["echo", "/force_reference", "--once", "--timeout", "20"], ["echo", "/clock", "-n", "3"],
-        ["list", "-t", "--wait", "3.5"], ["list", "--wait", "3.5"], tool="kb_topic")
+    # some participants are found only at Fast DDS's next announcement, 3 s: hence --wait 3.5); the
+    # listings are polled until they show every topic.
+    echo, clock3 = kb_parallel(procs, ["echo", "/force_reference", "--once", "--timeout", "20"],
+                               ["echo", "/clock", "-n", "3"], tool="kb_topic")
+    topics = {"/clock", "/force_reference", "/force_reference/rate", "/force_reference/accel"}
+    typed, plain = settled(
+        procs, (["kb_topic", "list", "-t", "--wait", "3.5"],
+                lambda out: {line.split()[0] for line in out.splitlines() if line} >= topics, f"all of {topics}"),
+        (["kb_topic", "list", "--wait", "3.5"], lambda out: set(out.split()) >= topics, f"all of {topics}"))
 
     text = ok(echo)
     assert text.endswith("\n---\n") and text.count("---") == 1
@@ -202,7 +207,10 @@ def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     if t == 0.0:
         assert re.search(r"^  force:\n    x: 0\.0\n    y: 0\.0\n    z: 3\.0$", text, re.M)  # Fd(0) = 3.0 N
 
-    assert ok(clock3).count("---\n") == 3 and "clock:\n  sec: 0\n  nanosec:" in ok(clock3)
+    ticks = [int(sec) * 1000 + int(ns) / 1e6 for sec, ns in re.findall(r"^clock:\n  sec: (\d+)\n  nanosec: (\d+)$",
+                                                                        ok(clock3), re.M)]
+    assert ok(clock3).count("---\n") == 3 and len(ticks) == 3  # whenever echo joined: later ticks, 1 ms apart
+    assert all(t == int(t) for t in ticks) and ticks == sorted(ticks), ticks
 
     assert "/force_reference [geometry_msgs/msg/WrenchStamped]" in ok(typed).splitlines()
     assert "/clock [rosgraph_msgs/msg/Clock]" in ok(typed).splitlines()

@@ -10,7 +10,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Header
 
-from cli_calls import error, ok, parallel
+from cli_calls import error, ok, parallel, settled
 from node_procs import BIN
 from test_cli_tools import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
 
@@ -33,13 +33,21 @@ def reference(procs, clock):  # noqa: F811
 
 
 def test_node_topic_and_service_verbs_see_the_graph(procs, reference):
-    (nodes, info, topic_info, topic_type, bw, echo, services, service_type, call, bad_call_type,
-     no_node, no_service, bad_field) = parallel(
-        procs, ["kb_node", "list", "--wait", "3.5"], ["kb_node", "info", "/" + REF, "--timeout", "20"],
-        ["kb_topic", "info", "/force_reference", "-v", "--timeout", "20"], ["kb_topic", "type", "/clock"],
-        ["kb_topic", "bw", "/force_reference", "-n", "10", "--timeout", "20"],
+    # what lists the graph: polled until the node, its endpoints and its services are all seen
+    nodes, info, topic_info, topic_type, services = settled(
+        procs, (["kb_node", "list", "--wait", "3.5"], lambda out: f"/{REF}" in out.split(), f"/{REF} listed"),
+        (["kb_node", "info", "/" + REF, "--timeout", "20"],
+         lambda out: all(x in out for x in ("/clock:", "/force_reference/rate:", f"/{REF}/set_parameters:")),
+         "its subscriber, publishers and services"),
+        (["kb_topic", "info", "/force_reference", "-v", "--timeout", "20"], lambda out: "Publisher count: 1\n" in out,
+         "the publisher of /force_reference"),
+        (["kb_topic", "type", "/clock"], lambda out: out.strip() != "", "the type of /clock"),
+        (["kb_service", "list", "-t", "--wait", "3.5"], lambda out: f"/{REF}/get_parameters " in out,
+         "its parameter services"))
+    bw, echo, service_type, call, bad_call_type, no_node, no_service, bad_field = parallel(
+        procs, ["kb_topic", "bw", "/force_reference", "-n", "10", "--timeout", "20"],
         ["kb_topic", "echo", "/force_reference", "--once", "--timeout", "20"],
-        ["kb_service", "list", "-t", "--wait", "3.5"], ["kb_service", "type", f"/{REF}/get_parameters", "--timeout", "20"],
+        ["kb_service", "type", f"/{REF}/get_parameters", "--timeout", "20"],
         ["kb_service", "call", f"/{REF}/get_parameters", "rcl_interfaces/srv/GetParameters", "{names: [offset]}",
          "--timeout", "20"],
         ["kb_service", "call", f"/{REF}/get_parameters", "lifecycle_msgs/srv/GetState", "--timeout", "20"],

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from cli_calls import error, ok, parallel
+from cli_calls import error, ok, parallel, settled
 
 pytestmark = pytest.mark.process
 
@@ -40,8 +40,9 @@ def test_param_load_sets_live_names_what_was_refused_and_lifecycle_lists(procs, 
     error(broken, "is not valid YAML")
     error(other, "node /force_filter does not answer")
 
-    nodes, transitions, plain = parallel(procs, ["kb_lifecycle", "nodes", "--wait", "3.5"],
-                                         ["kb_lifecycle", "list", CTRL], ["kb_lifecycle", "list", "nobody", "--timeout", "1"])
+    transitions, plain = parallel(procs, ["kb_lifecycle", "list", CTRL], ["kb_lifecycle", "list", "nobody", "--timeout", "1"])
+    nodes, = settled(procs, (["kb_lifecycle", "nodes", "--wait", "3.5"], lambda out: f"/{CTRL}" in out.split(),
+                             f"/{CTRL} listed"))
     assert ok(nodes).split() == [f"/{CTRL}"]
     assert "- deactivate [4]\n\tStart: active\n\tGoal: deactivating" in ok(transitions)  # autostart: active
     error(plain, "does not answer", "the managed nodes are force_filter, adaptive_force_controller")
