@@ -92,6 +92,7 @@ def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
         assert_same(got, want)
 
 
+@pytest.mark.simd
 @pytest.mark.unit
 def test_a_block_of_harmonic_estimator_runs_on_varying_hearts_ends_as_its_single_runs():
     """The harmonic estimator (run by run) behind a late, noisy 30 Hz camera, on hearts of their own
@@ -105,7 +106,7 @@ def test_a_block_of_harmonic_estimator_runs_on_varying_hearts_ends_as_its_single
     metronome = values({"tissue_sim": {"tracking_rate": 30.0}, "adaptive_force_controller": {"tissue_filter_mode":
                                                                                             "harmonic"}})
     assert batch_engine.structure(metronome) != batch_engine.structure(vs[0])
-    for got, want in zip(batch(vs, 0.1), [single(v, 0.1) for v in vs]):
+    for got, want in zip(batch(vs, 0.1), [single_within(v, 0.1) for v in vs]):
         assert_same(got, want)
 
 
