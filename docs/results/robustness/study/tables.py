@@ -4,7 +4,8 @@
 
 Each cell: runs under 0.03 N (RMS of Fe − Fd over the last 10 s) / runs ok / runs, then the
 median RMS of the ok runs (N); the stops counted by kind (the robot guard's speed or force-rate
-stop, the controller's safe stop).
+stop, the controller's safe stop); the robot guard's stops by how close the largest true contact
+force came to the guard's limit (8.2 N) before them.
 """
 import collections
 import csv
@@ -41,6 +42,27 @@ def stops(rows):
         print(f"| {law} | " + ", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) + " |")
 
 
+CONTACT_FORCE_LIMIT = 8.2  # N, d2m2_plant's (the study does not change it)
+CLOSENESS = ((0.5, "< 50 %"), (0.9, "50-90 %"), (float("inf"), ">= 90 %"))
+
+
+def closeness(row) -> str:
+    """How close the run's largest true contact force (up to its stop) came to the robot's limit."""
+    share = float(row["max_abs_f_e_N"]) / CONTACT_FORCE_LIMIT
+    return next(name for bound, name in CLOSENESS if share < bound)
+
+
+def guard_stops(rows):
+    """The robot guard's stops by model and by how close the force came to its limit before them."""
+    names = [name for _, name in CLOSENESS]
+    print("\n| model | " + " | ".join(f"largest force {n} of the limit" for n in names) + " |\n|---|"
+          + "---|" * len(names))
+    for model in MODELS:
+        stopped = [r for r in rows if r["tissue_sim.model"] == model and "ROBOT GUARD STOP" in r["detail"]]
+        counts = collections.Counter(closeness(r) for r in stopped)
+        print(f"| {model} | " + " | ".join(str(counts[n]) for n in names) + " |")
+
+
 def main(path):
     rows = list(csv.DictReader(open(path)))
     tracker = lambda r: "exact" if float(r["tissue_sim.tracking_rate"]) == 0 else "30 Hz"
@@ -52,6 +74,7 @@ def main(path):
     table(rows, "delay (periods)", lambda r: r[DELAY], list("012"))
     table(rows, "all", lambda r: "all", ["all"])
     stops(rows)
+    guard_stops(rows)
 
 
 if __name__ == "__main__":
