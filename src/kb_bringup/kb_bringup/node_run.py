@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import secrets
 import shutil
 import sys
 import threading
@@ -23,11 +24,13 @@ from kb_bringup.run_safety import RunSafety
 from kb_bringup.run_setup import node_argv, security_args, write_overrides
 from kb_suite.scenario import Plan
 from kb_suite.suite import NODES, loop_topics, recorded_topics
-from kb_common import lean, realtime
+from kb_common import graph_watch, lean, realtime
 from kb_common.node_main import RCLError
-from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, ReadyNodes
+from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, SECRET_ENV, ReadyNodes
+from kb_common.publishers import SUITE_PIDS_ENV
 from kb_common.stamps import NS, period_ns
-from kb_common.topics import CLOCK, CONTROLLER, DIAGNOSTICS, PARAMETERS_KEY, RUN_KEY
+from kb_common.topics import (CLOCK, CONTROL_PUBLISHERS, CONTROLLER, DIAGNOSTICS, PARAMETERS_KEY, RECORDER,
+                              RUN_KEY)
 from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient, ParamError
 
@@ -37,6 +40,10 @@ REALTIME_SETTLE = 3.0  # s wall the nodes may take to catch up once the real-tim
 
 class RunFailed(Exception):
     """The run could not complete; the message names the node and the reason."""
+
+
+class Squatted(RunFailed):
+    """Another participant holds a suite node name, topic or service (kb_run's exit 4)."""
 
 
 class Run:
@@ -60,30 +67,58 @@ class Run:
         self._stop_spin = threading.Event()
         self._plant_done = None
         self.run_id = f"{os.getpid()}-{uuid.uuid4().hex[:12]}"  # nodes of another run never count (lockstep)
+        # the lock-step protocol's key (kb_common.lockstep) and the list of the run's processes
+        # (kb_common.publishers), in the environment of the nodes, never a parameter
+        self.pids_file = self.logs / "suite_pids"
+        os.environ.update({SECRET_ENV: secrets.token_hex(16), SUITE_PIDS_ENV: str(self.pids_file)})
+        self.env = dict(env, **{k: os.environ[k] for k in (SECRET_ENV, SUITE_PIDS_ENV)})
+        self.managed = [n.name for n in NODES if "autostart" in plan.values[n.name]]
+        self.names = [n.name for n in NODES] + [RECORDER]
         self.step = period_ns(plan.rate)
         self.expected = round(plan.duration * plan.rate)
         self.final_ns = (self.expected - 1) * self.step
 
+    def _rclpy_args(self, overrides: Path) -> list[str]:
+        """The arguments of this process's rclpy context."""
+        return ["kb_run", "--ros-args", *security_args("kb_run")]
+
     def _start_nodes(self, overrides: Path):
-        """Start the nodes; the arguments of this process's rclpy context."""
         for node in NODES:
             proc = NodeProcess(node.name, node_argv(node.executable, self.plan, overrides),
                                self.logs / f"{node.name}.log", self.env)
             self.procs.append(proc)
             self._say(f"started {node.name} (pid {proc.pid})")
-        return ["kb_run", "--ros-args", *security_args("kb_run")]
+        self._write_pids()
+
+    def _write_pids(self):
+        """The run's processes, for the watch of unnamed publishers (kb_common.publishers)."""
+        fd = os.open(self.pids_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w", encoding="ascii") as f:
+            f.write(" ".join(str(p) for p in [os.getpid()] + [proc.pid for proc in self.procs]))
+
+    def _refuse_squatters(self):
+        """Before any node starts: nothing else may hold a suite name, topic or service."""
+        topics = [t for t, _ in loop_topics()] + list(CONTROL_PUBLISHERS)
+        found = graph_watch.squatters(self.helper, self.names + ["kb_run"], topics,
+                                      graph_watch.suite_services(self.names, self.managed))
+        if found:
+            raise Squatted(f"refusing to start: ROS_DOMAIN_ID {self.env['ROS_DOMAIN_ID']} already has "
+                           f"{'; '.join(found)} (another participant on the suite's names; end it or use "
+                           "another ROS_DOMAIN_ID)")
 
     def _nodes_up(self):
         """Once this process's rclpy context is up (ComposedRun builds its nodes here)."""
 
     def start(self):
         self.logs.mkdir(parents=True, exist_ok=True)
-        args = self._start_nodes(write_overrides(self.plan, self.logs / "run_overrides.yaml", self.run_id))
+        overrides = write_overrides(self.plan, self.logs / "run_overrides.yaml", self.run_id)
         try:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            rclpy.init(args=self._rclpy_args(overrides), signal_handler_options=SignalHandlerOptions.NO)
             self.helper = rclpy.create_node("kb_run")
         except RCLError as err:  # e.g. DDS security asked for, and its enclave or libraries missing
             raise RunFailed(f"cannot start ROS in kb_run: {' '.join(str(err).split())}") from None
+        self._refuse_squatters()
+        self._start_nodes(overrides)
         self._nodes_up()
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)
@@ -97,7 +132,8 @@ class Run:
             self.expected, self.step, self.timing, writer_process=self.engine == "composed", run_id=self.run_id)
         self.ready = ReadyNodes(self.recorder, self.run_id, [n.name for n in NODES[1:]])
         self.recorder.watch(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", self._on_diagnostics)
-        self.safety.watch(self.recorder)
+        self.safety.watch(self.recorder, self.names + ["kb_run"],
+                          graph_watch.suite_services(self.names + ["kb_run"], self.managed))
         self._spun.append(self.recorder)  # joins the composed nodes' wait set, or is spun alone
         if self._spin_thread is None:
             self._start_spin()
@@ -170,6 +206,9 @@ class Run:
         while self.stop_signal is None:
             time.sleep(0.05)
             self._check_processes()
+            if self.safety.squatters:
+                raise Squatted(f"another participant took the suite's names during the run: "
+                               f"{'; '.join(self.safety.squatters)}; the run ends")
             if self._complete():
                 return
             started = self.recorder.covered[CLOCK] > 0  # a period of /clock: a malformed one is no start
@@ -257,9 +296,12 @@ class ComposedRun(Run):
     engine = "composed"
     QUIET_S = 0.2  # s wall without a new message: the recorder has taken what was published
 
-    def _start_nodes(self, overrides: Path):
+    def _rclpy_args(self, overrides: Path) -> list[str]:
         os.environ["ROS_LOG_DIR"] = str(self.logs)  # their log lines to their file in BAG/logs, not the console
         return node_argv("kb_run", self.plan, overrides) + ["--disable-stdout-logs"]
+
+    def _start_nodes(self, overrides: Path):
+        self._write_pids()  # this process alone
 
     def _nodes_up(self):
         self._spun.extend(composed.node_class(n.node_class)() for n in NODES)

@@ -88,7 +88,7 @@ class Recorder(Node):
         self.readiness = self.progress = None
         if run_id is not None:
             self.readiness = Readiness(self, run_id, lambda: not self.unmatched())
-            self.progress = ProgressPublisher(self, run_id)
+            self.progress = ProgressPublisher(self)
 
     def unmatched(self) -> list[str]:
         """Recorded topics with no matched publisher yet."""

@@ -10,8 +10,9 @@ kb_fixed / kb_adaptive (its Fig. 6 / Fig. 7 runs, make demo), any other law is g
 Exit status: 0 run complete and every loop topic recorded once per period; 1 a node failed or
 the loop stalled (the message names the node); 2 bad configuration (nothing started); 3 the
 controller latched its safe stop or the robot's guard stopped the robot (the run goes on to its
-end, retracting and holding); 4 a foreign publisher was seen on a loop topic (named, with its GID;
-the nodes failed safe), whatever else ended the run; 5
+end, retracting and holding); 4 a foreign publisher was seen on a loop or lock-step topic (named,
+with its GID; the nodes failed safe), whatever else ended the run, or another participant held a
+suite node name, topic or service (before the start: nothing started; during the run: it ends); 5
 --realtime: more than --late-limit of the periods were late (the loop did not keep the wall
 clock's pace); 130/143 stopped by Ctrl-C/SIGTERM (the bag is closed and readable either way).
 """
@@ -26,7 +27,7 @@ import yaml
 
 from kb_bringup import engine_bag
 from kb_bringup.bag_process import BagError
-from kb_bringup.node_run import ComposedRun, Run, RunFailed
+from kb_bringup.node_run import ComposedRun, Run, RunFailed, Squatted
 from kb_bringup.processes import stop_signals
 from kb_bringup.run_setup import bag_path, ros_environment
 from kb_common.spec import ConfigError
@@ -85,6 +86,9 @@ def execute(run: Run) -> int:
                     print(f"kb_run: error: the loop did not keep the wall clock's pace: {run.late_share:.1%} of the "
                           f"periods were late, more than --late-limit {run.late_limit:g}", file=sys.stderr)
                     code = EXIT_LATE
+        except Squatted as err:
+            print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
+            code = EXIT_FOREIGN
         except (RunFailed, BagError) as err:  # BagError: the recorder could not open the bag (or its writer start)
             print(f"kb_run: error: {err}", file=sys.stderr, flush=True)
             code = 1

@@ -4,18 +4,20 @@ again on /kb/resend, a request is answered with the same bytes, and copies are d
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from std_msgs.msg import Header
 
 from node_procs import wait_for
 from kb_common import msgs
-from kb_common.lockstep import CONTROL_QOS
+from kb_common.lockstep import CONTROL_QOS, RESEND_S, resend_request
 from kb_common.qos import LOOP_QOS
 from kb_common.stamps import set_stamp, to_ns
-from kb_common.topics import EE_POSE, EE_TWIST, RESEND, TISSUE_POSE
+from kb_common.topics import DIAGNOSTICS, EE_POSE, EE_TWIST, RESEND, TISSUE_POSE
 
 pytestmark = pytest.mark.process
 
@@ -25,9 +27,11 @@ def loop_stand_in(ros_env):
     """A node of the test process, spun in a thread: it records /kb/resend and the tissue pose."""
     rclpy.init()
     node = rclpy.create_node("loop_stand_in")
-    seen = {"requests": [], "poses": []}
-    node.create_subscription(Header, RESEND, lambda m: seen["requests"].append((m.frame_id, to_ns(m.stamp))),
-                             CONTROL_QOS)
+    seen = {"requests": [], "poses": [], "status": {}}
+    node.create_subscription(Header, RESEND, lambda m: seen["requests"].append((m.frame_id.split()[0],
+                                                                                to_ns(m.stamp))), CONTROL_QOS)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: seen["status"].update(
+        {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 10)
     node.create_subscription(PoseStamped, TISSUE_POSE, seen["poses"].append, LOOP_QOS, raw=True)
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
@@ -61,10 +65,25 @@ def test_a_lost_input_is_asked_for_again_and_a_request_is_answered_with_the_same
 
     # someone downstream lost it: a request for period 0 gets the same bytes again
     request = node.create_publisher(Header, RESEND, CONTROL_QOS)
-    msg = Header(frame_id="a_node_downstream")
-    set_stamp(msg.stamp, 0)
     wait_for(lambda: request.get_subscription_count() > 0, 30.0, "tissue_sim to take requests")
-    request.publish(msg)
+    request.publish(resend_request("a_node_downstream", 0))
     wait_for(lambda: len(seen["poses"]) == 2, 30.0, "period 0 published again")
     assert seen["poses"][0] == seen["poses"][1]
+    assert tissue.poll() is None
+
+    # a request without the run's token is dropped and counted; a flood re-sends once per RESEND_S
+    forged = Header(frame_id="a_node_downstream")
+    set_stamp(forged.stamp, 0)
+    request.publish(forged)
+    t0, flood = time.monotonic(), 100
+    for _ in range(flood):
+        request.publish(resend_request("a_node_downstream", 0))
+
+    def counted():
+        status = seen["status"].get("tissue_sim", {})
+        held, resent = int(status.get("re-send requests held", 0)), int(status.get("periods re-sent", 0))
+        done = status.get("forged re-send requests") == "1" and held + resent == 1 + flood
+        return done and len(seen["poses"]) == 1 + resent and resent
+    resent = wait_for(counted, 30.0, "tissue_sim's counts of the flood")
+    assert resent - 1 <= 1 + (time.monotonic() - t0) / RESEND_S  # not one per request
     assert tissue.poll() is None

@@ -10,9 +10,11 @@ from bag_io import read_topics
 from cli_calls import parallel, start_controller
 from node_procs import ROOT, wait_for
 from kb_common import topics
-from kb_common.publishers import UNKNOWN, UNNAMED_S, Publisher, PublisherWatch
+from kb_common.publishers import UNKNOWN, UNNAMED_S, Publisher, PublisherWatch, participant, prefix_pid
 
 HOSTILE = ROOT / "testing" / "hostile_node.py"
+SQUATTER = ROOT / "testing" / "squatter_node.py"
+HOSTILE_PROTOCOL = ROOT / "testing" / "hostile_protocol.py"
 HARD_LIMIT = 8.5  # N (docs/SAFETY.md: the robot guard's 8.2 N and its margin)
 
 
@@ -49,6 +51,34 @@ def test_a_publisher_the_graph_cannot_name_is_foreign_only_if_it_stays_unnamed()
     prefix = "010f78fdd0700a9300000000"
     assert watch.check(topics.WRENCH_FILTERED, [Publisher("force_filter", "/", prefix + "00001e03")], 0.0) == []
     assert watch.check(topics.WRENCH_RATE, [Publisher(UNKNOWN, "?", prefix + "00001f03")], 3 * UNNAMED_S) == []
+
+
+@pytest.mark.unit
+def test_an_unnamed_publisher_of_a_process_that_is_not_the_suites_gets_no_grace():
+    """A publisher whose node is "_NODE_NAME_UNKNOWN_" had UNNAMED_S of grace whatever its process:
+    the PID in its GUID prefix (Fast DDS: bytes 4-5, little-endian) tells the suite's from others."""
+    suite = "010f78fd" + (0x222B).to_bytes(2, "little").hex() + "3264" + "00000000"
+    assert prefix_pid(suite) == 0x222B
+    watch = PublisherWatch((topics.WRENCH_FILTERED,), pids=lambda: frozenset({0x222B, 77}))
+    stranger = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", "010f78fd" + "3412" + "aaaa00000000" + "00001303")
+    found = watch.check(topics.WRENCH_FILTERED, [stranger], 0.0)
+    assert len(found) == 1 and "in a process that is not the suite's (pid 4660 mod 65536)" in found[0].why
+    own = Publisher(UNKNOWN, "_NODE_NAMESPACE_UNKNOWN_", suite + "00001303")  # a suite process: waits
+    assert watch.check(topics.WRENCH_FILTERED, [own], 1.0) == []
+    assert watch.check(topics.WRENCH_FILTERED, [own], 2.0 + UNNAMED_S) != []
+    assert PublisherWatch((topics.WRENCH_FILTERED,), pids=lambda: None).check(  # no list yet: the grace
+        topics.WRENCH_FILTERED, [stranger], 0.0) == []
+
+
+@pytest.mark.unit
+def test_a_control_topic_has_the_suites_publishers_of_it_alone():
+    watch = PublisherWatch((topics.RESEND, topics.RECORDED))
+    suite = [Publisher(n, "/", f"aa{i:02d}") for i, n in enumerate(("d2m2_plant", "tissue_sim", "force_filter"))]
+    assert watch.check(topics.RESEND, suite, 0.0) == []
+    found = watch.check(topics.RESEND, suite + [Publisher("hostile", "/", "bb01")], 0.1)
+    assert [f.why for f in found] == ["not one of the suite's publishers of this topic (/d2m2_plant, /tissue_sim, "
+                                      "/force_filter, /force_reference, /adaptive_force_controller)"]
+    assert "not /kb_recorder" in watch.check(topics.RECORDED, [Publisher("tissue_sim", "/", "aa01")], 0.2)[0].why
 
 
 def hostile_run(procs, tmp_path, topic, force_z, start, end, duration):
@@ -114,7 +144,8 @@ def test_safety_limits_cannot_be_loosened_live(procs, controller):
     """Finding 2: a live raise of a safety limit is refused with a reason; lowering is allowed."""
     ctrl = topics.CONTROLLER
     raised = (("force_limit", "100.0"), ("wrench_limit", "10000.0"), ("u_limit", "1000.0"))
-    read_only = (("release_force", "0.1"), ("retract_speed", "0.5"), ("clearance", "0.0"))
+    read_only = (("release_force", "0.1"), ("retract_speed", "0.5"), ("clearance", "0.0"),
+                 ("guard_enabled", "false"), ("guard_threshold", "1e6"))
     results = parallel(procs, *(("kb_param", "set", ctrl, n, v, "--timeout", "20") for n, v in raised + read_only),
                        timeout=60.0)
     for (name, _), refused in zip(raised, results):
@@ -190,3 +221,102 @@ def test_every_node_gets_its_own_enclave_when_security_is_on(monkeypatch, tmp_pa
     assert node_argv("force_filter", plan, tmp_path / "o.yaml")[-2:] == ["--enclave", "/kb/force_filter"]
     monkeypatch.setenv("ROS_SECURITY_ENABLE", "false")
     assert "--enclave" not in node_argv("force_filter", plan, tmp_path / "o.yaml")
+
+
+def squatter(procs, name, after=None):
+    proc = procs.start([sys.executable, SQUATTER, name, *([after] if after else [])])
+    if after is None:
+        assert proc.stdout.readline().strip() == "up", proc.communicate()[1]
+    return proc
+
+
+@pytest.mark.process
+@pytest.mark.parametrize("engine", ["nodes", "composed"])
+def test_a_suite_node_name_already_taken_refuses_the_start(procs, tmp_path, engine):
+    """An idle node named /adaptive_force_controller before kb_run: the run went on, and kb_param set
+    was answered by the squatter (a raised force_limit in the record, "Safety: clean")."""
+    squatter(procs, topics.CONTROLLER)
+    result = procs.run("kb_run", "--engine", engine, "--duration", "0.1", "--bag", tmp_path / "bag", "--quiet")
+    assert result.returncode == 4, result.stderr
+    lines = result.stderr.splitlines()
+    assert lines[0].startswith("kb_run: error: refusing to start: ROS_DOMAIN_ID ") and \
+        "a node named /adaptive_force_controller" in lines[0] and "a server of /adaptive_force_controller/" \
+        "get_parameters" in lines[0], result.stderr
+    assert "Traceback" not in result.stderr and "started" not in result.stdout
+    assert not (tmp_path / "bag").exists()
+
+
+LISTENER = """import rclpy
+from geometry_msgs.msg import WrenchStamped
+rclpy.init()
+node = rclpy.create_node("listener")
+node.create_subscription(WrenchStamped, "/d2m2/wrench_command", print, 10)
+print("up", flush=True)
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.process
+def test_an_endpoint_of_a_loop_topic_before_the_start_refuses_it(procs, tmp_path):
+    listener = procs.start([sys.executable, "-c", LISTENER])
+    assert listener.stdout.readline().strip() == "up"
+    result = procs.run("kb_run", "--duration", "0.1", "--bag", tmp_path / "bag", "--quiet")
+    assert result.returncode == 4 and "0 publisher(s) and 1 subscriber(s) of /d2m2/wrench_command" in result.stderr
+
+
+@pytest.mark.process
+def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
+    """A second node named /force_filter once the suite's is up: its parameter services answer beside
+    the suite's (kb_param reaches either)."""
+    squatter(procs, "force_filter", after="force_filter")
+    result = procs.run("kb_run", "--duration", "2.0", "--bag", tmp_path / "bag", "--quiet")
+    assert result.returncode == 4, result.stderr
+    assert "kb_run: error: another participant took the suite's names during the run: a second node named " \
+           "/force_filter" in result.stderr and "the run ends" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
+    recorded = read_topics(tmp_path / "bag", {topics.CONTACT_WRENCH})
+    assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
+
+
+@pytest.fixture(scope="module")
+def protocol_attack(tmp_path_factory):
+    """One run of 1 s beside hostile_protocol.py: forged ready announcements before the start, then
+    three forged re-send requests per node and a forged recorder progress each period."""
+    from conftest import Procs, next_domain
+    import os
+    env = dict(os.environ, ROS_DOMAIN_ID=next_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    procs, bag = Procs(env), tmp_path_factory.mktemp("protocol") / "bag"
+    try:
+        hostile = procs.start([sys.executable, HOSTILE_PROTOCOL])
+        result = procs.run("kb_run", "--duration", "1.0", "--bag", bag, "--quiet")
+        hostile.send_signal(2)
+        sent = hostile.communicate(timeout=30)[0].split()
+        yield result, bag, dict(zip(sent[::2], map(int, sent[1::2]))), hostile.pid
+    finally:
+        procs.end_all()
+
+
+@pytest.mark.process
+def test_the_lock_step_topics_are_watched_and_forged_messages_are_named(protocol_attack):
+    result, _, sent, pid = protocol_attack
+    assert result.returncode == 4, result.stderr
+    assert min(sent.values()) > 0, sent
+    for topic in (topics.READY, topics.RESEND, topics.RECORDED):
+        assert f"{topic} from node /hostile (gid " in result.stderr, (topic, result.stderr)
+        assert f"{topic}: a message without the run's token" in result.stderr or topic == topics.READY
+    gid = result.stderr.split(f"{topics.RESEND} from node /hostile (gid ")[1].split(")")[0]
+    assert prefix_pid(participant(gid)) == pid & 0xFFFF  # the PID in the GUID prefix
+
+
+@pytest.mark.process
+def test_forged_protocol_messages_neither_start_the_plant_nor_move_or_slow_the_loop(protocol_attack):
+    result, bag, sent, _ = protocol_attack
+    assert "lock-step broken" not in result.stderr and "stalled" not in result.stderr, result.stderr
+    recorded = read_topics(bag, {topics.CONTACT_WRENCH, "/diagnostics", topics.CLOCK})
+    assert len(recorded[topics.CLOCK]) == 1000  # every period, once: none lost to a recorder left behind
+    assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
+    last = {s.name: values(s) for _, m in recorded["/diagnostics"] for s in m.status}
+    assert int(last["d2m2_plant"]["forged ready announcements"]) > 0
+    assert int(last["d2m2_plant"]["forged recorder progress"]) > 0
+    forged = sum(int(v.get("forged re-send requests", 0)) for v in last.values())
+    assert forged > 0 and all(int(v.get("periods re-sent", 0)) < 10 for v in last.values()), last

@@ -43,9 +43,12 @@ class NodeDiagnostics:
 
     def _recovery(self) -> dict:
         """The lock-step recovery's counts (kb_common.lockstep), once there are any: re-send
-        requests the node made, periods it published again, copies its inbox dropped."""
+        requests the node made, periods it published again, requests within the re-send window
+        (held) or without the run's token (forged), copies its inbox dropped."""
         resender, inbox = getattr(self.node, "resender", None), getattr(self.node, "inbox", None)
         counts = {"re-send requests": getattr(resender, "requested", 0), "periods re-sent": getattr(resender, "resent", 0),
+                  "re-send requests held": getattr(resender, "held", 0),
+                  "forged re-send requests": getattr(resender, "forged", 0),
                   "copies dropped": getattr(inbox, "duplicates", 0)}
         return counts if any(counts.values()) else {}
 

@@ -14,10 +14,18 @@ publishers listed than matched (the graph's discovery data may come after the ma
 whose QoS never matches the node's subscription (it cannot deliver to it) is not looked for.
 A foreign publisher is logged, listed on the node's /diagnostics (level ERROR, node name and GID)
 and handed to `on_foreign`, where the node fails safe.
+
+kb_run's watch also holds a NameWatch, ticked with it: the suite's node names and their
+parameter and lifecycle services, each of which must have one holder. Every ROUND_S the graph's
+node names are read (about 20 µs); a second node under a suite name is a squatter. A service's
+servers are counted (about 0.1 ms a count) all at once when the node names change, and one
+service per round otherwise (a plain DDS participant serving a suite service has no node name).
+Before a run starts, `squatters` finds anything already holding a suite name, topic or service.
 """
 from __future__ import annotations
 
 import time
+from collections import Counter
 from typing import Callable
 
 from rclpy.event_handler import QoSSubscriptionEventType
@@ -26,6 +34,11 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from kb_common.publishers import UNKNOWN, Foreign, Publisher, PublisherWatch
 
 ROUND_S = 0.05  # s wall between two looks at the inputs' matched status (50 periods at 1 kHz)
+DISCOVERY_S = 0.3  # s wall kb_run looks for squatters before it starts (discovery on localhost: < 1 ms)
+PARAMETER_SERVICES = ("describe_parameters", "get_parameter_types", "get_parameters", "list_parameters",
+                      "set_parameters", "set_parameters_atomically")
+LIFECYCLE_SERVICES = ("change_state", "get_state", "get_available_states", "get_available_transitions",
+                      "get_transition_graph")
 
 
 def graph_publishers(node, topic: str) -> list[Publisher]:
@@ -73,9 +86,65 @@ class InputWatch:
                 self.check(topic)
 
 
+def suite_services(names, managed) -> tuple:
+    """The parameter services of every node of `names`, and the lifecycle services of `managed`."""
+    return tuple(f"/{n}/{s}" for n in names for s in PARAMETER_SERVICES) + tuple(
+        f"/{n}/{s}" for n in managed for s in LIFECYCLE_SERVICES)
+
+
+def node_counts(node) -> Counter:
+    return Counter(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces())
+
+
+class NameWatch:
+    """Each of the suite's node `names` held by one node, each of `services` by one server;
+    `report(description)` once per squatter found."""
+
+    def __init__(self, node, names, services, report: Callable[[str], None]):
+        self.node, self.report = node, report
+        self.names, self.services = tuple("/" + n for n in names), tuple(services)
+        self.found = set()
+        self._counts, self._next = None, 0
+
+    def tick(self):
+        counts = node_counts(self.node)
+        for name in self.names:
+            if counts[name] > 1:
+                self._found(f"a second node named {name}")
+        if counts != self._counts:
+            self._counts, services = counts, self.services
+        else:
+            services, self._next = (self.services[self._next % len(self.services)],), self._next + 1
+        for service in services:
+            if self.node.count_services(service) > 1:
+                self._found(f"a second server of {service}")
+
+    def _found(self, description: str):
+        if description not in self.found:
+            self.found.add(description)
+            self.report(description)
+
+
+def squatters(node, names, topics, services, wait_s: float = DISCOVERY_S) -> list[str]:
+    """What already holds one of the suite's node `names`, an endpoint of `topics` or a server of
+    `services` on node's domain, looked for during wait_s (node: the runner's own, not counted)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        counts = node_counts(node)
+        counts[node.get_fully_qualified_name()] -= 1
+        found = [f"a node named /{n}" for n in names if counts[f"/{n}"] > 0]
+        ends = {t: (node.count_publishers(t), node.count_subscribers(t)) for t in topics}
+        found += [f"{p} publisher(s) and {n} subscriber(s) of {t}" for t, (p, n) in ends.items() if p + n]
+        found += [f"a server of {s}" for s in services if node.count_services(s)]
+        if found or time.monotonic() > deadline:
+            return found
+        time.sleep(ROUND_S)
+
+
 def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign], None] | None = None,
-                 round_s: float = ROUND_S) -> InputWatch:
-    """Watch node's subscriptions on `topics` for foreign publishers."""
+                 round_s: float = ROUND_S, names: NameWatch | None = None) -> InputWatch:
+    """Watch node's subscriptions on `topics` for foreign publishers (and, with `names`, the
+    suite's names for squatters)."""
     def report(found: Foreign):
         node.get_logger().error(f"foreign publisher on an input: {found.describe()}")
         if on_foreign is not None:
@@ -84,5 +153,10 @@ def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign],
             diagnostics.foreign.append(found.describe())
             diagnostics.publish()  # now, not at the next 1 s tick
     inputs = InputWatch(node, topics, report)
-    node.create_timer(round_s, inputs.tick)
+
+    def tick():
+        inputs.tick()
+        if names is not None:
+            names.tick()
+    node.create_timer(round_s, tick)
     return inputs

@@ -76,6 +76,14 @@ SUBSCRIBES = {
                  REFERENCE_RATE, REFERENCE_ACCEL),
 }
 
+RECORDER = "kb_recorder"  # kb_run's recorder node
+# who publishes the lock-step loop's control topics (kb_common.lockstep)
+CONTROL_PUBLISHERS = {
+    READY: ("tissue_sim", "force_filter", "force_reference", CONTROLLER, RECORDER),
+    RESEND: ("d2m2_plant", "tissue_sim", "force_filter", "force_reference", CONTROLLER),
+    RECORDED: (RECORDER,),
+}
+
 # recorded besides the loop topics: live parameter changes and every node's diagnostics
 EXTRA = ((PARAMETER_EVENTS, "rcl_interfaces/msg/ParameterEvent"),
          (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray"))
@@ -89,6 +97,11 @@ def loop_topics() -> tuple:
 def publisher_of(topic: str) -> str:
     """The node of the suite that publishes topic each period ('every node' for the extras)."""
     return next((node for node, topics in PUBLISHES.items() for t, _ in topics if t == topic), "every node")
+
+
+def publishers_of(topic: str) -> tuple:
+    """The nodes of the suite that may publish topic: a loop topic's one, or a control topic's."""
+    return CONTROL_PUBLISHERS.get(topic) or (publisher_of(topic),)
 
 
 def type_of(topic: str) -> str:

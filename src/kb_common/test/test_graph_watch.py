@@ -8,7 +8,7 @@ import rclpy
 from geometry_msgs.msg import WrenchStamped
 
 from kb_common import lean, topics
-from kb_common.graph_watch import watch_inputs
+from kb_common.graph_watch import NameWatch, squatters, suite_services, watch_inputs
 from kb_common.qos import LOOP_QOS
 
 pytestmark = pytest.mark.process
@@ -56,7 +56,7 @@ def settled_watch(graph):
     filt = graph("force_filter")
     filt.create_subscription(WrenchStamped, topics.WRENCH_RAW, lambda msg: None, LOOP_QOS)
     inputs = watch_inputs(filt, (topics.WRENCH_RAW,))
-    spin_until([filt, sensor], lambda: topics.WRENCH_RAW in inputs.watch.pinned and not inputs.unsettled,
+    spin_until([filt, sensor], lambda: (topics.WRENCH_RAW, "/tissue_sim") in inputs.watch.pinned and not inputs.unsettled,
                "tissue_sim named as the raw force's publisher")
     inputs.tick()  # takes any match not taken yet
     return sensor, sensor_pub, filt, inputs
@@ -82,3 +82,29 @@ def test_a_publisher_that_replaces_the_suites_own_under_its_name_is_named(graph)
     spin_until([filt, sensor], lambda: inputs.watch.foreign, "the second publisher named /tissue_sim")
     (found,) = inputs.watch.foreign.values()
     assert found.publisher.full_name == "/tissue_sim" and "second publisher" in found.why
+
+
+def test_a_second_node_under_a_suite_name_and_a_second_server_of_its_services_are_squatters(graph):
+    """A node that took a suite node's name: before the run, `squatters` names it; during the run,
+    the NameWatch names the second node and the second server of its parameter services."""
+    runner = graph("kb_run")
+    squatter = graph("force_filter")
+    services = suite_services(["force_filter"], ["force_filter"])
+    found = squatters(runner, ["force_filter", "kb_run"], [topics.WRENCH_RAW], services, wait_s=DEADLINE_S)
+    assert "a node named /force_filter" in found and "a server of /force_filter/get_parameters" in found
+    assert not any("kb_run" in f for f in found)  # the runner itself
+    assert not any(topics.WRENCH_RAW in f for f in found)
+    squatter.create_subscription(WrenchStamped, topics.WRENCH_RAW, lambda msg: None, LOOP_QOS)
+    assert "0 publisher(s) and 1 subscriber(s) of /force_sensor/wrench_raw" in squatters(
+        runner, [], [topics.WRENCH_RAW], [], wait_s=DEADLINE_S)
+
+    reports = []
+    names = NameWatch(runner, ["force_filter"], services, reports.append)
+    names.tick()
+    assert reports == []  # one holder of each
+    graph("force_filter")  # the suite's own comes up beside it
+    spin_until([runner], lambda: names.tick() or "a second server of /force_filter/get_parameters" in reports,
+               "the squatter named")
+    assert reports[0] == "a second node named /force_filter"
+    names.tick()
+    assert len(reports) == len(set(reports))  # each once

@@ -106,6 +106,9 @@ class D2M2PlantNode(Node):
                  "guard": guard.summary()}
         if self.done and self.params["realtime"]:
             extra.update(latency_values(self.latency.summary()))
+        forged = {"forged ready announcements": self.ready_nodes.forged,
+                  "forged recorder progress": self.progress.forged}
+        extra.update({k: n for k, n in forged.items() if n})
         if guard.stopped:
             return ERROR, f"{guard.summary()}; {state}", extra
         if self.held:
