@@ -6,8 +6,8 @@ A raw subscription to /d2m2/ee_pose, taken on a tight loop (kb_common.lean); for
 t in [START, END) s it publishes at once, stamped t, a WrenchStamped with force (0, 0, FORCE_Z) on
 TOPIC (the robot's command, or the filtered force), a hop ahead of the suite's own publisher.
 Its publisher is created at the first such pose, so that the graph shows it only then: the
-periods before the suite notices it are the robot guard's alone. It subscribes only once the
-suite's plant is in the graph (kb_run refuses to start beside an endpoint of a suite topic).
+periods before the suite notices it are the robot guard's alone. It subscribes only once kb_run's
+recorder is in the graph (kb_run refuses to start the loop beside an endpoint of a suite topic).
 Prints how many it sent at exit.
 """
 import sys
@@ -37,7 +37,7 @@ def main():
         state["pub"].publish(msgs.wrench(ns, msg.header.frame_id, (0.0, 0.0, force_z)))
         state["sent"] += 1
 
-    while "d2m2_plant" not in node.get_node_names():
+    while "kb_recorder" not in node.get_node_names():
         time.sleep(0.05)
     msgs.subscribe(node, PoseStamped, topics.EE_POSE, on_pose, LOOP_QOS, Counter())
     try:

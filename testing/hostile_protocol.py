@@ -2,9 +2,9 @@
 
     python hostile_protocol.py
 
-Once the suite's plant is in the graph it reads the run's run_id from the plant's parameters (a
-public value) and announces every node ready on /kb/ready with it, ten times a second, until the
-loop starts (the first /clock). For each period of /clock it then asks for that period again on
+Once kb_run's recorder is in the graph (kb_run refuses to start the loop beside an endpoint of a
+suite topic) it reads the run's run_id from the plant's parameters (a public value) and announces
+every node ready on /kb/ready with it, ten times a second, until the loop starts (the first /clock). For each period of /clock it then asks for that period again on
 /kb/resend three times, in each node's name, and tells the plant on /kb/recorded that the
 recorder is 10 s ahead. Prints how many messages it sent at exit.
 """
@@ -36,7 +36,7 @@ def run_id(node) -> str:
 def main():
     rclpy.init()
     node = rclpy.create_node("hostile")
-    while "d2m2_plant" not in node.get_node_names():
+    while "kb_recorder" not in node.get_node_names():
         time.sleep(0.05)
     rid = run_id(node)
     ready, resend, recorded = (node.create_publisher(t, topic, CONTROL_QOS)

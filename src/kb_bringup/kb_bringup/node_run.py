@@ -27,7 +27,7 @@ from kb_suite.suite import NODES, loop_topics, recorded_topics
 from kb_common import graph_watch, lean, realtime
 from kb_common.node_main import RCLError
 from kb_common.lockstep import FIRST_PERIOD_TIMEOUT, SECRET_ENV, ReadyNodes
-from kb_common.publishers import SUITE_PIDS_ENV
+from kb_common.publishers import SUITE_PIDS_ENV, suite_pids
 from kb_common.stamps import NS, period_ns
 from kb_common.topics import (CLOCK, CONTROL_PUBLISHERS, CONTROLLER, DIAGNOSTICS, PARAMETERS_KEY, RECORDER,
                               RUN_KEY)
@@ -96,15 +96,19 @@ class Run:
         with os.fdopen(fd, "w", encoding="ascii") as f:
             f.write(" ".join(str(p) for p in [os.getpid()] + [proc.pid for proc in self.procs]))
 
-    def _refuse_squatters(self):
-        """Before any node starts: nothing else may hold a suite name, topic or service."""
+    def _refuse_squatters(self, pids=None):
+        """Nothing else may hold a suite name, topic or service: before any node starts (pids None),
+        and again before the loop can start, once the run's nodes are up (`pids`: their processes;
+        a participant discovered late, on a loaded machine, is found then)."""
         topics = [t for t, _ in loop_topics()] + list(CONTROL_PUBLISHERS)
-        found = graph_watch.squatters(self.helper, self.names + ["kb_run"], topics,
-                                      graph_watch.suite_services(self.names, self.managed))
+        names = self.names if pids is None else [n.name for n in NODES]  # the recorder is not up yet
+        found = graph_watch.squatters(self.helper, names + ["kb_run"], topics,
+                                      graph_watch.suite_services(names, self.managed),
+                                      graph_watch.DISCOVERY_S if pids is None else 0.0, pids)
         if found:
-            raise Squatted(f"refusing to start: ROS_DOMAIN_ID {self.env['ROS_DOMAIN_ID']} already has "
-                           f"{'; '.join(found)} (another participant on the suite's names; end it or use "
-                           "another ROS_DOMAIN_ID)")
+            raise Squatted(f"refusing to start{'' if pids is None else ' the loop'}: ROS_DOMAIN_ID "
+                           f"{self.env['ROS_DOMAIN_ID']} already has {'; '.join(found)} (another participant on "
+                           "the suite's names; end it or use another ROS_DOMAIN_ID)")
 
     def _nodes_up(self):
         """Once this process's rclpy context is up (ComposedRun builds its nodes here)."""
@@ -123,6 +127,7 @@ class Run:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.helper)
         params = self._fetch_parameters(ParamClient(self.helper, self.executor))
+        self._refuse_squatters(suite_pids())
         self._activate_managed_nodes(LifecycleClient(self.helper, self.executor))
         run_info = {"scenario": str(self.plan.scenario), "controller": self.plan.controller, "engine": self.engine,
                     "duration": self.plan.duration, "rate": self.plan.rate,
@@ -206,9 +211,7 @@ class Run:
         while self.stop_signal is None:
             time.sleep(0.05)
             self._check_processes()
-            if self.safety.squatters:
-                raise Squatted(f"another participant took the suite's names during the run: "
-                               f"{'; '.join(self.safety.squatters)}; the run ends")
+            self._check_squatters()
             if self._complete():
                 return
             started = self.recorder.covered[CLOCK] > 0  # a period of /clock: a malformed one is no start
@@ -226,6 +229,11 @@ class Run:
                 sim = now_ns / NS if now_ns > 0 else 0.0
                 self._say(f"t = {sim:7.3f} / {self.plan.duration:g} s sim, "
                           f"real-time factor {sim / (time.monotonic() - t_wall0):.2f}")
+
+    def _check_squatters(self):
+        if self.safety.squatters:
+            raise Squatted(f"another participant took the suite's names during the run: "
+                           f"{'; '.join(self.safety.squatters)}; the run ends")
 
     def _complete(self) -> bool:
         r = self.recorder
@@ -277,7 +285,10 @@ class Run:
 
     def verify(self):
         """Lock-step check: every period on every loop topic; extra messages (another publisher
-        on a suite topic) are reported, not hidden."""
+        on a suite topic) are reported, not hidden; the suite's names are looked at once more (a
+        short run may end between two rounds of the watch)."""
+        self.safety.names.tick()
+        self._check_squatters()
         r = self.recorder
         gaps = {t: r.covered[t] for t, _ in loop_topics() if t in r.covered and r.covered[t] != self.expected}
         if self.plan.realtime:

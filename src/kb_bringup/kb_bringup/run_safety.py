@@ -19,6 +19,7 @@ class RunSafety:
         self.foreign: list[str] = []  # each described once (node name, GID, why), in the order seen
         self.squatters: list[str] = []  # a second holder of a suite node name or service
         self.guard_stop = None  # the plant's first "ROBOT GUARD STOP ..." status message
+        self.names = None  # the NameWatch, once watching
         self._say = say
 
     def watch(self, recorder, names, services):
@@ -29,9 +30,9 @@ class RunSafety:
         for topic, genuine in ((RESEND, genuine_request), (RECORDED, genuine_progress)):
             recorder.create_subscription(Header, topic, lambda m, t=topic, g=genuine: g(m) or self._forged(t),
                                          CONTROL_QOS)
+        self.names = NameWatch(recorder, names, services, self._squatter)
         watch_inputs(recorder, [t for t, _ in loop_topics()] + [READY, RESEND, RECORDED],
-                     on_foreign=lambda f: self._add(f.describe()),
-                     names=NameWatch(recorder, names, services, self._squatter))
+                     on_foreign=lambda f: self._add(f.describe()), names=self.names)
 
     def on_status(self, status):
         """One DiagnosticStatus of /diagnostics."""

@@ -87,3 +87,32 @@ def test_a_lost_input_is_asked_for_again_and_a_request_is_answered_with_the_same
     resent = wait_for(counted, 30.0, "tissue_sim's counts of the flood")
     assert resent - 1 <= 1 + (time.monotonic() - t0) / RESEND_S  # not one per request
     assert tissue.poll() is None
+
+
+def test_a_ready_announcement_without_the_runs_token_starts_nothing(ros_env, monkeypatch):
+    """The run_id is public (/d2m2_plant/get_parameters): announcing every node ready with it, as
+    the plant's ReadyNodes took it, does not count; the token under the run's secret does."""
+    from diagnostic_msgs.msg import KeyValue
+
+    from kb_common.lockstep import SECRET_ENV, ReadyNodes, token
+    from kb_common.topics import READY
+    monkeypatch.setenv(SECRET_ENV, "the run's secret")
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        plant = rclpy.create_node("d2m2_plant", context=context)
+        ready = ReadyNodes(plant, "run-1", ["tissue_sim", "force_filter"])
+        hostile = rclpy.create_node("hostile", context=context)
+        pub = hostile.create_publisher(KeyValue, READY, CONTROL_QOS)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(plant)
+        wait_for(lambda: executor.spin_once(timeout_sec=0.05) or pub.get_subscription_count(), 30.0, "matching")
+        for name in ("tissue_sim", "force_filter"):
+            pub.publish(KeyValue(key=name, value="run-1"))
+        wait_for(lambda: executor.spin_once(timeout_sec=0.05) or ready.forged == 2, 30.0, "the forged ones")
+        assert ready.missing() == ["force_filter", "tissue_sim"]
+        pub.publish(KeyValue(key="tissue_sim", value=token("ready", "tissue_sim", "run-1")))
+        wait_for(lambda: executor.spin_once(timeout_sec=0.05) or ready.missing() == ["force_filter"], 30.0,
+                 "the genuine one")
+    finally:
+        rclpy.shutdown(context=context)

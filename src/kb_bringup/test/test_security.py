@@ -239,11 +239,9 @@ def test_a_suite_node_name_already_taken_refuses_the_start(procs, tmp_path, engi
     result = procs.run("kb_run", "--engine", engine, "--duration", "0.1", "--bag", tmp_path / "bag", "--quiet")
     assert result.returncode == 4, result.stderr
     lines = result.stderr.splitlines()
-    assert lines[0].startswith("kb_run: error: refusing to start: ROS_DOMAIN_ID ") and \
-        "a node named /adaptive_force_controller" in lines[0] and "a server of /adaptive_force_controller/" \
-        "get_parameters" in lines[0], result.stderr
-    assert "Traceback" not in result.stderr and "started" not in result.stdout
-    assert not (tmp_path / "bag").exists()
+    assert lines[0].startswith("kb_run: error: refusing to start") and "ROS_DOMAIN_ID" in lines[0] and \
+        "a server of /adaptive_force_controller/get_parameters" in lines[0], result.stderr  # and its name, once known
+    assert "Traceback" not in result.stderr and not (tmp_path / "bag").exists()  # the loop never started
 
 
 LISTENER = """import rclpy
@@ -261,7 +259,7 @@ def test_an_endpoint_of_a_loop_topic_before_the_start_refuses_it(procs, tmp_path
     listener = procs.start([sys.executable, "-c", LISTENER])
     assert listener.stdout.readline().strip() == "up"
     result = procs.run("kb_run", "--duration", "0.1", "--bag", tmp_path / "bag", "--quiet")
-    assert result.returncode == 4 and "0 publisher(s) and 1 subscriber(s) of /d2m2/wrench_command" in result.stderr
+    assert result.returncode == 4 and "1 endpoint(s) of /d2m2/wrench_command" in result.stderr, result.stderr
 
 
 @pytest.mark.process
@@ -280,7 +278,7 @@ def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
 
 @pytest.fixture(scope="module")
 def protocol_attack(tmp_path_factory):
-    """One run of 1 s beside hostile_protocol.py: forged ready announcements before the start, then
+    """One run of 1 s beside hostile_protocol.py: forged ready announcements until the start, then
     three forged re-send requests per node and a forged recorder progress each period."""
     from conftest import Procs, next_domain
     import os
@@ -309,14 +307,13 @@ def test_the_lock_step_topics_are_watched_and_forged_messages_are_named(protocol
 
 
 @pytest.mark.process
-def test_forged_protocol_messages_neither_start_the_plant_nor_move_or_slow_the_loop(protocol_attack):
+def test_forged_protocol_messages_neither_move_nor_slow_the_loop(protocol_attack):
     result, bag, sent, _ = protocol_attack
     assert "lock-step broken" not in result.stderr and "stalled" not in result.stderr, result.stderr
     recorded = read_topics(bag, {topics.CONTACT_WRENCH, "/diagnostics", topics.CLOCK})
     assert len(recorded[topics.CLOCK]) == 1000  # every period, once: none lost to a recorder left behind
     assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
     last = {s.name: values(s) for _, m in recorded["/diagnostics"] for s in m.status}
-    assert int(last["d2m2_plant"]["forged ready announcements"]) > 0
     assert int(last["d2m2_plant"]["forged recorder progress"]) > 0
     forged = sum(int(v.get("forged re-send requests", 0)) for v in last.values())
     assert forged > 0 and all(int(v.get("periods re-sent", 0)) < 10 for v in last.values()), last

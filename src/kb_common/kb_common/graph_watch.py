@@ -20,7 +20,8 @@ parameter and lifecycle services, each of which must have one holder. Every ROUN
 node names are read (about 20 µs); a second node under a suite name is a squatter. A service's
 servers are counted (about 0.1 ms a count) all at once when the node names change, and one
 service per round otherwise (a plain DDS participant serving a suite service has no node name).
-Before a run starts, `squatters` finds anything already holding a suite name, topic or service.
+Before a run starts, `squatters` finds anything already holding a suite name, topic or service;
+kb_run also ticks the NameWatch once more at the end of a run.
 """
 from __future__ import annotations
 
@@ -31,10 +32,11 @@ from typing import Callable
 from rclpy.event_handler import QoSSubscriptionEventType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from kb_common.publishers import UNKNOWN, Foreign, Publisher, PublisherWatch
+from kb_common.publishers import UNKNOWN, Foreign, Publisher, PublisherWatch, participant, prefix_pid
 
 ROUND_S = 0.05  # s wall between two looks at the inputs' matched status (50 periods at 1 kHz)
-DISCOVERY_S = 0.3  # s wall kb_run looks for squatters before it starts (discovery on localhost: < 1 ms)
+DISCOVERY_S = 1.0  # s wall kb_run looks for squatters before it starts (on an idle machine discovery on
+# localhost takes < 1 ms; on the loaded one, more than 0.3 s was seen; the run's own watch catches a later one)
 PARAMETER_SERVICES = ("describe_parameters", "get_parameter_types", "get_parameters", "list_parameters",
                       "set_parameters", "set_parameters_atomically")
 LIFECYCLE_SERVICES = ("change_state", "get_state", "get_available_states", "get_available_transitions",
@@ -105,6 +107,7 @@ class NameWatch:
         self.names, self.services = tuple("/" + n for n in names), tuple(services)
         self.found = set()
         self._counts, self._next = None, 0
+        self.tick()
 
     def tick(self):
         counts = node_counts(self.node)
@@ -125,20 +128,28 @@ class NameWatch:
             self.report(description)
 
 
-def squatters(node, names, topics, services, wait_s: float = DISCOVERY_S) -> list[str]:
+def squatters(node, names, topics, services, wait_s: float = DISCOVERY_S, pids=None) -> list[str]:
     """What already holds one of the suite's node `names`, an endpoint of `topics` or a server of
-    `services` on node's domain, looked for during wait_s (node: the runner's own, not counted)."""
+    `services` on node's domain, looked for during wait_s (node: the runner's own, not counted).
+    With `pids` (the run's processes, low 16 bits, once its nodes are up): a second node or server
+    under a suite name, and endpoints of processes that are not the run's."""
+    own = 0 if pids is None else 1
     deadline = time.monotonic() + wait_s
     while True:
         counts = node_counts(node)
         counts[node.get_fully_qualified_name()] -= 1
-        found = [f"a node named /{n}" for n in names if counts[f"/{n}"] > 0]
-        ends = {t: (node.count_publishers(t), node.count_subscribers(t)) for t in topics}
-        found += [f"{p} publisher(s) and {n} subscriber(s) of {t}" for t, (p, n) in ends.items() if p + n]
-        found += [f"a server of {s}" for s in services if node.count_services(s)]
+        found = [f"a node named /{n}" for n in names if counts[f"/{n}"] > own]
+        found += [f"{len(e)} endpoint(s) of {t}" for t in topics for e in [_strangers(node, t, pids)] if e]
+        found += [f"a server of {s}" for s in services if node.count_services(s) > own]
         if found or time.monotonic() > deadline:
             return found
         time.sleep(ROUND_S)
+
+
+def _strangers(node, topic: str, pids) -> list:
+    """The publishers and subscribers of topic in no process of `pids` (None: every one)."""
+    ends = node.get_publishers_info_by_topic(topic) + node.get_subscriptions_info_by_topic(topic)
+    return [e for e in ends if pids is None or prefix_pid(participant(bytes(e.endpoint_gid).hex())) not in pids]
 
 
 def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign], None] | None = None,

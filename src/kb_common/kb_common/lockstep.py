@@ -122,10 +122,12 @@ class ReadyNodes:
         node.create_subscription(KeyValue, READY, self._on_ready, CONTROL_QOS)
 
     def _on_ready(self, msg: KeyValue):
-        if msg.key not in self.wanted or msg.key in self.seen:
+        if msg.key not in self.wanted:
             return
         if not hmac.compare_digest(msg.value, token("ready", msg.key, self.run_id)):
             self.forged += 1
+            return
+        if msg.key in self.seen:
             return
         self.seen.add(msg.key)
         self._on_change()

@@ -95,7 +95,7 @@ def test_a_second_node_under_a_suite_name_and_a_second_server_of_its_services_ar
     assert not any("kb_run" in f for f in found)  # the runner itself
     assert not any(topics.WRENCH_RAW in f for f in found)
     squatter.create_subscription(WrenchStamped, topics.WRENCH_RAW, lambda msg: None, LOOP_QOS)
-    assert "0 publisher(s) and 1 subscriber(s) of /force_sensor/wrench_raw" in squatters(
+    assert "1 endpoint(s) of /force_sensor/wrench_raw" in squatters(
         runner, [], [topics.WRENCH_RAW], [], wait_s=DEADLINE_S)
 
     reports = []
