@@ -75,17 +75,18 @@ def test_a_lost_input_is_asked_for_again_and_a_request_is_answered_with_the_same
     forged = Header(frame_id="a_node_downstream")
     set_stamp(forged.stamp, 0)
     request.publish(forged)
-    t0, flood = time.monotonic(), 100
-    for _ in range(flood):
-        request.publish(resend_request("a_node_downstream", 0))
 
-    def counted():
-        status = seen["status"].get("tissue_sim", {})
-        held, resent = int(status.get("re-send requests held", 0)), int(status.get("periods re-sent", 0))
-        done = status.get("forged re-send requests") == "1" and held + resent == 1 + flood
-        return done and len(seen["poses"]) == 1 + resent and resent
-    resent = wait_for(counted, 30.0, "tissue_sim's counts of the flood")
-    assert resent - 1 <= 1 + (time.monotonic() - t0) / RESEND_S  # not one per request
+    def status(key):
+        return int(seen["status"].get("tissue_sim", {}).get(key, 0))
+    wait_for(lambda: status("forged re-send requests") == 1, 30.0, "the forged request counted")
+    t0, flood = time.monotonic(), 100
+    for _ in range(flood):  # CONTROL_QOS keeps 10: some are not delivered, whatever the node does
+        request.publish(resend_request("a_node_downstream", 0))
+    wait_for(lambda: status("re-send requests held") > 0 and len(seen["poses"]) == 1 + status("periods re-sent"),
+             30.0, "tissue_sim's counts of the flood")
+    resent_in_flood = status("periods re-sent") - 1
+    assert resent_in_flood <= 1 + (time.monotonic() - t0) / RESEND_S  # not one per request
+    assert seen["poses"][-1] == seen["poses"][0]
     assert tissue.poll() is None
 
 
