@@ -264,9 +264,9 @@ def test_an_endpoint_of_a_loop_topic_before_the_start_refuses_it(procs, tmp_path
 
 @pytest.mark.process
 def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
-    """A second node named /force_filter once the suite's is up: its parameter services answer beside
+    """A second node named /force_filter once the run has started: its parameter services answer beside
     the suite's (kb_param reaches either)."""
-    squatter(procs, "force_filter", after="force_filter")
+    squatter(procs, "force_filter", after="kb_recorder")
     result = procs.run("kb_run", "--duration", "2.0", "--bag", tmp_path / "bag", "--quiet")
     assert result.returncode == 4, result.stderr
     assert "kb_run: error: another participant took the suite's names during the run: a second node named " \
