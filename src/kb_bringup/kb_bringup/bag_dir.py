@@ -7,7 +7,8 @@ import yaml
 
 from kb_common.spec import ConfigError
 
-LOG_FILES = ("*.log", "run_overrides.yaml")  # what a run leaves in BAG/logs/
+PIDS_FILE = "suite_pids"  # the run's processes, for the watch of unnamed publishers (kb_common.publishers)
+LOG_FILES = ("*.log", "run_overrides.yaml", PIDS_FILE)  # what a run leaves in BAG/logs/
 
 
 def _storage_name(path: Path, name: str) -> bool:

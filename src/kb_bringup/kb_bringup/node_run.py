@@ -17,6 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from kb_bringup import composed, run_watch
+from kb_bringup.bag_dir import PIDS_FILE
 from kb_bringup.bag_process import BagError
 from kb_bringup.processes import NodeProcess
 from kb_bringup.recorder import Recorder
@@ -69,7 +70,7 @@ class Run:
         self.run_id = f"{os.getpid()}-{uuid.uuid4().hex[:12]}"  # nodes of another run never count (lockstep)
         # the lock-step protocol's key (kb_common.lockstep) and the list of the run's processes
         # (kb_common.publishers), in the environment of the nodes, never a parameter
-        self.pids_file = self.logs / "suite_pids"
+        self.pids_file = self.logs / PIDS_FILE
         os.environ.update({SECRET_ENV: secrets.token_hex(16), SUITE_PIDS_ENV: str(self.pids_file)})
         self.env = dict(env, **{k: os.environ[k] for k in (SECRET_ENV, SUITE_PIDS_ENV)})
         self.managed = [n.name for n in NODES if "autostart" in plan.values[n.name]]
