@@ -18,6 +18,7 @@ setup(
             "kb_demo = kb_experiments.demo:main",
             "kb_bench = kb_experiments.bench:main",
             "kb_bench_batch = kb_experiments.bench_batch:main",
+            "kb_bench_realtime = kb_experiments.bench_realtime:main",
             "kb_ablation = kb_experiments.ablation:main",
             "kb_sweep = kb_experiments.sweep:main",
             "kb_sweep_summary = kb_experiments.sweep_summary:main",

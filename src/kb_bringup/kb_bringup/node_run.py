@@ -242,7 +242,8 @@ class Run:
             if r.covered[CLOCK] < self.expected:  # settled (or REALTIME_SETTLE s later)
                 return False
             self._plant_done = self._plant_done or time.monotonic()
-            settled = all(r.last_ns.get(t) == self.final_ns for t, _ in loop_topics() if t in r.covered)
+            settled = all(r.last_ns.get(t) == self.final_ns for t, _ in loop_topics() if t in r.covered) and \
+                "command latency p50 (ms)" in self.plant_status  # the plant's last /diagnostics: its statistics
             return settled or time.monotonic() - self._plant_done > REALTIME_SETTLE
         return all(r.covered.get(t, r.counts[t]) >= self.expected for t, _ in loop_topics())
 

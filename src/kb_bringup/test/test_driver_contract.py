@@ -8,7 +8,6 @@ import pytest
 from bag_io import read_topics, stamp_ns
 from node_procs import CONFIG
 
-pytestmark = pytest.mark.process
 
 SUMMARY = re.compile(r"driver_emulator: command latency p50 ([\d.]+) ms, p99 ([\d.]+) ms, p99\.9 ([\d.]+) ms, "
                      r"worst ([\d.]+) ms; (\d+) of (\d+) periods missed their command")
@@ -26,6 +25,7 @@ def start_controller_side(procs, args, layout="separate"):
     return [procs.node(name, *args) for name in CONTROLLER_SIDE[layout]]
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("layout", CONTROLLER_SIDE)
 def test_the_controller_side_drives_the_emulated_robot_and_its_latency_is_reported(procs, tmp_path, layout):
     bag = tmp_path / "bag"
@@ -51,6 +51,7 @@ def test_the_controller_side_drives_the_emulated_robot_and_its_latency_is_report
     assert int(values["missed"]) == missed and float(values["p99"]) >= float(values["p50"]) > 0
 
 
+@pytest.mark.process
 def test_a_tracker_slower_than_its_timeout_latches_the_safe_stop(procs, tmp_path):
     # a 2 Hz tracker: its samples are up to 0.5 s old, above a tracker_timeout of 0.1 s (the other
     # inputs' limit raised: on a loaded machine they may come late, and their stop would come first)
@@ -68,9 +69,19 @@ def test_a_tracker_slower_than_its_timeout_latches_the_safe_stop(procs, tmp_path
     assert "more than tracker_timeout 0.1 s" in err
 
 
+@pytest.mark.process
 def test_the_emulator_without_a_controller_stops_with_one_line(procs, tmp_path):
     args = overrides(tmp_path, "d2m2_plant:\n  ros__parameters:\n    start_timeout: 1.0\n")
     result = procs.run("driver_emulator", *args, timeout=120)
     assert result.returncode == 1
     assert result.stderr.strip().splitlines()[-1] == (
         "d2m2_plant: error: no first command on /d2m2/wrench_command for 1.0 s (wall); the robot stops")
+
+
+@pytest.mark.unit
+def test_a_bench_too_short_for_its_force_window_is_refused(capsys):
+    from kb_experiments import bench_realtime
+    with pytest.raises(SystemExit) as exit_info:
+        bench_realtime.main(["--duration", "5"])
+    assert exit_info.value.code == 2
+    assert "--duration must be at least 11 s" in capsys.readouterr().err
