@@ -1,4 +1,4 @@
-"""Calls of the kb_ros2cli tools from tests: side by side, and their results checked."""
+"""Calls of the kb_ros2cli tools and the console scripts from tests: side by side, and their results checked."""
 from __future__ import annotations
 
 import re
@@ -71,3 +71,11 @@ def error(result, *fragments) -> str:
     for fragment in fragments:
         assert fragment in ours[0], result.stderr
     return ours[0]
+
+
+def refused(main, argv, capsys) -> str:
+    """A console script's main(argv) exits 2 (argparse's refusal): its stderr."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    return capsys.readouterr().err

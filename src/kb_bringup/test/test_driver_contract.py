@@ -6,6 +6,7 @@ import re
 import pytest
 
 from bag_io import read_topics, stamp_ns
+from cli_calls import refused
 from node_procs import CONFIG
 
 
@@ -81,7 +82,4 @@ def test_the_emulator_without_a_controller_stops_with_one_line(procs, tmp_path):
 @pytest.mark.unit
 def test_a_bench_too_short_for_its_force_window_is_refused(capsys):
     from kb_experiments import bench_realtime
-    with pytest.raises(SystemExit) as exit_info:
-        bench_realtime.main(["--duration", "5"])
-    assert exit_info.value.code == 2
-    assert "--duration must be at least 11 s" in capsys.readouterr().err
+    assert "--duration must be at least 11 s" in refused(bench_realtime.main, ["--duration", "5"], capsys)

@@ -4,6 +4,7 @@ import signal
 
 import pytest
 
+from cli_calls import refused
 from node_procs import BIN, children, wait_for
 from kb_experiments import ablation
 
@@ -32,10 +33,7 @@ def test_runs_shorter_than_the_window_are_said_to_cover_the_whole_run(capsys):
 
 @pytest.mark.unit
 def test_a_bad_jobs_count_is_refused(capsys):
-    with pytest.raises(SystemExit) as exc:
-        ablation.main(["--jobs", "0"])
-    assert exc.value.code == 2
-    assert "--jobs must be >= 1" in capsys.readouterr().err
+    assert "--jobs must be >= 1" in refused(ablation.main, ["--jobs", "0"], capsys)
 
 
 @pytest.mark.process
