@@ -14,7 +14,7 @@ import numpy as np
 from d2m2_description.model import TASK_ROWS, TOOL_DOWN, dynamics_terms, operational_space, tool_kinematics
 from kb_force_control.force_law import ForceInputs, ForceOutput
 from kb_force_control.oscillation_guard import OscillationGuard
-from kb_force_control.safety import SafetySupervisor
+from kb_force_control.safety import SafetySupervisor, track_xy
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ class CartesianController:
     def _task_acceleration(self, tool, m: Measurement, u_force: float) -> np.ndarray:
         g = self.tracking
         u = np.empty(5)
-        u[:2] = m.tissue_a[:2] + g.kd * (m.tissue_v[:2] - tool.v_lin[:2]) + g.kp * (m.tissue_p[:2] - tool.p[:2])
+        u[:2] = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, g.kp, g.kd)
         u[2] = -u_force
         u[3:] = self._axis_acceleration(tool)
         return u

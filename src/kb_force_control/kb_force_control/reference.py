@@ -7,8 +7,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
+
+from kb_common.runs import dot
 
 PROFILES = ("multisine", "steps", "random")  # force_reference.profile, the default first
 
@@ -26,17 +29,31 @@ class ForceReference:
             raise ValueError("reference amplitudes, frequencies and phases must have the same length")
 
     @cached_property
-    def _terms(self):
-        """Amplitudes, frequencies and phases as arrays, and the amplitudes of Ḟd and F̈d."""
+    def terms(self) -> "Sinusoids":
         a, w = np.array(self.amplitudes, float), np.array(self.frequencies, float)
-        return a, w, np.array(self.phases, float), a * w, -(a * w * w)
+        return Sinusoids(float(self.offset), a, w, np.array(self.phases, float), a * w, -(a * w * w))
 
     def sample(self, t: float) -> tuple[float, float, float]:
         """(Fd, Ḟd, F̈d) at time t."""
-        a, w, phase, a_dot, a_ddot = self._terms
-        arg = w * t + phase
-        s = np.sin(arg)
-        return (float(self.offset + a @ s), float(a_dot @ np.cos(arg)), float(a_ddot @ s))
+        f_d, f_d_dot, f_d_ddot = sinusoids(self.terms, t)
+        return float(f_d), float(f_d_dot), float(f_d_ddot)
+
+
+class Sinusoids(NamedTuple):
+    """Fd = offset + Σ A_i·sin(ω_i·t + φ_i) as arrays (K,) (or (K, N): kb_common.runs)."""
+    offset: float  # N
+    a: np.ndarray  # N, the amplitudes A_i
+    w: np.ndarray  # rad/s
+    phase: np.ndarray  # rad
+    a_dot: np.ndarray  # A_i·ω_i: the amplitudes of Ḟd
+    a_ddot: np.ndarray  # −A_i·ω_i²: of F̈d
+
+
+def sinusoids(x: Sinusoids, t: float) -> tuple:
+    """(Fd, Ḟd, F̈d) at t (eq. 26), of one profile or of N."""
+    arg = x.w * t + x.phase
+    s = np.sin(arg)
+    return x.offset + dot(x.a, s), dot(x.a_dot, np.cos(arg)), dot(x.a_ddot, s)
 
 
 @dataclass(frozen=True)
@@ -61,12 +78,18 @@ class StepsReference:
         a, b = self.levels[int(k) % n], self.levels[(int(k) + 1) % n]
         if within < self.hold:
             return float(a), 0.0, 0.0
-        tau = (within - self.hold) / self.edge
-        s = tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
-        s_dot = 30 * tau ** 2 * (1 - tau) ** 2 / self.edge
-        s_ddot = 60 * tau * (1 - tau) * (1 - 2 * tau) / self.edge ** 2
-        d = b - a
-        return float(a + d * s), float(d * s_dot), float(d * s_ddot)
+        f_d, f_d_dot, f_d_ddot = quintic_edge(a, b, (within - self.hold) / self.edge, self.edge)
+        return float(f_d), float(f_d_dot), float(f_d_ddot)
+
+
+def quintic_edge(a, b, tau, edge) -> tuple:
+    """(Fd, Ḟd, F̈d) on the edge from level a to b (N) of `edge` s, at τ in [0, 1] of it:
+    a + (b − a)·S(τ), S = 10τ³ − 15τ⁴ + 6τ⁵; floats or (N,) arrays."""
+    s = tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
+    s_dot = 30 * tau ** 2 * (1 - tau) ** 2 / edge
+    s_ddot = 60 * tau * (1 - tau) * (1 - 2 * tau) / edge ** 2
+    d = b - a
+    return a + d * s, d * s_dot, d * s_ddot
 
 
 def random_reference(bounds: tuple, bandwidth: float, components: int, seed: int) -> ForceReference:

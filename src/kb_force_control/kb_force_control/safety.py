@@ -42,6 +42,31 @@ class SafetyLimits:
             raise ValueError("release_force must be >= 0 and below force_limit")
 
 
+def hold_point(p: np.ndarray, tissue_p: np.ndarray, clearance):
+    """Where the safe stop holds, m: `clearance` above the tool or the tracked tissue point,
+    whichever is higher (the force can drop below the release threshold while the tool is still
+    in the tissue: the viscous part of eq. 6 while retracting); (3,) or (N, 3)."""
+    hold = np.array(p, float)
+    hold[..., 2] = np.maximum(p[..., 2], tissue_p[..., 2]) + clearance
+    return hold
+
+
+def retract_z(v_lin: np.ndarray, retract_speed):
+    """The retract's acceleration on Z, m/s²: track retract_speed upwards."""
+    return STOP_KD * (retract_speed - v_lin[..., 2])
+
+
+def hold_acceleration(hold: np.ndarray, p: np.ndarray, v_lin: np.ndarray) -> np.ndarray:
+    """The hold's acceleration on X, Y, Z, m/s²: PD on the held point."""
+    return STOP_KP * (hold - p) - STOP_KD * v_lin
+
+
+def track_xy(p, v_lin, tissue_p, tissue_v, tissue_a, kp, kd) -> np.ndarray:
+    """The tissue tracking's acceleration on X, Y, m/s² (tracking and retracting); (2,) or (N, 2)
+    with kp, kd floats or (N, 1)."""
+    return tissue_a[..., :2] + kd * (tissue_v[..., :2] - v_lin[..., :2]) + kp * (tissue_p[..., :2] - p[..., :2])
+
+
 class SafetySupervisor:
     def __init__(self, limits: SafetyLimits):
         self.limits = limits
@@ -74,18 +99,13 @@ class SafetySupervisor:
         The tool-axis part (u[3:]) is the caller's: it keeps the tool axis down as in tracking."""
         u = np.zeros(5)
         if self.mode is Mode.RETRACT and f_e < self.limits.release_force:
-            # hold `clearance` above the tool or the tracked tissue point, whichever is higher: the
-            # force can drop below the release threshold while the tool is still in the tissue
-            # (the viscous part of eq. 6 while retracting)
-            self._hold = tool.p.copy()
-            self._hold[2] = max(tool.p[2], tissue_p[2]) + self.limits.clearance
+            self._hold = hold_point(tool.p, tissue_p, self.limits.clearance)
             self.mode = Mode.HOLD
         if self.mode is Mode.RETRACT:
-            u[:2] = tissue_a[:2] + tracking.kd * (tissue_v[:2] - tool.v_lin[:2]) + tracking.kp * (
-                tissue_p[:2] - tool.p[:2])
-            u[2] = STOP_KD * (self.limits.retract_speed - tool.v_lin[2])
+            u[:2] = track_xy(tool.p, tool.v_lin, tissue_p, tissue_v, tissue_a, tracking.kp, tracking.kd)
+            u[2] = retract_z(tool.v_lin, self.limits.retract_speed)
         else:
-            u[:3] = STOP_KP * (self._hold - tool.p) - STOP_KD * tool.v_lin
+            u[:3] = hold_acceleration(self._hold, tool.p, tool.v_lin)
         return u
 
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:

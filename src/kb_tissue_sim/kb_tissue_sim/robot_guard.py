@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from d2m2_description.model import TASK_ROWS, dynamics_terms, operational_space
+from kb_common.runs import select
 
 KP = 2500.0  # 1/s², position hold of the guard's stop (critically damped with KD)
 KD = 100.0  # 1/s (0.1 per 1 ms period: well within the discrete loop's stability), velocity tracking and damping of the guard's stop
@@ -45,12 +46,23 @@ RATE_PERIODS = 5  # the force rates the guard's prediction takes the median of
 
 def sustained_rate(rates):
     """The rise the prediction extrapolates, N/s: the median of the last RATE_PERIODS periods'
-    force rates (0 if it falls). A force step of one or two periods (first contact with a damped
-    memoryless tissue, F = b·ẋc: 1.1 N in 1 ms, 22.9 N predicted in 20 ms) or a spike is not a
-    rise that goes on; a rise that goes on trips two periods later (2 ms of the horizon's 20), also
-    when the rate alternates about its trend from period to period (a tool chattering against
-    beating tissue). Plain Python: np.median costs 60 µs a call here, sorted() 0.9 µs."""
-    return max(sorted(rates)[len(rates) // 2], 0.0)
+    force rates (0 if it falls), floats or (N,) arrays. A force step of one or two periods (first
+    contact with a damped memoryless tissue, F = b·ẋc: 1.1 N in 1 ms, 22.9 N predicted in 20 ms)
+    or a spike is not a rise that goes on; a rise that goes on trips two periods later (2 ms of the
+    horizon's 20), also when the rate alternates about its trend from period to period (a tool
+    chattering against beating tissue). One run in plain Python: np.median costs 60 µs a call
+    here, sorted() 0.9 µs; the middle of an odd count is np.sort's over runs."""
+    middle = len(rates) // 2
+    if isinstance(rates[0], np.ndarray):
+        return np.maximum(np.sort(rates, axis=0)[middle], 0.0)
+    return max(sorted(rates)[middle], 0.0)
+
+
+def force_rate(t, f_e, last_t, last_f):
+    """The contact force's rate over the last period, N/s (floats or (N,) arrays); 0 without a
+    previous period (last_t nan) or when t is not later than it."""
+    later = t > last_t
+    return select(later, (f_e - last_f) / select(later, t - last_t, 1.0), 0.0)
 
 
 def speed_reason(speed: float, limits: GuardLimits) -> str:
@@ -72,7 +84,7 @@ class RobotGuard:
         self.reason = ""
         self.retracting = True
         self._hold = None
-        self._last = None  # (t, F) of the previous period: the force rate
+        self._last = (np.nan, 0.0)  # (t, F) of the previous period: the force rate (t nan: none yet)
         self._rates = (0.0,) * (RATE_PERIODS - 1)  # N/s, the force rates of the periods before this one
 
     @property
@@ -107,7 +119,7 @@ class RobotGuard:
         speed = float(np.sqrt(tool.v_lin @ tool.v_lin))
         if speed > self.limits.max_speed:
             self.trip(t, speed_reason(speed, self.limits))
-        rate = 0.0 if self._last is None or t <= self._last[0] else (f_e - self._last[1]) / (t - self._last[0])
+        rate = force_rate(t, f_e, *self._last)
         self._last, rising = (t, f_e), sustained_rate((rate, *self._rates))
         self._rates = (rate, *self._rates[:-1])
         predicted = f_e + self.limits.horizon * rising

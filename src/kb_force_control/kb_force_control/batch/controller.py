@@ -19,6 +19,7 @@ from kb_force_control.batch.guard import GuardBatch
 from kb_force_control.batch.laws import make_law_batch
 from kb_force_control.batch.safety import SafetyBatch
 from kb_force_control.force_law import ForceInputs
+from kb_force_control.safety import track_xy
 
 NON_FINITE = "the force law gave a non-finite command"
 
@@ -81,13 +82,12 @@ class ControllerBatch:
     def _command(self, tool: BatchTool, m: BatchMeasurement, tracking: np.ndarray, u_force: np.ndarray):
         """(wrench (N, 6), u_task (N, 5)): tracking rows from the law's u, the others the safe stop's."""
         kp, kd = self.gains[:, :1], self.gains[:, 1:2]
-        track_xy = m.tissue_a[:, :2] + kd * (m.tissue_v[:, :2] - tool.v_lin[:, :2]) + kp * (
-            m.tissue_p[:, :2] - tool.p[:, :2])
+        tracked = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, kp, kd)
         if tracking.all():  # no safe stop to compute (it changes the state of stopped runs only)
             u_task = np.empty((len(tracking), 5))
         else:
-            u_task = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, track_xy)
-        u_task[:, :2] = np.where(tracking[:, None], track_xy, u_task[:, :2])
+            u_task = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, tracked)
+        u_task[:, :2] = np.where(tracking[:, None], tracked, u_task[:, :2])
         u_task[:, 2] = np.where(tracking, -u_force, u_task[:, 2])
         u_task[:, 3:] = self._axis_acceleration(tool)
         u_task = self.safety.saturate_acceleration(u_task)

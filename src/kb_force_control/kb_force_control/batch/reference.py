@@ -1,67 +1,57 @@
 """make_reference_batch: reference.py's profiles over N runs, sample(t) -> (Fd, Ḟd, F̈d) each (N,).
 
-Each run's profile is built by config.make_reference (random: its seeded draw of the sinusoids),
-then its numbers are stacked: multisine and random as sums of sinusoids (eq. 26), zero-padded to
-the most terms of any run (a zero term adds exactly 0), steps as levels padded the same way.
+Each run's profile is built by config.make_reference (random: its seeded draw of the sinusoids).
+Multisine and random are the runs' reference.Sinusoids stacked (kb_common.runs) and summed by
+reference.sinusoids; steps are each run's levels, hold and edge, its edges reference.quintic_edge.
+Runs of fewer terms or levels are padded: a zero sinusoid adds exactly 0; each run cycles
+through its own count of levels.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from kb_common import runs
 from kb_force_control import config
-from kb_force_control.reference import StepsReference
+from kb_force_control.reference import StepsReference, quintic_edge, sinusoids
 
 
-def _padded(rows: list) -> np.ndarray:
-    out = np.zeros((len(rows), max(len(r) for r in rows)))
-    for i, r in enumerate(rows):
-        out[i, :len(r)] = r
-    return out
+def _padded(x: np.ndarray, size: int) -> np.ndarray:
+    return np.concatenate((x, np.zeros(size - len(x))))
 
 
 class MultisineBatch:
-    """Fd = offset + Σ A_i·sin(ω_i·t + φ_i) per run (ForceReference; random_reference's too)."""
-
     def __init__(self, singles: list):
-        self.offset = np.array([r.offset for r in singles], float)
-        self.a, self.w, self.phase = (_padded([getattr(r, name) for r in singles])
-                                      for name in ("amplitudes", "frequencies", "phases"))
+        size = max(len(r.terms.a) for r in singles)
+        self.terms = runs.stack([r.terms._replace(**{f: _padded(getattr(r.terms, f), size) for f in r.terms._fields[1:]})
+                                 for r in singles])
 
     def keep(self, idx):
-        self.offset, self.a, self.w, self.phase = self.offset[idx], self.a[idx], self.w[idx], self.phase[idx]
+        self.terms = runs.take(self.terms, idx)
 
     def sample(self, t: float):
-        a, w = self.a, self.w
-        arg = w * t + self.phase
-        s = np.sin(arg)
-        return self.offset + (a * s).sum(axis=1), (a * w * np.cos(arg)).sum(axis=1), (-(a * w * w) * s).sum(axis=1)
+        return sinusoids(self.terms, t)
 
 
 class StepsBatch:
     """StepsReference per run: levels held `hold` s, quintic edges of `edge` s, cycling."""
 
     def __init__(self, singles: list):
-        self.levels = _padded([r.levels for r in singles])
+        size = max(len(r.levels) for r in singles)
+        self.steps = runs.stack([StepsReference(tuple(_padded(np.array(r.levels, float), size)), r.hold, r.edge)
+                                 for r in singles])  # levels (K, N), hold and edge (N,)
         self.count = np.array([len(r.levels) for r in singles])
-        self.hold = np.array([r.hold for r in singles], float)
-        self.edge = np.array([r.edge for r in singles], float)
 
     def keep(self, idx):
-        self.levels, self.count, self.hold, self.edge = self.levels[idx], self.count[idx], self.hold[idx], self.edge[idx]
+        self.steps, self.count = runs.take(self.steps, idx), self.count[idx]
 
     def sample(self, t: float):
-        k, within = np.divmod(max(t, 0.0), self.hold + self.edge)  # Python's divmod, as the single
-        k = k.astype(int)
-        rows = np.arange(len(k))
-        a, b = self.levels[rows, k % self.count], self.levels[rows, (k + 1) % self.count]
-        edge = self.edge
-        tau = (within - self.hold) / edge
-        s = tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
-        s_dot = 30 * tau ** 2 * (1 - tau) ** 2 / edge
-        s_ddot = 60 * tau * (1 - tau) * (1 - 2 * tau) / edge ** 2
-        d = b - a
-        held = within < self.hold
-        return np.where(held, a, a + d * s), np.where(held, 0.0, d * s_dot), np.where(held, 0.0, d * s_ddot)
+        x = self.steps
+        k, within = np.divmod(max(t, 0.0), x.hold + x.edge)  # Python's divmod, as the single
+        k, n, runs_ = k.astype(int), self.count, np.arange(len(x.hold))
+        a, b = x.levels[k % n, runs_], x.levels[(k + 1) % n, runs_]
+        f_d, f_d_dot, f_d_ddot = quintic_edge(a, b, (within - x.hold) / x.edge, x.edge)
+        held = within < x.hold
+        return np.where(held, a, f_d), np.where(held, 0.0, f_d_dot), np.where(held, 0.0, f_d_ddot)
 
 
 def make_reference_batch(vs: list):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kb_force_control.safety import STOP_KD, STOP_KP
+from kb_force_control.safety import hold_acceleration, hold_point, retract_z
 
 TRACKING, RETRACT, HOLD = 0, 1, 2  # safety.Mode per run
 
@@ -47,15 +47,13 @@ class SafetyBatch:
         Idempotent within a period (the switch to HOLD happens once)."""
         release = (self.mode == RETRACT) & (f_e < self.release_force)
         if release.any():
-            hold = p.copy()
-            hold[:, 2] = np.maximum(p[:, 2], tissue_p[:, 2]) + self.clearance
-            self.hold = np.where(release[:, None], hold, self.hold)
+            self.hold = np.where(release[:, None], hold_point(p, tissue_p, self.clearance), self.hold)
             self.mode = np.where(release, HOLD, self.mode)
         u = np.zeros((len(f_e), 5))
-        retract = (self.mode == RETRACT)[:, None]
-        u[:, :2] = np.where(retract, tissue_track, STOP_KP * (self.hold[:, :2] - p[:, :2]) - STOP_KD * v_lin[:, :2])
-        u[:, 2] = np.where(retract[:, 0], STOP_KD * (self.retract_speed - v_lin[:, 2]),
-                           STOP_KP * (self.hold[:, 2] - p[:, 2]) - STOP_KD * v_lin[:, 2])
+        retract = self.mode == RETRACT
+        held = hold_acceleration(self.hold, p, v_lin)
+        u[:, :2] = np.where(retract[:, None], tissue_track, held[:, :2])
+        u[:, 2] = np.where(retract, retract_z(v_lin, self.retract_speed), held[:, 2])
         return u
 
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:

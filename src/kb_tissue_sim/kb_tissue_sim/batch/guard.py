@@ -6,7 +6,7 @@ import numpy as np
 
 from d2m2_description.model import tool_kinematics
 from kb_tissue_sim.dynamics import PlantState
-from kb_tissue_sim.robot_guard import RATE_PERIODS, force_reason, speed_reason
+from kb_tissue_sim.robot_guard import RATE_PERIODS, force_rate, force_reason, speed_reason, sustained_rate
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
@@ -56,10 +56,9 @@ class GuardBatch:
         speed = _norm(tool.v_lin)
         for i in np.flatnonzero(speed > self.max_speed):
             self.guards[i].trip(t, speed_reason(float(speed[i]), self.guards[i].limits))
-        later = t > self._last_t  # False while there is no previous period (nan)
-        rate = np.where(later, (f_e - self._last_f) / np.where(later, t - self._last_t, 1.0), 0.0)
+        rate = force_rate(t, f_e, self._last_t, self._last_f)
         self._last_t[:], self._last_f[:] = t, f_e
-        rising = np.maximum(np.median(np.vstack((rate, self._rates)), axis=0), 0.0)  # sustained_rate, per run
+        rising = sustained_rate((rate, *self._rates))
         self._rates = np.vstack((rate, self._rates[:-1]))
         predicted = f_e + self.horizon * rising
         for i in np.flatnonzero(predicted > self.contact_force_limit):
