@@ -81,8 +81,8 @@ def test_a_control_topic_has_the_suites_publishers_of_it_alone():
     assert "not /kb_recorder" in watch.check(topics.RECORDED, [Publisher("tissue_sim", "/", "aa01")], 0.2)[0].why
 
 
-def hostile_run(procs, tmp_path, topic, force_z, start, end, duration):
-    hostile = procs.start([sys.executable, HOSTILE, topic, force_z, start, end])
+def hostile_run(procs, tmp_path, topic, force_z, start, end, duration, env=None):
+    hostile = procs.start([sys.executable, HOSTILE, topic, force_z, start, end], env=env or procs.env)
     bag = tmp_path / "bag"
     result = procs.run("kb_run", "--duration", duration, "--bag", bag, "--quiet")
     return result, bag, hostile
@@ -128,6 +128,37 @@ def test_a_forged_filtered_force_stops_the_controller_naming_the_publisher(procs
              if s.name == topics.CONTROLLER and s.level == s.ERROR]
     assert stops and "SAFE STOP" in stops[-1] and "foreign publisher on /force_sensor/wrench_filtered from node " \
         "/hostile" in stops[-1]
+
+
+# A Fast DDS profile that sends the process's ROS discovery data to a partition no one reads: the
+# graph never names its node ("_NODE_NAME_UNKNOWN_" for ever, as for a plain DDS participant).
+UNNAMED_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="ros_discovery_info">
+    <qos><partition><names><name>hidden</name></names></partition></qos>
+  </data_writer>
+</profiles>
+"""
+
+
+@pytest.mark.process
+def test_a_forged_filtered_force_from_a_publisher_the_graph_cannot_name_is_named_at_once(procs, tmp_path):
+    """An unnamed publisher had UNNAMED_S (5 s) of grace: forged messages went unflagged for 0.57 s
+    of sim time. Its process is not the run's: no grace."""
+    profile = tmp_path / "unnamed.xml"
+    profile.write_text(UNNAMED_PROFILE)
+    result, bag, hostile = hostile_run(procs, tmp_path, topics.WRENCH_FILTERED, 0.5, 0.2, 0.8, "1.0",
+                                       env=dict(procs.env, FASTRTPS_DEFAULT_PROFILES_FILE=str(profile)))
+    assert result.returncode == 4, result.stderr
+    why = f"a publisher of no ROS node known to the graph, in a process that is not the suite's (pid " \
+          f"{hostile.pid & 0xFFFF} mod 65536)"
+    assert f"/force_sensor/wrench_filtered from node _NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_ (gid " \
+           in result.stderr and why in result.stderr, result.stderr
+    recorded = read_topics(bag, {topics.CONTACT_WRENCH, "/diagnostics"})
+    assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
+    stops = [s.message for _, m in recorded["/diagnostics"] for s in m.status
+             if s.name == topics.CONTROLLER and s.level == s.ERROR]
+    assert stops and "SAFE STOP" in stops[-1] and why in stops[-1]
 
 
 @pytest.fixture
