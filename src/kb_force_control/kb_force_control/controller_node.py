@@ -3,8 +3,12 @@
 Waits, each period t, for the robot's joint state, the tracked tissue point, the filtered force
 and its rate and the force reference, all stamped t; publishes /d2m2/wrench_command (Fa) and,
 for introspection, ~/parameter_estimates (θ̂1, θ̂2, θ̂3) and ~/control_input (the task
-acceleration; the paper's u is −linear.z), all for the same period. With L1 = L2 = L3 = 0 it is
-the fixed-parameter controller. Gains changed live apply from the next period.
+acceleration; the paper's u is −linear.z), all for the same period (in real time these two only
+while they have a subscriber). With L1 = L2 = L3 = 0 it is
+the fixed-parameter controller. Gains changed live apply from the next period. In real time
+(`realtime`, against a robot driver: docs/HARDWARE.md) the tracker's newest sample is used
+whatever its stamp (older than `tracker_timeout`: the safe stop), and inputs older than
+`stale_periods` latch the safe stop.
 
 A managed (lifecycle) node, as controllers are in ROS 2: configure builds the controller from
 the parameters, activate starts force tracking; deactivate latches the safe stop (retract, then
@@ -252,10 +256,17 @@ class AdaptiveForceControllerNode(LifecycleNode):
             self.diagnostics.publish()
         self._last_command_ns = ns
         frame = self.frame_id
-        self.resender.publish(ns, (  # θ̂ has no stamp: not re-sent, only the recorder takes it
-            (self._pub_command, msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:])),
-            (self._pub_u, msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0)))))
-        self._pub_theta.publish(msgs.float64_array(cmd.theta_hat))
+        outputs = [(self._pub_command, msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))]
+        if self._wanted(self._pub_u):
+            outputs.append((self._pub_u, msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0))))
+        self.resender.publish(ns, outputs)  # θ̂ has no stamp: not re-sent, only the recorder takes it
+        if self._wanted(self._pub_theta):
+            self._pub_theta.publish(msgs.float64_array(cmd.theta_hat))
+
+    def _wanted(self, pub) -> bool:
+        """Whether to publish an introspection output: always in lock-step (a recorder that
+        matches late still gets every period), in real time only while someone subscribes."""
+        return not self.params["realtime"] or pub.get_subscription_count() > 0
 
 
 def main(args=None):
