@@ -77,7 +77,7 @@ def library_floor(batches: int = 30, calls: int = FLOOR_CALLS) -> np.ndarray:
     loop, step = engine.Loop(plan.values), period_ns(plan.rate)
     for i in range(round(plan.rate)):
         loop.step(i * step)
-    plant, ctrl, kf, rng = loop.plant, loop.controller, loop.filter.kf, loop.tissue._rng
+    plant, ctrl, kf, rng = loop.plant, loop.controller, loop.filter.kf, loop.tissue.rng
     q, v, lwa, fid = plant.state.q, plant.state.v, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, tool_frame_id(plant.model)
     tau, z, spd = np.zeros(plant.model.nv), np.zeros(3), np.eye(plant.model.nv)
 

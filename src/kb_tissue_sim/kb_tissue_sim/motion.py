@@ -41,8 +41,9 @@ class PhysiologicalMotion:
     heart_harmonics: tuple  # relative amplitude of harmonics 1, 2, ...
 
     @cached_property
-    def _terms(self):
-        """Every sinusoid as arrays: angular frequency (K, 1), amplitude and phase (K, 3)."""
+    def terms(self) -> tuple:
+        """Every sinusoid as arrays: angular frequency (K, 1), amplitude and phase (K, 3), and the
+        sine of the phase (the position at t = 0)."""
         w = [2 * np.pi * self.respiration_frequency]
         amp = [np.asarray(self.respiration_amplitude, float)]
         phase = [np.asarray(self.respiration_phase, float)]
@@ -54,11 +55,16 @@ class PhysiologicalMotion:
         return w, amp, phase, np.sin(phase)
 
     def sample(self, t: float) -> MotionSample:
-        w, amp, phase, sin_phase_0 = self._terms
-        arg = w * t + phase
-        sin, cos = np.sin(arg), np.cos(arg)
-        return MotionSample((amp * (sin - sin_phase_0)).sum(axis=0), (amp * w * cos).sum(axis=0),
-                            -(amp * (w * w) * sin).sum(axis=0))
+        return MotionSample(*sinusoid_sums(self.terms, t))
+
+
+def sinusoid_sums(terms: tuple, t: float) -> tuple:
+    """Position, velocity and acceleration (3,) at t of PhysiologicalMotion.terms, or (3, N) of N
+    runs' terms stacked on a trailing run axis (kb_common.runs)."""
+    w, amp, phase, sin_phase_0 = terms
+    arg = w * t + phase
+    sin, cos = np.sin(arg), np.cos(arg)
+    return (amp * (sin - sin_phase_0)).sum(axis=0), (amp * w * cos).sum(axis=0), -(amp * (w * w) * sin).sum(axis=0)
 
 
 def _oscillation(amplitude, theta, theta_dot, theta_ddot, depth=(1.0, 0.0, 0.0)) -> tuple:

@@ -36,6 +36,7 @@ class Plant:
         self.saturated = 0  # periods with a torque clipped at its effort limit
         self.guard = guard
         self.periods = 0  # periods advanced: the sim time of the next is periods·period
+        self.command_delay = command_delay  # periods
         self._delayed = deque(np.zeros(6) for _ in range(command_delay))  # the commands still in transit
 
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):

@@ -35,7 +35,7 @@ class TissueContact:
         self.dropout = dropout  # [start, end) s of a simulated sensor fault: the reading is NaN
         self.motion = motion
         self.noise_amplitude = noise_amplitude
-        self._rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(seed)  # the sensor noise's stream (the batch draws it ahead)
         self._rest = None
         self._last = None  # (t, drive, Fe)
 
@@ -53,7 +53,7 @@ class TissueContact:
             f_e = self.tissue.step(f_0, drive_0, drive, t - t0)  # eq. 6 or another model (tissue_models)
         self._last = (t, drive, f_e)
         force = np.array([0.0, 0.0, f_e])
-        noise = self._rng.uniform(-self.noise_amplitude, self.noise_amplitude, 3)
+        noise = self.rng.uniform(-self.noise_amplitude, self.noise_amplitude, 3)
         tissue = MotionSample(self._rest + m.position, m.velocity, m.acceleration)
         measured = force + noise
         if self.dropout[0] <= t < self.dropout[1]:

@@ -27,7 +27,7 @@ class PlantBatch:
         self.v = np.array([p.state.v for p in plants])
         self.guard = GuardBatch([p.guard for p in plants])
         self.limit = first.model.effortLimit.copy()
-        self._delayed = deque(np.zeros((len(plants), 6)) for _ in first._delayed)
+        self._delayed = deque(np.zeros((len(plants), 6)) for _ in range(first.command_delay))
         self.tool = self.chain.tool_kinematics(self.q, self.v, drift=False)
 
     def keep(self, idx):

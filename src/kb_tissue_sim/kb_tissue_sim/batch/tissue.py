@@ -13,7 +13,7 @@ import numpy as np
 from kb_common.stamps import NS
 from kb_tissue_sim import config
 from kb_tissue_sim.batch import BatchContact
-from kb_tissue_sim.motion import MotionSample, PhysiologicalMotion
+from kb_tissue_sim.motion import MotionSample, PhysiologicalMotion, sinusoid_sums
 from kb_tissue_sim.tissue_models.first_order import lag_step
 from kb_tissue_sim.tissue_models.memoryless import Memoryless
 
@@ -63,8 +63,7 @@ class TissueBatch:
         self.exact = all(x.tracker.exact for x in c)
         self.synthetic = isinstance(c[0].motion, PhysiologicalMotion)
         if self.synthetic:
-            w, amp, phase, sin_0 = (np.array(t) for t in zip(*(x.motion._terms for x in c)))
-            self.motion_terms = (w, amp, phase, sin_0, amp * w, amp * (w * w))
+            self.motion_terms = tuple(np.stack(x, axis=-1) for x in zip(*(x.motion.terms for x in c)))
 
     def keep(self, idx):
         idx = np.asarray(idx, int)
@@ -81,14 +80,11 @@ class TissueBatch:
         if not self.synthetic:  # a replayed file, or a varying rhythm: each run's own
             m = [c.motion.sample(t) for c in self.contacts]
             return tuple(np.array([getattr(x, f) for x in m]) for f in ("position", "velocity", "acceleration"))
-        w, amp, phase, sin_0, amp_w, amp_w2 = self.motion_terms
-        arg = w * t + phase
-        sin, cos = np.sin(arg), np.cos(arg)
-        return (amp * (sin - sin_0)).sum(axis=1), (amp_w * cos).sum(axis=1), -(amp_w2 * sin).sum(axis=1)
+        return tuple(x.T for x in sinusoid_sums(self.motion_terms, t))
 
     def _draw_noise(self) -> np.ndarray:
         if not self._noise.shape[1]:
-            self._noise = np.array([c._rng.uniform(-a, a, (CHUNK, 3)) for c, a in zip(self.contacts, self.amplitude)])
+            self._noise = np.array([c.rng.uniform(-a, a, (CHUNK, 3)) for c, a in zip(self.contacts, self.amplitude)])
         noise, self._noise = self._noise[:, 0], self._noise[:, 1:]
         return noise
 
