@@ -47,15 +47,16 @@ class TissueMotionFilter:
     def __init__(self, bandwidth: float, period: float):
         self.omega = 2 * math.pi * bandwidth  # rad/s
         self.period = period  # s
-        self._state = None  # p̂ (m), v̂ (m/s), â (m/s²), each (3,)
+        self.passthrough = bandwidth == 0.0
+        self._state = None  # p̂ (m), v̂ (m/s), â (m/s²), each (3,) (or (N, 3): the batch)
 
     def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured: float, now: float) -> tuple:
         """(p̂, v̂, â) for this period from the tracker's report; the report itself at bandwidth 0.
         captured: the capture time of p, now: the period's, s (the harmonic estimator's; unused here)."""
-        if self.omega == 0.0:
+        if self.passthrough:
             return p, v, a
         if self._state is None:
-            self._state = (np.array(p, float), np.zeros(3), np.zeros(3))
+            self._state = (np.array(p, float), np.zeros(np.shape(p)), np.zeros(np.shape(p)))
             return self._state
         self._state = self._step(p)
         return self._state

@@ -1,5 +1,6 @@
 """make_tissue_filter_batch: tissue_filter.TissueMotionFilter or SampledMotionFilter over N runs
-(update(p, v, a), each (N, 3)).
+(update(p, v, a), each (N, 3)): the single filters' own update over (N, 3) arrays, with each run's
+ω and period (N, 1).
 
 Bandwidth 0 or not and the mode are the block's structure (the report passes through, or the
 continuous observer runs, or the sampled filter); ω and the period are per run, and so is, in
@@ -10,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from kb_force_control import config
-from kb_force_control.tissue_filter import SampledMotionFilter, correct, observer_step, predict
+from kb_force_control.tissue_filter import SampledMotionFilter, TissueMotionFilter, correct, predict
 
 
-class TissueFilterBatch:
+class TissueFilterBatch(TissueMotionFilter):
     def __init__(self, singles: list):
         self.omega = np.array([f.omega for f in singles], float)[:, None]  # rad/s
         self.period = np.array([f.period for f in singles], float)[:, None]  # s
@@ -27,21 +28,8 @@ class TissueFilterBatch:
         if self._state is not None:
             self._state = tuple(x[idx] for x in self._state)
 
-    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured, now) -> tuple:
-        """captured, now: the samples' capture times and the period's time, s (unused by these modes)."""
-        if self.passthrough:
-            return p, v, a
-        if self._state is None:
-            self._state = (np.array(p, float), np.zeros(p.shape), np.zeros(p.shape))
-            return self._state
-        self._state = self.step(p)
-        return self._state
 
-    def step(self, p: np.ndarray) -> tuple:
-        return observer_step(self._state, p, self.omega, self.period)
-
-
-class SampledFilterBatch(TissueFilterBatch):
+class SampledFilterBatch(TissueFilterBatch, SampledMotionFilter):
     """The sampled mode: each run predicts every period and corrects when its own sample is new."""
 
     def __init__(self, singles: list):
@@ -55,12 +43,7 @@ class SampledFilterBatch(TissueFilterBatch):
         if self._last_p is not None:
             self._last_p = self._last_p[idx]
 
-    def update(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, captured, now) -> tuple:
-        if self._last_p is None:
-            self._last_p = np.array(p, float)
-        return super().update(p, v, a, captured, now)
-
-    def step(self, p: np.ndarray) -> tuple:
+    def _step(self, p: np.ndarray) -> tuple:
         predicted = predict(self._state, self.period)
         self._periods += 1
         new = np.any(p != self._last_p, axis=1, keepdims=True)
