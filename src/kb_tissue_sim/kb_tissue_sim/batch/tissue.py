@@ -6,43 +6,15 @@ the same order, as one draw of 3 a period (a Generator's uniform fills an array 
 """
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 
+from kb_common import runs
 from kb_common.stamps import NS
 from kb_tissue_sim import config
 from kb_tissue_sim.batch import BatchContact
 from kb_tissue_sim.motion import MotionSample, PhysiologicalMotion, sinusoid_sums
-from kb_tissue_sim.tissue_models.first_order import lag_step
-from kb_tissue_sim.tissue_models.memoryless import Memoryless
 
 CHUNK = 1000  # periods of noise drawn at once per run (24 kB a run)
-
-
-class _Stacked:
-    """A tissue model's parameters as (N,) arrays, on an instance of its class (the runs' models are
-    checked already, one by one), so that its own drive and force give the N values at once."""
-
-    def __new__(cls, models: list):
-        kind = type(models[0])
-        obj = object.__new__(kind)
-        for f in fields(kind):
-            object.__setattr__(obj, f.name, np.array([getattr(m, f.name) for m in models]))
-        return obj
-
-
-def _drive(model, x_c, x_c_dot):
-    if isinstance(model, Memoryless):  # 0 out of contact, as Memoryless.drive
-        inside = x_c > 0.0
-        return np.where(inside, model.force(np.where(inside, x_c, 0.0), x_c_dot), 0.0)
-    return model.drive(x_c, x_c_dot)
-
-
-def _step(model, f, drive_0, drive_1, dt):
-    if isinstance(model, Memoryless):
-        return np.maximum(drive_1, 0.0)
-    return lag_step(f, drive_0, drive_1, dt, model.relaxation_time)
 
 
 class TissueBatch:
@@ -57,7 +29,7 @@ class TissueBatch:
 
     def _arrays(self):
         c = self.contacts
-        self.model = _Stacked([x.tissue for x in c])
+        self.model = runs.stack([x.tissue for x in c])  # its own drive and step give the N values
         self.amplitude = np.array([x.noise_amplitude for x in c])
         self.dropout = np.array([x.dropout for x in c], float).reshape(len(c), 2)
         self.exact = all(x.tracker.exact for x in c)
@@ -94,12 +66,12 @@ class TissueBatch:
         position, velocity, acceleration = self._motion(t)
         x_c = self._rest[:, 2] + position[:, 2] - tool_p[:, 2]  # eq. 1: xc = x + xt
         x_c_dot = velocity[:, 2] - tool_v[:, 2]
-        drive = _drive(self.model, x_c, x_c_dot)
+        drive = self.model.drive(x_c, x_c_dot)
         if self._last is None:
             f_e = np.zeros(len(x_c))  # first contact
         else:
             t0, drive_0, f_0 = self._last
-            f_e = _step(self.model, f_0, drive_0, drive, t - t0)
+            f_e = self.model.step(f_0, drive_0, drive, t - t0)
         self._last = (t, drive, f_e)
         force = np.zeros((len(f_e), 3))
         force[:, 2] = f_e
