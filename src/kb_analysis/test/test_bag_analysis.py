@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import subprocess
 import sys
@@ -27,6 +26,7 @@ try:
 except ImportError:  # not installed yet: use the source tree
     sys.path.insert(0, str(SRC))
 
+from analysis_cli import cli  # noqa: E402
 from bag_fixtures import (CONTROLLER, ERROR, OK, TS, U_SPIKE, default_error, diag_array,  # noqa: E402
                           diag_status, suite_diagnostics, write_bag)
 from kb_analysis import metrics as km  # noqa: E402
@@ -51,14 +51,6 @@ RMS_LAST_STOP = math.sqrt((749 * 0.1**2 + 251 * 0.01**2) / 1000)
 def stopped_error(t: float) -> float:
     """The default error up to the stop at 12.5 s, then -2 N: the controller retracts."""
     return default_error(t) if t <= STOP_T + 1e-9 else -2.0
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    script = Path(sys.executable).parent / "kb_bag_analyze"
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "kb_analysis.cli"]
-    env = dict(os.environ, MPLBACKEND="Agg",
-               PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run(cmd + list(args), capture_output=True, text=True, timeout=120, env=env)
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,9 @@ import json
 import pytest
 
 from bag_fixtures import ERROR, diag_array, diag_status, suite_diagnostics, write_bag
-from test_bag_analysis import cli
+from analysis_cli import cli
 
-pytestmark = pytest.mark.unit
+pytestmark = pytest.mark.process
 
 FOREIGN = ("/d2m2/wrench_command from node /hostile (gid 010f78fd5d553c0c0000000000001403): not "
            "/adaptive_force_controller, the suite's publisher of this topic")

@@ -14,9 +14,7 @@ import numpy as np  # noqa: E402
 
 from bag_fixtures import PARAMETERS, write_bag  # noqa: E402
 from kb_analysis.panels import legend_outside, theta_panel, u_panels  # noqa: E402
-from test_bag_analysis import cli  # noqa: E402
-
-pytestmark = pytest.mark.unit
+from analysis_cli import cli  # noqa: E402
 
 T = np.linspace(0.0, 45.0, 4501)
 
@@ -25,6 +23,7 @@ def legend_texts(ax) -> list[str]:
     return [t.get_text() for t in ax.get_legend().get_texts()]
 
 
+@pytest.mark.unit
 def test_theta_panels_show_the_movement_and_the_true_value_where_it_is_in_range():
     fig, (moving, near, flat) = plt.subplots(3, 1)
     theta3 = 50.0 + 0.056 * T / 45.0  # moves 0.056 in 45 s (the demo's θ̂3); true 3.28: far off
@@ -51,6 +50,7 @@ def test_theta_panels_show_the_movement_and_the_true_value_where_it_is_in_range(
     plt.close(fig)
 
 
+@pytest.mark.unit
 def test_u_panels_scale_on_the_bulk_name_the_start_spike_and_smooth():
     t = np.arange(0.0, 10.0, 0.001)
     u = 0.3 * np.sin(2 * np.pi * t) + 4.0 * (-1.0) ** np.arange(t.size)  # the shape under a ±4 m/s² band
@@ -67,6 +67,7 @@ def test_u_panels_scale_on_the_bulk_name_the_start_spike_and_smooth():
     plt.close(fig)
 
 
+@pytest.mark.process
 def test_metric_names_and_labels_follow_the_window(tmp_path):
     short = write_bag(tmp_path / "short_run", duration=2.0)
     windowed, default = tmp_path / "w", tmp_path / "d"
@@ -82,6 +83,7 @@ def test_metric_names_and_labels_follow_the_window(tmp_path):
     assert "force_error_rms_last10s_N" in json.loads((default / "metrics.json").read_text())
 
 
+@pytest.mark.process
 def test_the_parameters_that_differ_leave_out_rclpy_and_runner_internals(tmp_path):
     nodes = copy.deepcopy(PARAMETERS)
     for params in nodes.values():

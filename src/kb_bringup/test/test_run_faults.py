@@ -11,6 +11,7 @@ import rclpy
 
 from bag_io import read_topics
 from node_procs import CONFIG, wait_for
+from run_output import started_pids, wait_running
 from kb_ros2cli.api.lifecycle_client import LifecycleClient
 from kb_ros2cli.api.param_client import ParamClient
 from kb_suite.suite import NODES
@@ -163,27 +164,6 @@ def test_a_motion_csv_with_a_header_line_is_replayed(procs, tmp_path):
     assert result.returncode == 0, result.stderr
     z = np.array([m.pose.position.z for _, m in read_topics(tmp_path / "b", {"/tissue/pose"})["/tissue/pose"]])
     assert np.ptp(z) == pytest.approx(0.004, rel=0.02)  # the replayed ±2 mm, relative to the first row
-
-
-def started_pids(proc, count=5, timeout=60.0) -> dict:
-    """Read `started NODE (pid N)` lines from a running kb_run's stdout."""
-    pids = {}
-    deadline = time.monotonic() + timeout
-    while len(pids) < count and time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if "started" in line and "(pid" in line:
-            name = line.split("started ")[1].split(" ")[0]
-            pids[name] = int(line.split("(pid ")[1].rstrip(")\n"))
-    return pids
-
-
-def sim_time(line: str) -> float:
-    return float(line.split("t =")[1].split("/")[0]) if "s sim" in line else -1.0
-
-
-def wait_running(proc):
-    """Until kb_run reports the loop past 0.1 s of sim time."""
-    wait_for(lambda: sim_time(proc.stdout.readline()) > 0.1 or proc.poll() is not None, 90.0, "the loop to run")
 
 
 @pytest.mark.process

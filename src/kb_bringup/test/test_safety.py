@@ -252,7 +252,7 @@ def test_a_run_past_the_force_limit_exits_3_in_the_safe_stop_and_says_so_on_diag
 def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_path):
     import os
     import signal
-    from test_run_faults import started_pids, wait_running
+    from run_output import started_pids, wait_running
     # k slow enough at 200 Hz, a lagging loop is not stale; the force limit raised, since on a loaded
     # machine the real-time start overshot past 8 N before the freeze (found in CI: 9.1 N at 0.475 s)
     text = (CONFIG / "paper.yaml").read_text().replace(

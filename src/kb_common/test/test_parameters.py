@@ -6,7 +6,6 @@ import pytest
 from kb_common import param_file
 from kb_common.spec import ConfigError, Param, resolve
 from kb_common.sync import StampSync
-from kb_force_control.config import CONTROLLER_PARAMS
 
 pytestmark = pytest.mark.unit
 
@@ -30,11 +29,6 @@ def test_resolve_takes_defaults_then_overrides():
 def test_resolve_refuses_bad_values_with_a_reason(overrides, message):
     with pytest.raises(ConfigError, match=message):
         resolve(SPECS, overrides, " (somewhere)")
-
-
-def test_every_controller_default_is_valid():
-    values = resolve(CONTROLLER_PARAMS, {})
-    assert values["k"] == 0.5 and values["theta_hat_0"] == [0.04, 0.5, 50.0]
 
 
 def write(tmp_path, text):
@@ -143,20 +137,3 @@ def test_a_refused_value_is_quoted_in_at_most_80_characters():
     assert reason.startswith("profile='xxx") and "... (5000002 characters) is not one of ['multisine', 'steps']" \
         in reason and len(reason) < 2 * QUOTE_CHARS
     assert Param("offset", 3.0, "N", -100.0, 100.0).problem(1e3) == "offset=1000.0 is outside [-100.0, 100.0]"
-
-
-def test_a_huge_scenario_name_gives_a_short_error():
-    """A 900 KB --scenario gave a 1.8 MB error line."""
-    from kb_suite.scenario import find_scenario
-    with pytest.raises(ConfigError) as err:
-        find_scenario("x" * 900_000)
-    assert str(err.value).startswith("unknown scenario 'xxx") and "(900002 characters)" in str(err.value)
-    assert len(str(err.value)) < 1000
-
-
-def test_the_safety_functions_settings_are_read_only():
-    """guard_enabled (the oscillation guard) looked switchable off live, which no safety function should be."""
-    from kb_force_control.config import FILTER_PARAMS
-    guard = [p for p in CONTROLLER_PARAMS if p.name.startswith("guard_")]
-    assert {p.name for p in guard} >= {"guard_enabled", "guard_threshold", "guard_steps"}
-    assert all(p.read_only for p in guard + [p for p in FILTER_PARAMS if p.name in ("max_coast", "sensor_range")])

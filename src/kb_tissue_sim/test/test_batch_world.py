@@ -6,7 +6,7 @@ from batch_equal import assert_close
 
 from d2m2_description.batch import Chain, Dynamics
 from d2m2_description.model import dynamics_terms, forward_dynamics, load_model, tool_kinematics, working_pose
-from kb_suite.scenario import make_plan
+from kb_common.spec import resolve
 from kb_tissue_sim import config as world
 from kb_tissue_sim.batch.plant import make_plant_batch
 from kb_tissue_sim.batch.tissue import make_tissue_batch
@@ -51,7 +51,7 @@ def test_batched_kinematics_and_dynamics_are_pinocchios():
 
 
 def plant_values(**changes):
-    v = make_plan("paper", "adaptive", duration=1.0).values["d2m2_plant"]
+    v = resolve(world.PLANT_PARAMS, {"duration": 1.0})  # the paper scenario's plant
     return {**v, **changes}
 
 
@@ -84,7 +84,7 @@ def test_the_plant_batch_moves_as_its_single_plants_guard_stops_and_keep_include
 
 
 def tissue_values(model, **changes):
-    v = make_plan("paper", "adaptive", duration=1.0).values["tissue_sim"]
+    v = resolve(world.TISSUE_PARAMS, {})  # the paper scenario's tissue
     return {**v, "model": model, **changes}
 
 

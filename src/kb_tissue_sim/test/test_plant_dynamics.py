@@ -104,19 +104,6 @@ def test_rk4_is_fourth_order():
     assert all(12.0 < r < 20.0 for r in ratios), ratios
 
 
-def test_one_rk4_step_per_period_gives_the_contact_force_of_ten():
-    from kb_suite import engine
-    from kb_suite.scenario import make_plan
-    forces = {}
-    for substeps in (1, 10):
-        plan = make_plan("paper", "adaptive", duration=1.0)
-        plan.values["d2m2_plant"]["substeps"] = substeps
-        forces[substeps] = engine.run(plan.values, 1.0).f_e
-    assert make_plan("paper", "adaptive").values["d2m2_plant"]["substeps"] == 1  # the scenario's default
-    assert np.max(np.abs(forces[10])) > 0.5  # in contact, pressing
-    assert np.max(np.abs(forces[1] - forces[10])) < 1e-9
-
-
 def test_the_plant_gives_at_most_each_joints_effort_limit():
     from kb_tissue_sim.plant import Plant
     clipped, limited = Plant(dm.WORKING_TIP, 1e-3, 1), Plant(dm.WORKING_TIP, 1e-3, 1)

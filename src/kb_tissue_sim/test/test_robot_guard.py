@@ -5,9 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from kb_suite import engine
-from kb_suite.scenario import make_plan
-from kb_common.spec import ConfigError
+from kb_common.spec import resolve
 from kb_tissue_sim import config as world
 from kb_tissue_sim.robot_guard import GuardLimits, RobotGuard
 
@@ -17,9 +15,8 @@ HARD_LIMIT = 8.5  # N: the guard's contact_force_limit (8.2 N) plus its document
 
 
 def plant_and_tissue(**plant):
-    plan = make_plan("paper", "adaptive", duration=1.0)
-    plan.values["d2m2_plant"].update(plant)
-    return world.make_plant(plan.values["d2m2_plant"]), world.make_tissue(plan.values["tissue_sim"])
+    v = resolve(world.PLANT_PARAMS, {"duration": 1.0, **plant})  # the paper scenario's plant and tissue
+    return world.make_plant(v), world.make_tissue(resolve(world.TISSUE_PARAMS, {}))
 
 
 def drive(plant, tissue, command, seconds: float):
@@ -87,18 +84,10 @@ def test_a_rise_whose_rate_alternates_about_its_trend_trips_as_a_rise():
     assert tripped == [False] * 6 + [True] * 2  # at the first period with three rises of five, at 3.5 N
 
 
-def test_the_guard_never_acts_in_the_paper_scenario():
-    plan = make_plan("paper", "adaptive", duration=12.0)
-    loop = engine.Loop(plan.values)
-    trace = engine.run(plan.values, 12.0, loop=loop)
-    assert not loop.plant.guard.stopped and loop.plant.guard.clipped == 0
-    assert trace.safe_stop_at is None
-
-
 def test_the_robots_limits_are_read_only_and_checked():
     specs = {p.name: p for p in world.PLANT_PARAMS}
     for name in ("max_force", "max_torque", "contact_force_limit", "guard_horizon", "max_speed", "guard_release_force",
                  "guard_retract_speed", "guard_clearance"):
         assert specs[name].read_only, name
-    with pytest.raises(ConfigError, match="guard_release_force must be below contact_force_limit"):
-        make_plan("paper", "adaptive", changes={"d2m2_plant": {"guard_release_force": 9.0}})
+    assert "guard_release_force must be below contact_force_limit" in \
+        world.check_plant(resolve(world.PLANT_PARAMS, {"guard_release_force": 9.0}))

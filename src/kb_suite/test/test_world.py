@@ -1,5 +1,6 @@
-"""The world beyond the paper's: the tissue tracker, the controller's own tissue filter, the
-actuation delay, and how kb_run ties the tracker to the filter."""
+"""The world in the suite's loop: the tissue tracker, the controller's own tissue filter, the actuation
+delay, how kb_run ties the tracker to the filter; the plant's RK4 step and the robot's guard in the
+paper's run."""
 import math
 
 import numpy as np
@@ -102,3 +103,27 @@ def test_the_tracker_and_the_delay_change_the_run_and_keep_it_finite(tissue, pla
     assert np.isfinite(changed.f_e).all() and np.isfinite(changed.u).all() and not changed.fault
     # (2 periods of delay drive the paper's loop past the force limit: the safe stop, a safe state)
     assert np.max(np.abs(changed.f_e - base.f_e)) > 1e-3
+
+
+def test_one_rk4_step_per_period_gives_the_contact_force_of_ten():
+    forces = {}
+    for substeps in (1, 10):
+        plan = make_plan("paper", "adaptive", duration=1.0)
+        plan.values["d2m2_plant"]["substeps"] = substeps
+        forces[substeps] = engine.run(plan.values, 1.0).f_e
+    assert make_plan("paper", "adaptive").values["d2m2_plant"]["substeps"] == 1  # the scenario's default
+    assert np.max(np.abs(forces[10])) > 0.5  # in contact, pressing
+    assert np.max(np.abs(forces[1] - forces[10])) < 1e-9
+
+
+def test_the_guard_never_acts_in_the_paper_scenario():
+    plan = make_plan("paper", "adaptive", duration=12.0)
+    loop = engine.Loop(plan.values)
+    trace = engine.run(plan.values, 12.0, loop=loop)
+    assert not loop.plant.guard.stopped and loop.plant.guard.clipped == 0
+    assert trace.safe_stop_at is None
+
+
+def test_a_scenario_whose_guard_releases_above_its_limit_is_refused():
+    with pytest.raises(ConfigError, match="guard_release_force must be below contact_force_limit"):
+        make_plan("paper", "adaptive", changes={"d2m2_plant": {"guard_release_force": 9.0}})
