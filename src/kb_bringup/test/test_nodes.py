@@ -90,19 +90,14 @@ def test_the_plants_duration_cannot_change_during_a_run(procs, client):
     assert client.get("d2m2_plant", ["duration"]) == {"duration": 2.0}
 
 
+# One case per layer of the node's checks (the file, its parameters, the rules across them): each
+# file or value error itself is kb_common's and kb_force_control's unit tests' (test_parameters.py,
+# test_controller_config.py).
 @pytest.mark.parametrize("text, message", [
     ("adaptive_force_controller:\n  ros__parameters:\n    k_typo: 1.0\n", "unknown parameter(s) for node "
      "adaptive_force_controller: k_typo (parameter file: {path})"),
-    ("adaptive_force_controller:\n  ros__parameters:\n    k: -3.0\n", "k"),
     ("adaptive_force_controller:\n  ros__parameters:\n    theta_hat_0: [1.0, 2.0]\n", "theta_hat_0 must have 3"),
     ("adaptive_force_controller: [not, a, mapping\n", "parameter file {path} is not valid YAML"),
-    ("adaptive_force_controller: [not, a, mapping]\n", "section 'adaptive_force_controller' must hold"),
-    ("adaptive_force_controller:\n  ros__parameters:\n    k: 0.5\n    k: 99.0\n",
-     "parameter file {path} line 4: duplicate key 'k' (first at line 3)"),
-    ("adaptive_force_controller:\n  ros__parameters:\n    x: " + "[" * 3000 + "]" * 3000 + "\n",
-     "parameter file {path} line 3: nested deeper than 32 levels"),
-    ("adaptive_force_controller:\n  ros__parameters:\n    k: 0.5\n" + "#\n" * 600_000,
-     "parameter file {path} is larger than 1024 KiB"),
 ])
 def test_a_bad_parameter_file_stops_the_node_with_a_clear_error(procs, tmp_path, text, message):
     path = tmp_path / "params.yaml"

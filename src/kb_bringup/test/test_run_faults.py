@@ -91,10 +91,8 @@ def test_a_rate_or_duration_the_loop_cannot_run_is_refused(procs, tmp_path, args
 @pytest.mark.process
 @pytest.mark.parametrize("edit, message", [
     (("k: 0.5", "k_typo: 0.5"), "unknown parameter(s) k_typo"),
-    (("k: 0.5", "k: -1.0"), "k=-1.0 is outside"),
     (("k: 0.5", "k: 1"), "k=1 has the wrong type"),
     (("adaptive_force_controller:", "adaptive_force_controler:"), "no node of the suite is called"),
-    (("    k: 0.5", "  k: [0.5"), "is not valid YAML"),
 ])
 def test_bad_scenario_files_are_refused_naming_the_problem(procs, tmp_path, edit, message):
     text = (CONFIG / "paper.yaml").read_text()
@@ -107,27 +105,18 @@ def test_bad_scenario_files_are_refused_naming_the_problem(procs, tmp_path, edit
     assert "Traceback" not in result.stderr
 
 
-PADDING = "# padding to past the 1 MiB a parameter file may hold\n" * 20_000
-
-
+# A file error reaches kb_run's one line and exit 2 (each file check itself: kb_common's test_parameters.py)
 @pytest.mark.process
-@pytest.mark.parametrize("edit, message", [
-    (("    k: 0.5\n", "    k: 0.5\n    k: 99.0\n"), "duplicate key 'k'"),  # yaml's SafeLoader took the last
-    (("tissue_sim:", "adaptive_force_controller:\n  ros__parameters:\n    k: 2.0\n\ntissue_sim:"),
-     "duplicate key 'adaptive_force_controller'"),  # the later section replaced the first whole
-    (("    k: 0.5\n", "    k: 0.5\n    nest: " + "[" * 3000 + "]" * 3000 + "\n"), "nested deeper than 32 levels"),
-    (("    k: 0.5\n", "    k: 0.5\n" + PADDING), "is larger than 1024 KiB"),
-])
-def test_duplicate_keys_deep_nesting_and_huge_scenarios_are_refused_with_exit_2(procs, tmp_path, edit, message):
+def test_a_scenario_file_error_is_one_line_and_exit_2(procs, tmp_path):
     text = (CONFIG / "paper.yaml").read_text()
-    assert edit[0] in text
+    assert "    k: 0.5\n" in text
     bad = tmp_path / "bad.yaml"
-    bad.write_text(text.replace(edit[0], edit[1], 1))
+    bad.write_text(text.replace("    k: 0.5\n", "    k: 0.5\n    k: 99.0\n", 1))  # yaml's SafeLoader took the last
     result = procs.run("kb_run", "--scenario", bad, "--engine", "inprocess", "--duration", "0.01",
                        "--bag", tmp_path / "b")
     assert result.returncode == 2, result.stderr
-    assert result.stderr.startswith(f"kb_run: error: parameter file {bad} line ") or "larger" in message
-    assert message in result.stderr and str(bad) in result.stderr and result.stderr.count("\n") == 1
+    assert result.stderr.startswith(f"kb_run: error: parameter file {bad} line ")
+    assert "duplicate key 'k'" in result.stderr and result.stderr.count("\n") == 1
     assert not (tmp_path / "b").exists()
 
 

@@ -5,20 +5,16 @@ import math
 import re
 import signal
 import subprocess
-import threading
 import time
 
 import pytest
-import rclpy
 import yaml
-from rclpy.executors import SingleThreadedExecutor
-from rosgraph_msgs.msg import Clock
 
 from bag_io import custom_data
 from cli_calls import settled, start_controller
+from sim_clock import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
 from node_procs import BIN, next_domain, wait_for
 from kb_ros2cli.verb import param as param_cli
-from kb_common.qos import LOOP_QOS
 
 CTRL = "adaptive_force_controller"
 
@@ -140,40 +136,6 @@ def test_a_node_or_topic_that_is_not_there_is_an_error_within_the_timeout(procs,
     error(echo, "topic /nothing does not exist (no publisher) within 1 s")
     error(hz, "topic /nothing")
     assert time.monotonic() - start < 15.0
-
-
-@pytest.fixture
-def clock(ros_env):
-    """Publish /clock from this test at ~100 Hz wall time, 1 ms of sim time per tick (LOOP_QOS)."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("test_clock", context=context)
-    pub = node.create_publisher(Clock, "/clock", LOOP_QOS)
-    ticks = [0]
-
-    def tick():
-        msg = Clock()
-        msg.clock.sec, ms = divmod(ticks[0], 1000)
-        msg.clock.nanosec = ms * 1_000_000
-        pub.publish(msg)
-        ticks[0] += 1
-
-    node.create_timer(0.01, tick)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    stop = threading.Event()
-
-    def spin():
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
-    yield ticks
-    stop.set()
-    thread.join(5)
-    node.destroy_node()
-    rclpy.try_shutdown(context=context)
 
 
 def fd(t: float) -> float:

@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from cli_calls import error, ok, parallel
 from node_procs import BIN, stop, wait_for
-from test_cli_tools import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
+from sim_clock import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
 
 pytestmark = pytest.mark.process
 

@@ -12,7 +12,7 @@ from std_msgs.msg import Header
 
 from cli_calls import error, ok, parallel, settled
 from node_procs import BIN
-from test_cli_tools import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
+from sim_clock import clock  # noqa: F401 - the fixture: /clock from this test, 1 ms of sim time per tick
 
 pytestmark = pytest.mark.process
 
