@@ -6,7 +6,6 @@ import re
 import pytest
 
 from bag_io import read_topics, stamp_ns
-from cli_calls import refused
 from node_procs import CONFIG
 
 
@@ -77,9 +76,3 @@ def test_the_emulator_without_a_controller_stops_with_one_line(procs, tmp_path):
     assert result.returncode == 1
     assert result.stderr.strip().splitlines()[-1] == (
         "d2m2_plant: error: no first command on /d2m2/wrench_command for 1.0 s (wall); the robot stops")
-
-
-@pytest.mark.unit
-def test_a_bench_too_short_for_its_force_window_is_refused(capsys):
-    from kb_experiments import bench_realtime
-    assert "--duration must be at least 11 s" in refused(bench_realtime.main, ["--duration", "5"], capsys)

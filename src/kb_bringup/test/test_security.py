@@ -311,7 +311,7 @@ def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
 def protocol_attack(tmp_path_factory):
     """One run of 1 s beside hostile_protocol.py: forged ready announcements until the start, then
     three forged re-send requests per node and a forged recorder progress each period."""
-    from conftest import Procs, next_domain
+    from node_procs import Procs, next_domain
     import os
     env = dict(os.environ, ROS_DOMAIN_ID=next_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     procs, bag = Procs(env), tmp_path_factory.mktemp("protocol") / "bag"

@@ -1,7 +1,8 @@
-"""kb_bench refuses arguments it cannot run with before it starts anything (no test times anything)."""
+"""kb_bench, kb_bench_batch and kb_bench_realtime refuse arguments it cannot run with before it starts anything (no test times anything)."""
 import pytest
+from cli_calls import refused
 
-from kb_experiments import bench, bench_batch
+from kb_experiments import bench, bench_batch, bench_realtime
 
 pytestmark = pytest.mark.unit
 
@@ -22,3 +23,7 @@ def test_bad_arguments_are_refused_before_any_run(capsys, tmp_path, main, out_na
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_realtime_bench_too_short_for_its_force_window_is_refused(capsys):
+    assert "--duration must be at least 11 s" in refused(bench_realtime.main, ["--duration", "5"], capsys)
