@@ -11,7 +11,6 @@ modules as the node pipeline and gives the same contact force (see docs/results/
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from kb_experiments import study
@@ -57,10 +56,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="kb_ablation", description=__doc__.split("\n\n")[0])
     p.add_argument("--duration", type=float, default=45.0)
     p.add_argument("--only", nargs="+", choices=sorted(VARIANTS))
-    p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
+    p.add_argument("--jobs", type=int, default=study.cores(),
+                   help="worker processes (default and most: one per core this process may run on)")
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error("--jobs must be >= 1")
+    args.jobs = study.capped_jobs("kb_ablation", args.jobs)
     names = args.only or list(VARIANTS)
     try:
         tasks = {(n, c): (scenario_values(c, VARIANTS[n][1], args.duration), args.duration)

@@ -3,6 +3,8 @@ and runs spread over worker processes."""
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import signal
 import sys
 import time
@@ -166,16 +168,31 @@ def spread_runs(tasks: dict, jobs: int, engine: str = "batch", block: int = BLOC
 POLL_S = 0.1  # s, how often spread looks for a stop signal while it waits for runs
 
 
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity set)."""
+    return len(os.sched_getaffinity(0))
+
+
+def capped_jobs(tool: str, jobs: int) -> int:
+    """--jobs, at most the cores (each worker is a process busy on one; more only queue, and
+    thousands forked at once overload the machine): said in one line on stderr when it caps."""
+    if jobs <= cores():
+        return jobs
+    print(f"{tool}: --jobs {jobs} capped at {cores()}, the cores this process may run on", file=sys.stderr)
+    return cores()
+
+
 class WorkerDied(Exception):
     """A worker process ended without returning its run (killed, out of memory)."""
 
 
 class Stopped(Exception):
-    """Ctrl-C or SIGTERM came before every run had started."""
+    """Ctrl-C or SIGTERM came before every run had started; cut: the tasks in progress that a
+    second stop signal ended unfinished."""
 
-    def __init__(self, signum: int):
+    def __init__(self, signum: int, cut: int = 0):
         super().__init__(signal.Signals(signum).name)
-        self.signum = signum
+        self.signum, self.cut = signum, cut
 
 
 def _worker_init():
@@ -185,14 +202,23 @@ def _worker_init():
     die_with_parent(signal.SIGKILL)
 
 
+def _cut(pool, workers, running: dict, signum: int):
+    """End the pool's workers now (they ignore the stop signals) and raise Stopped naming how many tasks were cut."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers():
+        worker.kill()
+    raise Stopped(signum, cut=len(running))
+
+
 def spread(fn, tasks: dict, jobs: int):
     """Yield (key, fn(*args)) for each key: args of tasks, as each finishes, over `jobs` worker
-    processes; a run is handed to a worker only when one is free. Ctrl-C or SIGTERM (whenever it
-    comes, even while the caller handles a result) starts no other run: those in progress finish
-    and are yielded, then Stopped is raised if some runs never started. WorkerDied if a worker dies."""
-    todo, stop = iter(tasks.items()), []
+    processes (never more than tasks); a run is handed to a worker only when one is free. Ctrl-C
+    or SIGTERM (whenever it comes, even while the caller handles a result) starts no other run:
+    those in progress finish and are yielded, then Stopped is raised if some runs never started;
+    a second stop signal ends the workers at once (Stopped). WorkerDied if a worker dies."""
+    todo, stop, others = iter(tasks.items()), [], set(multiprocessing.active_children())
     with stop_signals(stop.append):
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init) as pool:
+        with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))), initializer=_worker_init) as pool:
             running = {}
 
             def start_next():
@@ -212,6 +238,8 @@ def spread(fn, tasks: dict, jobs: int):
                     if not stop:
                         start_next()
                     yield key, result
+                if running and len(stop) > 1:  # after every finished run is yielded
+                    _cut(pool, lambda: set(multiprocessing.active_children()) - others, running, stop[0])
     if stop and next(todo, None) is not None:  # a run that never started
         raise Stopped(stop[0])
 
@@ -220,7 +248,8 @@ def ended(tool: str, err: Exception, progress: str) -> int:
     """Say why a study ended early (Stopped or WorkerDied, from spread), with how far it got
     (`progress`); its exit status: 128 + the signal, or 1."""
     if isinstance(err, Stopped):
-        print(f"{tool}: stopped by {err}: {progress}", file=sys.stderr)
+        cut = f"; {err.cut} task(s) in progress ended unfinished" if err.cut else ""
+        print(f"{tool}: stopped by {err}: {progress}{cut}", file=sys.stderr)
         return 128 + err.signum
     print(f"{tool}: error: {err}; {progress}", file=sys.stderr)
     return 1

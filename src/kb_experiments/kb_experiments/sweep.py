@@ -3,19 +3,23 @@
     kb_sweep [--param NODE.NAME V [V ...]] ... [--sample NODE.NAME LO HI] ... [--runs N]
              [--sample-seed S] [--scenario paper] [--controller C [C ...]]
              [--duration S] [--window 10] [--jobs N | --scheduler tcp://HOST:PORT] [--engine batch|inprocess]
-             [--block N] [--quiet] > study.csv
+             [--block N] [--large] [--quiet] > study.csv
 
 Runs every combination of the given values (a grid, the last --param varying fastest;
 `--param tissue_sim.seed 1 2 3` repeats it over seeds) on the scenario, with each --controller
 given (fastest of all: fixed and adaptive are the paper's laws kb_fixed and kb_adaptive, any
-other a law by its name; without --controller the scenario's law, named in the CSV), spread over N worker processes (default: one per core). A Monte Carlo
+other a law by its name; without --controller the scenario's law, named in the CSV), spread over N worker processes (default: one per core;
+at most the cores this process may run on, and no more than the study has tasks). A Monte Carlo
 study adds --sample: each grid point is drawn --runs times (default 1), each draw giving every
 sampled parameter a value uniform in [LO, HI] (an integer one: each of LO..HI equally likely) from a generator
 seeded with --sample-seed (default 0), in run order, so a study is the same whatever --jobs;
 every controller runs the same draw (paired runs). A parameter that several nodes share (control_rate) is given
 without a node: `--param control_rate 1000.0 5000.0`; a tissue model's parameter keeps its dotted name,
 `--sample tissue_sim.kelvin_voigt.stiffness 50 150`; lists go in a scenario file. Every value is
-checked as the node would check it before the first run starts.
+checked as the node would check it before the first run starts. A study of more than MAX_RUNS
+(100000) runs, its grid points times --runs times the controllers, is refused (exit 2) before any
+is planned, unless --large is given; a progress line on stderr says how far the planning got
+every 2 s, and the study's size as its runs start.
 
 Output: one CSV row per run on stdout, written as each run ends (so in the order runs end;
 `run` is the run's place in the grid). Columns: run, scenario, controller, duration_s, window_s
@@ -33,7 +37,8 @@ the run); unstable (|Fe| above 100 N or not finite); error (the run raised; deta
 worker dies is run again (once, if the scheduler has allowed-failures 1), then its runs end `error`.
 
 Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written (on a cluster:
-the blocks running are cancelled). Exit status:
+the blocks running are cancelled); a second signal ends those still running with their worker
+processes, unwritten. Exit status:
 0; 1 if a run raised or a worker died (a cluster: or the scheduler was lost); 2 for bad arguments
 or an unreachable --scheduler; 130 / 143 when stopped by Ctrl-C /
 SIGTERM; 141 if stdout was closed (e.g. `| head`).
@@ -43,7 +48,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import os
 import re
 import sys
 import time
@@ -56,6 +60,8 @@ from kb_experiments.study_csv import SAMPLED, header, stdout_closed
 from kb_experiments.sweep_args import draw, grid, node_changes, samplers
 from kb_common.spec import ConfigError
 
+MAX_RUNS = 100_000  # runs of a study (grid points x --runs x controllers) without --large: hours of a 2-core machine
+PROGRESS_S = 2.0  # s, how often the planning of a large study says how far it got
 NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$", re.IGNORECASE)  # -1, -0.5, -1e-3: values, not options
 
 
@@ -68,6 +74,7 @@ def parse_args(argv):
     p.add_argument("--sample", nargs=3, action="append", default=[], metavar=("NODE.NAME", "LO", "HI"),
                    help="a parameter drawn uniformly in [LO, HI] for each run (repeat for several)")
     p.add_argument("--runs", type=int, default=1, help="runs of each grid point, each with its own samples")
+    p.add_argument("--large", action="store_true", help=f"run a study of more than {MAX_RUNS} runs (refused without)")
     p.add_argument("--sample-seed", type=int, default=0, help="seed of the sampled values (default: 0)")
     p.add_argument("--scenario", default="paper", help="parameter file, or its name in config/ (default: paper)")
     p.add_argument("--controller", choices=CONTROLLERS, nargs="+", default=[None],
@@ -78,7 +85,8 @@ def parse_args(argv):
                    help="final window of the error figures, s (default: %(default)g)")
     p.add_argument("--end-at-safe-stop", action="store_true",
                    help="end a run when its safe stop latches (max_abs_* then cover the run up to the stop)")
-    p.add_argument("--jobs", type=int, default=os.cpu_count(), help="worker processes (default: one per core)")
+    p.add_argument("--jobs", type=int, default=study.cores(),
+                   help="worker processes (default and most: one per core this process may run on)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the study on a Dask cluster: its scheduler's "
                    "tcp://HOST:PORT (docs/STUDIES.md); unreachable within 5 s: exit 2")
@@ -107,10 +115,22 @@ def parse_args(argv):
     return args
 
 
-def plans(args) -> tuple[list, dict, list]:
+def planned_runs(args) -> int:
+    """The study's number of runs, counted before any is planned; ConfigError past MAX_RUNS without --large."""
+    points = math.prod(len(texts) for _, *texts in args.param)
+    controllers = len(dict.fromkeys(args.controller))
+    n = points * args.runs * controllers
+    if n > MAX_RUNS and not args.large:
+        raise ConfigError(f"the study is {n} runs ({points} grid point(s) x --runs {args.runs} x {controllers} "
+                          f"controller(s)), past the limit of {MAX_RUNS} (kb_sweep.MAX_RUNS); give --large to run it")
+    return n
+
+
+def plans(args, say=lambda done: None) -> tuple[list, dict, list]:
     """The columns, every run's (values, duration) and (its controller, the values it shows), each
-    run checked before any starts; ConfigError."""
+    run checked before any starts (say(runs planned) every PROGRESS_S); ConfigError."""
     names, points = grid(args.param)
+    said = time.monotonic()
     sampled_names, sampled = samplers(args.sample, names)
     rng = np.random.default_rng(args.sample_seed)
     tasks, shown = {}, []
@@ -124,6 +144,9 @@ def plans(args) -> tuple[list, dict, list]:
                 plan = make_plan(args.scenario, controller, duration=args.duration, changes=run_changes)
                 tasks[len(tasks)] = (plan.values, plan.duration, args.window, args.end_at_safe_stop)
                 shown.append((plan.controller, [*values, *(v for *_, v in drawn)]))
+            if time.monotonic() - said > PROGRESS_S:
+                said = time.monotonic()
+                say(len(tasks))
     return names + [n + SAMPLED for n in sampled_names], tasks, shown
 
 
@@ -148,14 +171,23 @@ def study_runs(args, tasks: dict):
     return cluster.spread(client, tasks, block, engine=args.engine, min_batch=min_batch)
 
 
+def _say(args, line: str):
+    if not args.quiet:
+        print(f"kb_sweep: {line}", file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if not args.scheduler:
+        args.jobs = study.capped_jobs("kb_sweep", args.jobs)
     try:
-        names, tasks, shown = plans(args)
+        n = planned_runs(args)
+        names, tasks, shown = plans(args, lambda done: _say(args, f"planning {n} runs: {done} checked"))
         runs = study_runs(args, tasks)
     except ConfigError as err:  # a bad argument, or the --scheduler unreachable
         print(f"kb_sweep: error: {err}", file=sys.stderr)
         return 2
+    _say(args, f"planned {n} runs; starting them on {args.scheduler or f'{min(args.jobs, n)} worker process(es)'}")
     duration = tasks[0][1]
     note = study.window_note("kb_sweep", duration, args.window)
     if note and not args.quiet:

@@ -5,6 +5,7 @@ import io
 import os
 import re
 import signal
+import time
 from pathlib import Path
 
 import pytest
@@ -313,3 +314,45 @@ def test_end_at_safe_stop_also_ends_the_run_at_the_robot_guards_stop(capsys):
     trace = engine.run(values, 0.5, until=lambda: loop.plant.guard.stopped, loop=loop)
     assert stop_at < 0.4 and trace.t[-1] == pytest.approx(stop_at, abs=1.5e-3)  # the trace ends at the guard's latch
     assert float(ended[0]["theta_hat_1"]) == trace.theta_hat[-1][0] != float(whole[0]["theta_hat_1"])  # θ̂ stops there
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("args, message", [
+    (("--sample", K, "0.1", "1.0", "--runs", "10000000"),
+     "the study is 10000000 runs (1 grid point(s) x --runs 10000000 x 1 controller(s)), past the limit of 100000 "
+     "(kb_sweep.MAX_RUNS); give --large to run it"),
+    (("--param", K, *[str(0.1 * i) for i in range(1, 101)], "--param", SEED, *map(str, range(1001))),
+     "the study is 100100 runs (100100 grid point(s) x --runs 1 x 1 controller(s)), past the limit of 100000"),
+])
+def test_a_study_past_the_run_limit_is_refused_before_it_is_planned(capsys, args, message):
+    code, rows, err = sweep_main(capsys, *args)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and err.startswith(f"kb_sweep: error: {message}"), err
+    assert rows == []
+
+
+@pytest.mark.process
+def test_a_study_says_its_size_as_its_runs_start(capsys):
+    code, _, err = sweep_main(capsys, "--param", SEED, "1", "2", "--duration", "0.01", "--jobs", "1")
+    assert code == 0, err
+    assert err.splitlines()[0] == "kb_sweep: planned 2 runs; starting them on 1 worker process(es)"
+
+
+@pytest.mark.process
+def test_jobs_past_the_cores_are_capped_and_a_second_sigterm_ends_the_study_and_its_workers(procs, group_ended):
+    proc = procs.start([BIN / "kb_sweep", "--param", SEED, *map(str, range(1, 7)), "--duration", "3", "--jobs", "100000",
+                        "--block", "1"], start_new_session=True)
+    group_ended(proc.pid)
+    header, first = proc.stdout.readline(), proc.stdout.readline()  # a run's row: others are in progress
+    assert re.match(r"\d,paper,", first), header + first
+    workers = children(proc.pid)
+    assert 0 < len(workers) <= study.cores()  # not 100000: the pool is capped at the cores
+    proc.send_signal(signal.SIGTERM)
+    time.sleep(1.0)  # two signals at once would be handled as one
+    proc.send_signal(signal.SIGTERM)  # the second: the runs in progress end now, unwritten
+    rest, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert f"kb_sweep: --jobs 100000 capped at {study.cores()}, the cores this process may run on" in err
+    assert re.search(r"stopped by SIGTERM: \d of 6 runs written; \d task\(s\) in progress ended unfinished", err), err
+    rows = list(csv.DictReader(io.StringIO(header + first + rest)))
+    assert len(rows) >= 1 and all(r["outcome"] == "ok" for r in rows)  # every row written is kept
+    wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end")
