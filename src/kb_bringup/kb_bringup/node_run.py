@@ -267,6 +267,12 @@ class Run:
             shutil.move(str(self.logs), str(self.bag / "logs"))
         elif self.logs.exists():  # the run ended before its bag opened (a node failed at start)
             print(f"kb_run: no bag was written; the nodes' logs are in {self.logs}", file=sys.stderr, flush=True)
+        nodes, self._spun = self._spun + [self.__dict__.pop("helper", None)], []
+        for node in filter(None, nodes):  # gone from the graph at once: a next run in this process (kb_demo)
+            machine = getattr(node, "_state_machine", None)  # finds none of them; a lifecycle node's state
+            if machine is not None:  # machine holds its node's handle (rclpy keeps the node alive for it)
+                machine.destroy_when_not_in_use()
+            node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
 

@@ -348,3 +348,20 @@ def test_forged_protocol_messages_neither_move_nor_slow_the_loop(protocol_attack
     assert int(last["d2m2_plant"]["forged recorder progress"]) > 0
     forged = sum(int(v.get("forged re-send requests", 0)) for v in last.values())
     assert forged > 0 and all(int(v.get("periods re-sent", 0)) < 10 for v in last.values()), last
+
+
+TWO_RUNS = """import sys
+from kb_bringup import run
+codes = [run.main(['--engine', engine, '--duration', '0.1', '--bag', f'{sys.argv[1]}/{i}', '--quiet'])
+         for i, engine in enumerate(('composed', 'composed', 'nodes'))]
+print('codes', codes)
+"""
+
+
+@pytest.mark.process
+def test_a_runs_own_nodes_are_no_squatters_of_the_next_run_in_the_same_process(procs, tmp_path):
+    """kb_demo runs kb_run's main twice in one process: the first run's nodes (a composed lifecycle
+    node's state machine kept its node in the graph) must be gone when the second one looks."""
+    proc = procs.start([sys.executable, "-c", TWO_RUNS, tmp_path])
+    out, err = proc.communicate(timeout=300)
+    assert "codes [0, 0, 0]" in out, out + err
