@@ -82,8 +82,9 @@ class KernelLaw:
         self.state = self.state._replace(scale=self.state.scale * factor)
 
     def update(self, m: ForceInputs, period: float) -> ForceOutput:
-        theta = self.theta_hat
-        u, s, delta_f, self.state = self.step(self.gains, self.state, m, period)
+        state = self.state
+        theta = self.theta_of(state)
+        u, s, delta_f, self.state = self.step(self.gains, state, m, period)
         return ForceOutput(u=u, s=s, delta_f=delta_f, theta_hat=theta)
 
 

@@ -77,7 +77,7 @@ def step(g: ForceGains, state: AdaptiveState, m: ForceInputs, period: float):
     s, (L1, L2, L3) = q.s, g.L
     theta_hat_dot = np.array((-L1 * s * r1, -L2 * s * r2, L3 * s * (m.x_dot + m.x_t_dot)))  # eq. 15-17
     lo, hi = g.box
-    return u, s, q.delta_f, AdaptiveState(project(theta + period * theta_hat_dot, lo, hi), state.scale)
+    return u, s, q.delta_f, AdaptiveState(np.minimum(np.maximum(theta + period * theta_hat_dot, lo), hi), state.scale)
 
 
 def project(theta: np.ndarray, lo, hi) -> np.ndarray:

@@ -5,13 +5,12 @@ seeded, within bounds): each is twice differentiable, so Ḟd and F̈d are exact
 """
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
-
-from kb_common.runs import dot
 
 PROFILES = ("multisine", "steps", "random")  # force_reference.profile, the default first
 
@@ -49,11 +48,12 @@ class Sinusoids(NamedTuple):
     a_ddot: np.ndarray  # −A_i·ω_i²: of F̈d
 
 
-def sinusoids(x: Sinusoids, t: float) -> tuple:
-    """(Fd, Ḟd, F̈d) at t (eq. 26), of one profile or of N."""
-    arg = x.w * t + x.phase
+def sinusoids(x: Sinusoids, t: float, dot=operator.matmul) -> tuple:
+    """(Fd, Ḟd, F̈d) at t (eq. 26), of one profile or of N (dot: kb_common.runs.dot for N)."""
+    offset, a, w, phase, a_dot, a_ddot = x
+    arg = w * t + phase
     s = np.sin(arg)
-    return x.offset + dot(x.a, s), dot(x.a_dot, np.cos(arg)), dot(x.a_ddot, s)
+    return offset + dot(a, s), dot(a_dot, np.cos(arg)), dot(a_ddot, s)
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ class MultisineBatch:
         self.terms = runs.take(self.terms, idx)
 
     def sample(self, t: float):
-        return sinusoids(self.terms, t)
+        return sinusoids(self.terms, t, runs.dot)
 
 
 class StepsBatch:
