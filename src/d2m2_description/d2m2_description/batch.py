@@ -2,9 +2,10 @@
 
 Kinematics: the D2M2's chain (revolute joints about their own x, y or z axis, each after a fixed
 placement) composed in numpy over the runs; ten numpy operations per joint whatever N, where
-model.tool_kinematics makes six Pinocchio calls per run. Forward dynamics: Pinocchio's
-abaInParallel over a ModelPool, one call for the N runs (docs/results/performance.md: the costs).
-Both give model.py's values to rounding (the operations are the same up to their order), tested.
+model.tool_kinematics makes six Pinocchio calls per run (Pinocchio 4.1 has no batched kinematics).
+Forward dynamics: Pinocchio's abaInParallel over a ModelPool, one call for the N runs; M and h:
+model.dynamics_terms run by run (docs/results/performance.md: the costs). The kinematics give
+model.py's values to rounding (the operations are the same up to their order), tested.
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from d2m2_description.model import tool_frame_id
+from d2m2_description.model import dynamics_terms, tool_frame_id
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 
@@ -123,19 +124,18 @@ class Chain:
 
 
 class Dynamics:
-    """Eq. 2's terms over runs: q̈ through Pinocchio's abaInParallel, h through rneaInParallel (one
-    call each for the N runs, on a ModelPool; one thread: a study's workers are the cores'
-    processes), M by the composite rigid bodies in numpy on the Chain. scale: each run's
-    mass_scale (load_model's): M and h are linear in the masses and inertias."""
+    """Eq. 2's terms over runs: q̈ through Pinocchio's abaInParallel (one call for the N runs, on a
+    ModelPool; one thread: a study's workers are the cores' processes), M and h through
+    model.dynamics_terms run by run (Pinocchio 4.1 has no batched crba: its crba and
+    nonLinearEffects cost about 2 µs a run, less than a numpy composite-rigid-body pass over the
+    runs). scale: each run's mass_scale (load_model's): M and h are linear in
+    the masses and inertias."""
 
     def __init__(self, model):
+        self.model, self.data = model, model.createData()
         self.pool = pin.ModelPool(model, 1)
         self.damping = model.damping.copy()
         self.chain = Chain(model)
-        inertias = [model.inertias[i] for i in range(1, model.njoints)]
-        self.mass = np.array([x.mass for x in inertias])  # kg, link i (after joint i)
-        self.lever = np.array([x.lever for x in inertias])  # m, its centre of mass in its frame
-        self.inertia = np.array([x.inertia for x in inertias])  # kg·m², about it
 
     def forward(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ (N, nv) of eq. 2 with viscous friction −damping·q̇, for q, v, tau (N, nv)."""
@@ -146,28 +146,5 @@ class Dynamics:
 
     def terms(self, q: np.ndarray, v: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """model.dynamics_terms for each run: M (N, nv, nv) and h = C(q,q̇)q̇ + g(q) (N, nv)."""
-        qc, vc = np.ascontiguousarray(q.T), np.ascontiguousarray(v.T)
-        h = np.empty_like(vc)
-        pin.rneaInParallel(1, self.pool, qc, vc, np.zeros_like(vc), h)
-        return scale[:, None, None] * self.mass_matrix(q), scale[:, None] * h.T
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M(q) (N, nv, nv): M_ij = S_iᵀ·Ic_j·S_j for i <= j, with S_j = (z_j; p_j × z_j) joint j's
-        motion (Plücker, about the world origin) and Ic_j the inertia of links j..n (suffix sums)."""
-        bodies = []
-        axes, origins, _, _ = self.chain.joints(q, bodies)
-        R = np.array(bodies)  # (nv, N, 3, 3)
-        m = self.mass[:, None, None]
-        c = origins + np.einsum("bnij,bj->bni", R, self.lever)  # centres of mass, world
-        inertia = np.einsum("bnij,bjk,bnlk->bnil", R, self.inertia, R)  # about them, world axes
-        cc = np.einsum("bni,bnj->bnij", c, c)
-        about_origin = inertia + m[..., None] * (np.einsum("bnii->bn", cc)[..., None, None] * np.eye(3) - cc)
-        first = m * c  # first moments m·c
-        suffix = [np.flip(np.cumsum(np.flip(x, 0), 0), 0) for x in (about_origin, first)]
-        mass = np.flip(np.cumsum(np.flip(self.mass)))[:, None, None]
-        v_o = _cross(origins, axes)  # the world origin's velocity per unit rate of joint j
-        momentum = mass * v_o + _cross(axes, suffix[1])  # of links j..n, (nv, N, 3)
-        moment = np.einsum("jnik,jnk->jni", suffix[0], axes) + _cross(suffix[1], v_o)
-        A = np.einsum("ink,jnk->nij", axes, moment) + np.einsum("ink,jnk->nij", v_o, momentum)  # S_iᵀ·Ic_j·S_j
-        upper = np.triu(np.ones((self.chain.nv,) * 2, bool))
-        return np.where(upper, A, A.transpose(0, 2, 1))
+        M, h = zip(*(dynamics_terms(self.model, self.data, qi, vi) for qi, vi in zip(q, v)))
+        return scale[:, None, None] * np.array(M), scale[:, None] * np.array(h)
