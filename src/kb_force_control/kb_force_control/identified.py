@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import NamedTuple
 
 import numpy as np
@@ -133,7 +134,7 @@ def rls(g: IdentifiedGains, state: IdentifiedState, y, phi: np.ndarray, forget):
 
 
 class IdentifiedForceLaw(KernelLaw):
-    step, theta_of = staticmethod(step), staticmethod(lambda state: state.theta_hat)
+    step, theta_of = staticmethod(step), staticmethod(attrgetter("theta_hat"))
 
     def __init__(self, gains: IdentifiedGains, theta_hat_0):
         theta = np.asarray(theta_hat_0, float)

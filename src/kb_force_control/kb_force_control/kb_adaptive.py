@@ -14,6 +14,7 @@ clipped to it (docs/CONTROL.md gives why it keeps the Lyapunov argument). 'box' 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import attrgetter
 from functools import cached_property
 from typing import NamedTuple
 
@@ -86,7 +87,7 @@ def project(theta: np.ndarray, lo, hi) -> np.ndarray:
 
 class AdaptiveForceLaw(KernelLaw):
     """configure(gains), reset(), update(inputs, period) -> ForceOutput; θ̂ starts at theta_hat_0."""
-    step, theta_of = staticmethod(step), staticmethod(lambda state: state.theta_hat)
+    step, theta_of = staticmethod(step), staticmethod(attrgetter("theta_hat"))
 
     def __init__(self, gains: ForceGains, theta_hat_0):
         theta = np.asarray(theta_hat_0, float)
