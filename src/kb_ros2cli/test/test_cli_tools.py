@@ -147,7 +147,8 @@ def fd(t: float) -> float:
 def test_topic_list_echo_hz_on_a_running_node(procs, clock):
     reference = procs.node("ros2run", "kb_force_control", "force_reference")
     # Up first (its imports take seconds on a busy machine): a list must not run before it exists.
-    assert "offset" in ok(kb(procs, "kb_param", "list", "force_reference", "--timeout", "20")).split()
+    settled(procs, (["kb_param", "list", "force_reference", "--timeout", "20"], lambda out: "offset" in out.split(),
+                    "force_reference's parameters"), timeout=120.0)
     # Independent looks at the running system, side by side (each one's cost is mostly discovery;
     # some participants are found only at Fast DDS's next announcement, 3 s: hence --wait 3.5); the
     # listings are polled until they show every topic.
