@@ -75,4 +75,4 @@ def test_the_emulator_without_a_controller_stops_with_one_line(procs, tmp_path):
     result = procs.run("driver_emulator", *args, timeout=120)
     assert result.returncode == 1
     assert result.stderr.strip().splitlines()[-1] == (
-        "d2m2_plant: error: no first command on /d2m2/wrench_command for 1.0 s (wall); the robot stops")
+        "d2m2_plant: error: no first command on /d2m2/wrench_command within 1.0 s (wall); the robot stops")

@@ -118,7 +118,8 @@ def test_an_unknown_command_line_parameter_stops_the_node(procs):
 def test_ros2run_lists_and_refuses(procs):
     listing = procs.run("ros2run", "kb_tissue_sim")
     assert listing.returncode == 0
-    assert listing.stdout.split("\n")[:2] == ["kb_tissue_sim d2m2_plant", "kb_tissue_sim tissue_sim"]
+    assert listing.stdout.split("\n")[:3] == ["kb_tissue_sim d2m2_plant", "kb_tissue_sim driver_emulator",
+                                            "kb_tissue_sim tissue_sim"]
     missing = procs.run("ros2run", "kb_tissue_sim", "no_node")
     assert missing.returncode == 2 and "no executable 'no_node'" in missing.stderr
     unknown = procs.run("ros2run", "no_package")

@@ -3,8 +3,8 @@ by every bag reader of the suite before it is inflated, in one line naming the b
 the limit (exit 2), at bounded memory; a bag whose metadata.yaml counts disagree with its storage
 is said to; a normal bag reads as before."""
 import os
-import resource
 import subprocess
+import sys
 
 import pytest
 import yaml
@@ -80,19 +80,28 @@ def test_a_bag_within_the_limits_reads_as_before(tmp_path):
     assert len(read_raw(bag, "/force_reference")) == 100  # every message recorded, none lost
 
 
-def _limited():
-    resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE, ADDRESS_SPACE))
+# The tool is forked from a small launcher, not from this test process: a child's peak resident memory
+# (ru_maxrss) starts from the high-water mark of the process it was forked from, so a tool forked from a
+# pytest worker would report the worker's size, not its own.
+LAUNCHER = """
+import os, resource, sys
+limit = int(sys.argv[1])
+pid = os.fork()
+if pid == 0:
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+    os.execv(sys.argv[2], sys.argv[2:])
+_, status, usage = os.wait4(pid, 0)
+print(os.waitstatus_to_exitcode(status), usage.ru_maxrss)
+"""
 
 
 def run_measured(argv, env) -> tuple[int, str, int]:
     """A tool as a process in ADDRESS_SPACE: its exit status, stderr and peak resident memory (KiB, its own rusage)."""
-    with open(os.devnull, "w") as null, subprocess.Popen(argv, env=env, stdout=null, stderr=subprocess.PIPE,
-                                                         stdin=subprocess.DEVNULL, text=True,
-                                                         preexec_fn=_limited) as proc:
-        err = proc.stderr.read()
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-    return proc.returncode, err, usage.ru_maxrss
+    result = subprocess.run([sys.executable, "-c", LAUNCHER, str(ADDRESS_SPACE), *argv], env=env,
+                            capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=120)
+    code, peak_kib = (int(v) for v in result.stdout.split())
+    return code, result.stderr, peak_kib
 
 
 @pytest.mark.process

@@ -177,7 +177,7 @@ class DriverEmulatorNode(Node):
         limit = self.params["start_timeout"] if self._last_command_wall is None else self.params["command_timeout"]
         if waited > limit:
             what = "no first command" if self._last_command_wall is None else "no command"
-            raise RuntimeFailure(f"{what} on {topics.WRENCH_COMMAND} for {waited:.1f} s (wall); the robot stops")
+            raise RuntimeFailure(f"{what} on {topics.WRENCH_COMMAND} within {limit:.1f} s (wall); the robot stops")
 
     def finish(self):
         """Report the statistics, write the bag, end the process (exit 0)."""
