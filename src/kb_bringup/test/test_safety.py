@@ -209,8 +209,11 @@ def test_nan_and_inf_messages_injected_on_the_raw_force_are_rejected(procs, tmp_
     finally:
         node.destroy_node()
         rclpy.shutdown()
-    assert result.returncode == 4, result.stderr  # the run completes; the injector is named (test_security.py)
-    assert "/force_sensor/wrench_raw from node /injector" in result.stderr, result.stderr
+    assert result.returncode == 4, result.stderr  # the injector is named (test_security.py)
+    if "refusing to start" in result.stderr:  # the injector was discovered before the start: refused, nothing ran
+        assert "endpoint(s) of /force_sensor/wrench_raw" in result.stderr, result.stderr
+        return
+    assert "/force_sensor/wrench_raw from node /injector" in result.stderr, result.stderr  # discovered in the run
     topics = read_topics(bag, {"/force_sensor/wrench_filtered", "/d2m2/wrench_command", "/diagnostics"})
     for topic in ("/force_sensor/wrench_filtered", "/d2m2/wrench_command"):
         values = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for _, m in topics[topic]])

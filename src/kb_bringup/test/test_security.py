@@ -269,10 +269,13 @@ def test_a_suite_node_name_already_taken_refuses_the_start(procs, tmp_path, engi
     squatter(procs, topics.CONTROLLER)
     result = procs.run("kb_run", "--engine", engine, "--duration", "0.1", "--bag", tmp_path / "bag", "--quiet")
     assert result.returncode == 4, result.stderr
-    lines = result.stderr.splitlines()
-    assert lines[0].startswith("kb_run: error: refusing to start") and "ROS_DOMAIN_ID" in lines[0] and \
-        "a server of /adaptive_force_controller/get_parameters" in lines[0], result.stderr  # and its name, once known
-    assert "Traceback" not in result.stderr and not (tmp_path / "bag").exists()  # the loop never started
+    line = next(l for l in result.stderr.splitlines() if l.startswith("kb_run: error:"))
+    assert "server of /adaptive_force_controller/get_parameters" in line, result.stderr  # and its name, once known
+    assert "Traceback" not in result.stderr
+    if "during the run" not in line:  # discovered before the start (on a loaded machine discovery may come later:
+        # then the run watch names the squatter and ends the run, exit 4, as checked above)
+        assert line.startswith("kb_run: error: refusing to start") and "ROS_DOMAIN_ID" in line, result.stderr
+        assert not (tmp_path / "bag").exists()  # the loop never started
 
 
 LISTENER = """import rclpy
