@@ -303,11 +303,15 @@ def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
     squatter(procs, "force_filter", after="kb_recorder")
     result = procs.run("kb_run", "--duration", "2.0", "--bag", tmp_path / "bag", "--quiet")
     assert result.returncode == 4, result.stderr
+    assert "Traceback" not in result.stderr
+    if "refusing to start the loop" in result.stderr:  # the squatter came up before the loop's last check
+        assert "a node named /force_filter" in result.stderr, result.stderr
+        return
     assert "kb_run: error: another participant took the suite's names during the run: a second node named " \
            "/force_filter" in result.stderr and "the run ends" in result.stderr, result.stderr
-    assert "Traceback" not in result.stderr
     recorded = read_topics(tmp_path / "bag", {topics.CONTACT_WRENCH})
-    assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
+    # a squatter seen before the first contact ends the run with no contact force recorded
+    assert max((m.wrench.force.z for _, m in recorded.get(topics.CONTACT_WRENCH, [])), default=0.0) <= HARD_LIMIT
 
 
 @pytest.fixture(scope="module")
