@@ -11,6 +11,8 @@ import signal
 
 import pytest
 
+from kb_common.lockstep import SECRET_ENV
+from kb_common.publishers import SUITE_PIDS_ENV
 from node_procs import Procs, next_domain
 from simd_shift import other_cpu
 
@@ -60,6 +62,8 @@ def _simd_shift(request):
 def ros_env(monkeypatch):
     """An environment with a domain of its own, localhost discovery; also set in os.environ."""
     domain = next_domain()
+    for key in (SECRET_ENV, SUITE_PIDS_ENV):  # a run's own (kb_run sets them for its nodes)
+        monkeypatch.delenv(key, raising=False)
     monkeypatch.setenv("ROS_DOMAIN_ID", domain)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return dict(os.environ)

@@ -69,8 +69,10 @@ class Run:
         self._plant_done = None
         self.run_id = f"{os.getpid()}-{uuid.uuid4().hex[:12]}"  # nodes of another run never count (lockstep)
         # the lock-step protocol's key (kb_common.lockstep) and the list of the run's processes
-        # (kb_common.publishers), in the environment of the nodes, never a parameter
+        # (kb_common.publishers), in the environment of the nodes, never a parameter; set in this
+        # process's too (the composed engine's nodes) until stop() puts back what was there
         self.pids_file = self.logs / PIDS_FILE
+        self._outer_env = {k: os.environ.get(k) for k in (SECRET_ENV, SUITE_PIDS_ENV, "ROS_LOG_DIR")}
         os.environ.update({SECRET_ENV: secrets.token_hex(16), SUITE_PIDS_ENV: str(self.pids_file)})
         self.env = dict(env, **{k: os.environ[k] for k in (SECRET_ENV, SUITE_PIDS_ENV)})
         self.managed = [n.name for n in NODES if "autostart" in plan.values[n.name]]
@@ -275,6 +277,16 @@ class Run:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        self._restore_env()
+
+    def _restore_env(self):
+        """This process's environment as before the run: a next run or node started from this
+        process (kb_demo, a test) never inherits this run's secret, process list and log folder."""
+        for key, value in self._outer_env.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
     def _realtime_verdict(self, gaps: dict):
         """The share of late periods, always printed (also with --quiet); kept in late_share."""

@@ -394,9 +394,13 @@ def test_a_bag_that_appears_before_the_run_opens_it_is_left_untouched(ros_env, t
     if engine == "inprocess":
         code = run.execute_inprocess(plan, bag)
     else:
+        outer = dict(os.environ)
         r = (node_run.ComposedRun if engine == "composed" else node_run.Run)(plan, bag, dict(ros_env), quiet=True)
         code = run.execute(r)
         assert [p.exit_code() is not None for p in r.procs] == [True] * len(r.procs)
+        # the run's secret and process list stay the run's: a node started next from this process
+        # would be taken for a stranger by the run's list (left behind with the unopened bag's logs)
+        assert dict(os.environ) == outer
     err = capsys.readouterr().err
     assert code == 1, err
     assert f"kb_run: error: cannot open the bag {bag}" in err and "exists" in err
