@@ -27,7 +27,7 @@ check: $(STAMP)
 NO_AVX512 := AVX512F AVX512CD AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR X86_V4
 
 test: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadscope
+	$(PY) -m pytest -n 2 --dist loadscope --durations=20
 	NPY_DISABLE_CPU_FEATURES="$(NO_AVX512)" $(PY) -m pytest -n 2 --dist loadscope -m simd
 
 bench: $(STAMP)

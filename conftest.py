@@ -25,6 +25,13 @@ def tier_of(item) -> str | None:
     return tiers[0] if len(tiers) == 1 else None
 
 
+def pytest_report_header(config):
+    """Which of numpy's SIMD paths this run takes: the `simd` tests' results depend on it."""
+    from numpy._core._multiarray_umath import __cpu_features__  # numpy's own runtime dispatch table
+    on = "on" if __cpu_features__.get("AVX512F") else "off"
+    return f"numpy AVX-512 kernels: {on} (NPY_DISABLE_CPU_FEATURES={os.environ.get('NPY_DISABLE_CPU_FEATURES', '')!r})"
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     wrong = [f"{item.nodeid}: {[m.name for m in item.iter_markers() if m.name in TIERS] or 'no tier'}"
