@@ -1,4 +1,8 @@
-"""Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine."""
+"""Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine.
+
+The nodes and the engine call the same kernels on the same operands (float64 messages carry every
+bit), so on one machine their values are equal to the last bit: compared exactly, never within a
+tolerance."""
 import numpy as np
 import pytest
 
@@ -38,7 +42,7 @@ def test_the_in_process_engine_gives_the_pipelines_contact_force(procs, tmp_path
     trace = engine.run(plan.values, DURATION)
     pipeline = forces(bag, "/tissue/contact_wrench")
     assert pipeline.shape == trace.f_e.shape
-    assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6
+    assert np.array_equal(pipeline, trace.f_e)
     assert np.max(np.abs(pipeline)) > 0.1  # the comparison is not between two zero series
 
 
@@ -54,7 +58,7 @@ def test_kb_run_inprocess_writes_the_pipelines_topics_and_values(procs, tmp_path
         stamps_a = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in a[topic]]
         stamps_b = [(log, m.header.stamp.sec, m.header.stamp.nanosec) for log, m in b[topic]]
         assert stamps_a == stamps_b, topic
-        assert np.max(np.abs(forces(nodes, topic) - forces(tmp_path / "inprocess", topic))) <= 1e-6, topic
+        assert np.array_equal(forces(nodes, topic), forces(tmp_path / "inprocess", topic)), topic
 
 
 def test_the_composed_process_gives_the_same_bag_as_the_in_process_engine(procs, tmp_path):
@@ -95,7 +99,7 @@ def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path, mo
     assert plan.values["adaptive_force_controller"]["tissue_filter_mode"] == mode
     trace = engine.run(plan.values, DURATION)
     pipeline = forces(tmp_path / "nodes", "/tissue/contact_wrench")
-    assert np.max(np.abs(pipeline - trace.f_e)) <= 1e-6 and np.max(pipeline) > 0.1
+    assert np.array_equal(pipeline, trace.f_e) and np.max(pipeline) > 0.1
     default = engine.run(make_plan("paper", duration=DURATION).values, DURATION)
     assert np.max(np.abs(trace.f_e - default.f_e)) > 1e-3  # the world reached the loop
     tracked = read_topics(tmp_path / "nodes", {topics.TRACKER_POSE})[topics.TRACKER_POSE]
