@@ -7,10 +7,12 @@ axis last, the kernel's plain operators, its unpacking (`a, b, c = theta`) and n
 broadcasting work on both, and a run mask (N,) broadcasts against every field as it is.
 
     stack(items)              the runs' single objects -> one object of N runs
+    kind(obj)                 what stack needs equal in every run: the class, the str and bool fields
     take(obj, idx)            only the runs idx, in that order
     where(mask, new, old)     new for the runs of mask, old for the others (the runs not active)
 
-str and bool fields are a block's structure: equal in every run, they stay single values.
+str and bool fields are a stack's structure (kind): equal in every run, they stay single values
+(a block of runs that differ holds one stack per kind: kb_common.variants).
 select and clip are the kernels' branches, a Python branch on one run and numpy's on N; matvec
 and dot their products, numpy's @ on one run (its cost on a 3-vector is half einsum's).
 """
@@ -40,6 +42,13 @@ def _build(kind, values: dict):
 
 def _single(value) -> bool:
     return value is None or isinstance(value, (str, bool, np.bool_))
+
+
+def kind(obj) -> tuple:
+    """What the runs stacked together must share: obj's class and its str and bool field values
+    (kb_common.variants splits a block's runs by it)."""
+    kind_ = type(obj)
+    return (kind_, *((name, v) for name in _fields(kind_) for v in (getattr(obj, name),) if _single(v)))
 
 
 def stack(items: list):

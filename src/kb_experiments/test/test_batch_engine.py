@@ -10,7 +10,11 @@ from batch_equal import assert_close, gap
 from ulp_growth import TIMES, nudged_every_period
 
 from node_procs import CONFIG
+from kb_common import runs
 from kb_experiments import study, sweep
+from kb_force_control.laws import LAW_NAMES
+from kb_force_control.reference import PROFILES
+from kb_force_control.tissue_filter import MODES
 from kb_suite import batch_engine, batch_twins
 from kb_suite.batch_summary import RunEnd
 from kb_suite.scenario import make_plan
@@ -18,6 +22,7 @@ from kb_tissue_sim import tissue_models
 from kb_tissue_sim.tissue_models.kelvin_boltzmann import KelvinBoltzmann
 
 DURATION = 0.3
+DELAYS = (0, 1, 2)  # d2m2_plant.command_delay, periods
 STOP_SOON = {"guard_threshold": 0.5, "guard_steps": 0}  # the oscillation guard's safe stop early in the run
 RUNS = {  # name: changes of the paper scenario
     "ok": {"tissue_sim": {"seed": 3}},
@@ -66,16 +71,72 @@ def assert_same(a: study.Summary, b: tuple):
         assert_close(x, y, name, rtol)
 
 
+class Exploding(KelvinBoltzmann):
+    """Kelvin-Boltzmann tissue whose force turns NaN above 1.5 N when its alpha is above 0.06 s
+    (the marked runs only; on one run or a stack of them)."""
+
+    def step(self, f_e, drive_0, drive_1, dt):
+        return runs.select((self.alpha > 0.06) & (f_e > 1.5), math.nan, super().step(f_e, drive_0, drive_1, dt))
+
+
+NAN = {"tissue_sim": {"model": "kelvin_boltzmann", "alpha": 0.07, "seed": 2}, "force_filter": {"max_coast": 1000}}
+CAMERA = {"tracking_rate": 30.0}
+# every registry's values, cycled over the block's runs (the counts are coprime but for the delays and
+# profiles, whose cycle is shifted): each law, model, tracker, delay and profile at least twice
+AXES = (LAW_NAMES, tissue_models.NAMES, ({}, CAMERA), DELAYS, PROFILES)
+
+
+def mixed_runs() -> list:
+    """(name, changes, law) of a block mixing every axis, with every outcome on some of its runs."""
+    out = []
+    for i in range(2 * len(LAW_NAMES) * len(tissue_models.NAMES) // 5):
+        law, model, tracker, delay, profile = (axis[(i + i // 3 * (k == 4)) % len(axis)] for k, axis in enumerate(AXES))
+        modes = {"tissue_filter_mode": MODES[i // 2 % 2]} if tracker else {}  # continuous, sampled
+        out.append((f"{law}, {model}, {'camera' if tracker else 'exact'}, delay {delay}, {profile}",
+                    {"tissue_sim": {"model": model, "seed": i, **tracker}, "d2m2_plant": {"command_delay": delay},
+                     "force_reference": {"profile": profile}, "adaptive_force_controller": modes}, law))
+    return out
+
+
+OUTCOMES = {"safe stop": {"adaptive_force_controller": STOP_SOON}, "NaN": NAN, "robot guard": RUNS["robot guard"],
+            "fault": RUNS["fault"], "fault at the first period": RUNS["fault at the first period"],
+            "error": RUNS["error"]}  # from the last run back (the third's Kelvin-Voigt trips the robot guard anyway)
+
+
+def merged(a: dict, b: dict) -> dict:
+    return {node: {**a.get(node, {}), **b.get(node, {})} for node in {*a, *b}}
+
+
 @pytest.mark.simd
 @pytest.mark.unit
 @pytest.mark.parametrize("end_at_safe_stop", [False, True])
-def test_each_run_of_a_mixed_block_ends_as_its_single_run(end_at_safe_stop):
-    vs = [values(c) for c in RUNS.values()]
+def test_each_run_of_a_mixed_block_ends_as_its_single_run(monkeypatch, end_at_safe_stop):
+    """One block of every law, tissue model, tracker, command delay and reference profile, the
+    tissue filter on (a camera's) and off: each run ends as its single run, the outcomes of
+    OUTCOMES put on the last runs (each keeps its law and other axes). A NaN force is no limit's
+    trip: the controller's non-finite command latches the safe stop (with NaN figures); the
+    "unstable" outcome a finite force above 100 N would give is the robot guard's stop first (its
+    limit is at most 100 N), so no parameter reaches it: the rule is tested on a summary below."""
+    monkeypatch.setitem(tissue_models.CLASSES, "kelvin_boltzmann", Exploding)
+    cases = mixed_runs()
+    for k, (outcome, changes) in enumerate(OUTCOMES.items()):
+        name, base, law = cases[-1 - k]
+        cases[-1 - k] = (outcome, merged(base, changes), law)
+    vs = [values(changes, law) for _, changes, law in cases]
+    assert len({batch_engine.structure(v) for v in vs}) == 1
+    for axis, node, name in ((LAW_NAMES, "adaptive_force_controller", "law"), (DELAYS, "d2m2_plant", "command_delay"),
+                             (tissue_models.NAMES, "tissue_sim", "model"), (PROFILES, "force_reference", "profile")):
+        assert {v[node][name] for v in vs} == set(axis)
+    assert {v["adaptive_force_controller"]["tissue_filter_bandwidth"] > 0 for v in vs} == {False, True}
     expected = [single_within(v, 0.1, end_at_safe_stop) for v in vs]
-    outcomes = {name: s.outcome for name, (s, _) in zip(RUNS, expected)}
-    assert outcomes == {"ok": "ok", "ok, other gains": "ok", "safe stop": "safe stop", "fault": "fault",
-                        "fault at the first period": "fault", "coasting, no fault": "ok",
-                        "robot guard": "safe stop", "error": "error"}
+    ends = {name: s for (name, _, _), (s, _) in zip(cases, expected)}
+    assert "ok" in {ends[name].outcome for name in ends if name not in OUTCOMES}  # (a Kelvin-Voigt step or two
+    # trips the robot guard at the start)
+    assert {name: ends[name].outcome for name in OUTCOMES} == {
+        "safe stop": "safe stop", "NaN": "safe stop", "fault": "fault", "fault at the first period": "fault",
+        "robot guard": "safe stop", "error": "error"}
+    assert math.isnan(ends["NaN"].max_abs_f_e) and not math.isnan(ends["safe stop"].max_abs_f_e)
+    assert ends["robot guard"].detail.startswith("ROBOT GUARD STOP")
     for got, want in zip(batch(vs, 0.1, end_at_safe_stop), expected):
         assert_same(got, want)
 
@@ -96,42 +157,16 @@ def test_a_block_of_sampled_tissue_filter_runs_ends_as_its_single_runs():
 @pytest.mark.unit
 def test_a_block_of_harmonic_estimator_runs_on_varying_hearts_ends_as_its_single_runs():
     """The harmonic estimator (run by run) behind a late, noisy 30 Hz camera, on hearts of their own
-    seeded variability (the tissue's motion run by run), in one block; a metronome's run is of
-    another structure."""
+    seeded variability (the tissue's motion run by run) and a metronome's (the block's periodic
+    motion), in one block with a run of the continuous observer (the block's tissue filters then
+    run by run: the harmonic mode has no twin)."""
     vs = [values({"tissue_sim": {"tracking_rate": 30.0, "tracking_delay": 0.04, "tracking_noise": 1e-4, "seed": seed,
-                                 "heart_rate_variability": hrv, "respiration_variability": 0.1},
-                  "adaptive_force_controller": {"tissue_filter_mode": "harmonic"}})
-          for seed, hrv in ((3, 0.05), (4, 0.08))]
+                                 "heart_rate_variability": hrv, "respiration_variability": rv},
+                  "adaptive_force_controller": {"tissue_filter_mode": mode}})
+          for seed, hrv, rv, mode in ((3, 0.05, 0.1, "harmonic"), (4, 0.0, 0.0, "harmonic"),
+                                      (5, 0.08, 0.1, "continuous"))]
     assert len({batch_engine.structure(v) for v in vs}) == 1
-    metronome = values({"tissue_sim": {"tracking_rate": 30.0}, "adaptive_force_controller": {"tissue_filter_mode":
-                                                                                            "harmonic"}})
-    assert batch_engine.structure(metronome) != batch_engine.structure(vs[0])
     for got, want in zip(batch(vs, 0.1), [single_within(v, 0.1) for v in vs]):
-        assert_same(got, want)
-
-
-class Exploding(KelvinBoltzmann):
-    """Kelvin-Boltzmann tissue whose force turns NaN above 1.5 N when its alpha is above 0.06 s
-    (the marked runs only)."""
-
-    def step(self, f_e, drive_0, drive_1, dt):
-        return math.nan if self.alpha > 0.06 and f_e > 1.5 else super().step(f_e, drive_0, drive_1, dt)
-
-
-@pytest.mark.simd
-@pytest.mark.unit
-def test_a_run_gone_nan_ends_as_its_single_run_and_the_others_go_on(monkeypatch):
-    """A NaN force is no limit's trip: the controller's non-finite command latches the safe stop
-    (with NaN figures); the "unstable" outcome a finite force above 100 N would give is the robot
-    guard's stop first (its limit is at most 100 N), so no parameter reaches it: the rule is below."""
-    monkeypatch.setitem(tissue_models.CLASSES, "kelvin_boltzmann", Exploding)
-    changes = {"force_filter": {"max_coast": 1000}}
-    vs = [values({**changes, "tissue_sim": {"alpha": alpha, "seed": 2}}) for alpha in (0.0567, 0.07, 0.0567)]
-    expected = [single_within(v) for v in vs]
-    assert [s.outcome for s, _ in expected] == ["ok", "safe stop", "ok"]
-    assert math.isnan(expected[1][0].max_abs_f_e)
-    per_run_tissue = {k: v for k, v in batch_twins.TWINS.items() if k != "tissue"}  # its own model: as the single
-    for got, want in zip(batch(vs, twins=per_run_tissue), expected):
         assert_same(got, want)
 
 
@@ -153,11 +188,11 @@ def test_a_study_is_grouped_into_blocks_of_one_structure_in_run_order():
     paper = values({})
     runs = [(values(c, controller), DURATION, 10.0, False) for c, controller in (
         ({"tissue_sim": {"seed": 1}}, "adaptive"), ({"tissue_sim": {"model": "maxwell"}}, "adaptive"),
-        ({"tissue_sim": {"seed": 2}}, "adaptive"), ({"tissue_sim": {"seed": 3}}, "fixed"),
+        ({"d2m2_plant": {"substeps": 2}}, "adaptive"), ({"tissue_sim": {"seed": 3}}, "fixed"),
         ({"d2m2_plant": {"command_delay": 2}}, "adaptive"), ({"tissue_sim": {"seed": 5}}, "adaptive"))]
     assert batch_engine.structure(paper) == batch_engine.structure(runs[0][0])
-    # the fixed controller is the law kb_fixed (read-only `law`: a structure of its own), not other gains
-    assert batch_engine.blocks(runs, 2) == [[0, 2], [5], [1], [3], [4]]
+    # another model, law or delay is the same structure; other substeps (the integration's loop) are not
+    assert batch_engine.blocks(runs, 2) == [[0, 1], [3, 4], [5], [2]]
     got = study.summarize_block(runs)
     for (summary, wall), run in zip(got, runs):
         assert_same(summary, single_within(run[0], run[2]))
@@ -248,11 +283,11 @@ def test_kb_sweep_refuses_a_bad_engine_or_block_before_any_run(capsys, args, mes
 @pytest.mark.unit
 def test_a_structure_of_fewer_runs_than_min_batch_runs_run_by_run_with_the_same_rows(monkeypatch):
     runs = [(values({"tissue_sim": {"seed": s}}), DURATION, 10.0, False) for s in (1, 2, 3)]
-    runs.append((values({"tissue_sim": {"model": "maxwell"}}), DURATION, 10.0, False))
+    runs.append((values({"d2m2_plant": {"substeps": 2}}), DURATION, 10.0, False))
     batched, run_block = [], batch_engine.run_block
     monkeypatch.setattr(batch_engine, "run_block", lambda vs, *a: batched.append(len(vs)) or run_block(vs, *a))
     got = study.summarize_block(runs, min_batch=2)
-    assert batched == [3]  # the lone Maxwell run went through the single engine
+    assert batched == [3]  # the lone run of two substeps went through the single engine
     for (summary, _), run in zip(got, runs):
         assert_same(summary, single_within(run[0], run[2]))
     # kb_sweep: without --block, a block of fewer than MIN_BATCH runs runs run by run; a --block given is batched

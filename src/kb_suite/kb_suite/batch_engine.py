@@ -1,8 +1,10 @@
-"""The batched engine: N runs of one structure advanced together, period by period.
+"""The batched engine: N runs of one structure (structure()) advanced together, period by period.
 
 BatchLoop is engine.Loop over a leading run axis: the same modules in the same order, each behind
 a batch interface (the batch contract, docs/STUDIES.md): a batched twin where one exists and is
-tested equal, else PerRun (kb_suite.batch_perrun: the single objects in a loop). run_block ends
+tested equal, else PerRun (kb_suite.batch_perrun: the single objects in a loop); a block's runs may
+differ in every parameter but the rate, the substeps and a list's length (each twin holds one
+sub-batch per variant of what it branches on: kb_suite.batch_twins). run_block ends
 each run as engine.run would: a filter fault ends it before its controller runs that period (not
 recorded); end_at_safe_stop ends it before the first period after its safe stop (the
 controller's or the robot guard's) latched; an
@@ -16,26 +18,20 @@ from kb_common.stamps import period_ns, seconds
 from kb_force_control.batch import BatchMeasurement
 from kb_suite import batch_perrun as per_run
 from kb_suite import batch_twins, engine
-from kb_tissue_sim import config as world
 from kb_suite.batch_summary import RunEnd, Running
 
-# numeric parameters a block shares besides the structure: the lock-step period, and integers that
-# change array shapes or loop counts
-SHARED = {"d2m2_plant": ("control_rate", "substeps", "command_delay"), "force_reference": ("random.components",)}
-ZERO_OR_NOT = {"adaptive_force_controller": ("tissue_filter_bandwidth",),  # 0: a pass-through, else an observer
-               "tissue_sim": world.VARIABILITY}  # all 0: the periodic motion, which the tissue's twin sums over runs
+# numbers the runs of a block share: the lock-step period and the integration's substeps (the
+# block's one clock and loop count); every other parameter may differ between its runs
+SHARED = {"d2m2_plant": ("control_rate", "substeps")}
 
 
 def structure(values: dict) -> tuple:
-    """What the runs of one block share: every str and bool parameter, every list's length, SHARED,
-    whether each of ZERO_OR_NOT is 0."""
+    """What the runs of one block share: SHARED and every list's length (an array's shape)."""
     key = []
     for node, params in sorted(values.items()):
         for name, value in sorted(params.items()):
-            if isinstance(value, (str, bool)) or name in SHARED.get(node, ()):
+            if name in SHARED.get(node, ()):
                 key.append((node, name, value))
-            elif name in ZERO_OR_NOT.get(node, ()):
-                key.append((node, name, value == 0))
             elif isinstance(value, (list, tuple)):
                 key.append((node, name, len(value)))
     return tuple(key)

@@ -55,12 +55,11 @@ def plant_values(**changes):
     return {**v, **changes}
 
 
-@pytest.mark.parametrize("delay", [0, 2])
-def test_the_plant_batch_moves_as_its_single_plants_guard_stops_and_keep_included(delay):
+def test_the_plant_batch_moves_as_its_single_plants_guard_stops_delays_and_keep_included():
     """Random wrenches, large enough to be clipped and to trip the guard (its retract and hold on the
-    robot's model, each run in its own period); keep() mid-way."""
+    robot's model, each run in its own period), each run its own command delay; keep() mid-way."""
     vs = [plant_values(command_delay=delay, contact_force_limit=lim, initial_tip_position=[0.4, y, 0.15])
-          for lim, y in ((8.2, 0.0), (2.0, 0.01), (8.2, -0.01), (5.0, 0.02))]
+          for lim, y, delay in ((8.2, 0.0, 0), (2.0, 0.01, 2), (8.2, -0.01, 1), (5.0, 0.02, 2))]
     singles = [world.make_plant(v) for v in vs]
     batch = make_plant_batch(vs)
     rng = np.random.default_rng(2)
@@ -88,20 +87,26 @@ def tissue_values(model, **changes):
     return {**v, "model": model, **changes}
 
 
-@pytest.mark.parametrize("model", NAMES)
-@pytest.mark.parametrize("tracker", [{}, {"tracking_rate": 100.0, "tracking_noise": 1e-4, "tracking_delay": 0.005}])
-def test_the_tissue_batch_senses_as_its_single_contacts(model, tracker):
-    """Each run its seed, noise, dropout and motion; tool paths in and out of contact; keep() mid-way."""
+TRACKERS = ({}, {"tracking_rate": 100.0, "tracking_noise": 1e-4, "tracking_delay": 0.005})  # exact, a camera
+SENSORS = ((1, 0.01, [0.0, 0.0], 1.2), (2, 0.0, [0.05, 0.08], 1.0), (3, 0.1, [0.0, 0.0], 1.4))  # seed, noise, dropout, Hz
+
+
+def test_the_tissue_batch_senses_as_its_single_contacts():
+    """One block of every model behind both trackers, each run its seed, noise, dropout and motion
+    (one a varying rhythm); tool paths in and out of contact; keep() mid-way, reordering."""
     vs = [tissue_values(model, seed=s, noise_amplitude=a, sensor_dropout=d, heart_frequency=hz, **tracker)
-          for s, a, d, hz in ((1, 0.01, [0.0, 0.0], 1.2), (2, 0.0, [0.05, 0.08], 1.0), (3, 0.1, [0.0, 0.0], 1.4))]
+          for k, (model, tracker) in enumerate((m, t) for m in NAMES for t in TRACKERS)
+          for s, a, d, hz in (SENSORS[k % len(SENSORS)],)]
+    vs[3]["heart_rate_variability"] = 0.05
     singles = [world.make_tissue(v) for v in vs]
     batch = make_tissue_batch(vs)
     rng = np.random.default_rng(3)
-    p = np.array([[0.4, 0.0, 0.15]] * 3) + 0.01 * rng.standard_normal((3, 3))
+    p = np.array([[0.4, 0.0, 0.15]] * len(vs)) + 0.01 * rng.standard_normal((len(vs), 3))
+    kept = rng.permutation(len(vs))[:len(vs) // 2 + 1]
     for k in range(1500):  # past one CHUNK of noise
         if k == 700:
-            batch.keep(np.array([2, 0]))
-            singles, p = [singles[2], singles[0]], p[[2, 0]]
+            batch.keep(kept)
+            singles, p = [singles[i] for i in kept], p[kept]
         t = k * 1e-3
         tool_v = np.zeros_like(p)
         tool_v[:, 2] = -0.01 * np.cos(0.01 * k)  # pressing in, then leaving the tissue

@@ -109,5 +109,5 @@ class ControllerBatch:
 
 
 def make_controller_batch(vs: list) -> ControllerBatch:
-    """The adaptive_force_controller dicts of N runs, of one structure (law, regressor, projection)."""
+    """The adaptive_force_controller dicts of N runs (any mix of laws: batch/laws.py)."""
     return ControllerBatch(vs)

@@ -1,10 +1,12 @@
-"""The controller batch's force law: N single laws of one `law` as one, their gains and states
-stacked (kb_common.runs) and advanced by the law's own kernel (force_law.KernelLaw)."""
+"""The controller batch's force law: the runs' single laws stacked (kb_common.runs) and advanced
+by their law's own kernel (force_law.KernelLaw), one stack per law and str setting (regressor,
+projection) among the block's runs (kb_common.variants)."""
 from __future__ import annotations
 
 import numpy as np
 
 from kb_common import runs
+from kb_common.variants import Variants
 from kb_force_control.force_law import ForceInputs
 from kb_force_control.laws import make_law
 
@@ -13,9 +15,9 @@ class LawBatch:
     """update(m, period, active) -> (u (N,), θ̂ used (N, 3)); soften(mask, factor); theta_hat (N, 3)."""
 
     def __init__(self, singles: list):
-        """singles: the runs' laws, fresh, all of one class (their str settings equal: ValueError if not)."""
+        """singles: the runs' laws, fresh, all of one kind (class and str settings: ValueError if not)."""
         if len({type(law) for law in singles}) != 1:
-            raise ValueError("a controller batch holds runs of one law")
+            raise ValueError("a law batch holds runs of one law")
         self.step, self.theta_of = singles[0].step, singles[0].theta_of
         self.gains = runs.stack([law.gains for law in singles])
         self.state = runs.stack([law.state for law in singles])
@@ -37,8 +39,28 @@ class LawBatch:
         return u, theta
 
 
-def make_law_batch(vs: list) -> LawBatch:
-    """The laws of N runs' controller dicts, all of one `law`."""
-    if len({v["law"] for v in vs}) != 1:
-        raise ValueError("a controller batch holds runs of one law")
-    return LawBatch([make_law(v) for v in vs])
+class LawsBatch:
+    """LawBatch's interface over runs of several laws: one LawBatch per kind, each on its runs."""
+
+    def __init__(self, singles: list):
+        self.laws = Variants([(runs.kind(law.gains), runs.kind(law.state)) for law in singles],
+                             lambda positions: LawBatch([singles[i] for i in positions]))
+
+    def keep(self, idx):
+        self.laws.keep(idx)
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        return self.laws.gather([law.theta_hat for _, law in self.laws.parts])
+
+    def soften(self, mask: np.ndarray, factor: np.ndarray):
+        self.laws.call("soften", mask, factor)
+
+    def update(self, m: ForceInputs, period: float, active: np.ndarray):
+        return self.laws.gather([law.update(runs.take(m, positions), period, active[positions])
+                                 for positions, law in self.laws.parts])
+
+
+def make_law_batch(vs: list) -> LawsBatch:
+    """The laws of N runs' controller dicts (any mix of laws)."""
+    return LawsBatch([make_law(v) for v in vs])

@@ -1,8 +1,7 @@
 """plant.Plant over runs (eq. 2): RK4 in numpy over N, the tool kinematics and forward dynamics of
-d2m2_description.batch, the robot guard of guard.py, the command delay as a queue of (N, 6)."""
+d2m2_description.batch, the robot guard of guard.py, each run's command delay a tap of one delay
+line (the commands of the block's largest delay's periods, (D + 1, N, 6))."""
 from __future__ import annotations
-
-from collections import deque
 
 import numpy as np
 
@@ -15,8 +14,8 @@ from kb_tissue_sim.dynamics import rk4
 class PlantBatch:
     """advance(wrench (N,6), f_contact (N,3)), as Plant.advance for each run; q, v (N,5), tool (ToolBatch).
 
-    Built from the runs' own Plant objects (their initial pose, guard and settings: one model,
-    period, substeps and command delay for the block)."""
+    Built from the runs' own Plant objects (their initial pose, guard, command delay and settings:
+    one model, period and substeps for the block)."""
 
     def __init__(self, plants: list):
         first = plants[0]
@@ -27,14 +26,15 @@ class PlantBatch:
         self.v = np.array([p.state.v for p in plants])
         self.guard = GuardBatch([p.guard for p in plants])
         self.limit = first.model.effortLimit.copy()
-        self._delayed = deque(np.zeros((len(plants), 6)) for _ in range(first.command_delay))
+        self.delay = np.array([p.command_delay for p in plants], int)  # periods, each run's tap
+        self._sent = np.zeros((self.delay.max(initial=0) + 1, len(plants), 6))  # ring: the last D + 1 commands
         self.tool = self.chain.tool_kinematics(self.q, self.v, drift=False)
 
     def keep(self, idx):
         idx = np.asarray(idx, int)
         self.q, self.v = self.q[idx], self.v[idx]
         self.guard.keep(idx)
-        self._delayed = deque(w[idx] for w in self._delayed)
+        self.delay, self._sent = self.delay[idx], self._sent[:, idx]
         self.tool = self.tool.take(idx)
 
     @property
@@ -54,9 +54,10 @@ class PlantBatch:
         return np.array([g.stopped for g in self.guard.guards], bool)
 
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
-        if self._delayed:
-            self._delayed.append(wrench)
-            wrench = self._delayed.popleft()
+        if len(self._sent) > 1:  # as Plant's queue: the command sent `delay` periods ago (zeros before)
+            depth = len(self._sent)
+            self._sent[self.periods % depth] = wrench
+            wrench = self._sent[(self.periods - self.delay) % depth, np.arange(len(self.delay))]
         wrench = self.guard.command(wrench, f_contact, self.periods * self.period, self.model, self.data, self.q,
                                     self.v, self.tool)
         self.periods += 1
@@ -72,5 +73,5 @@ class PlantBatch:
 
 
 def make_plant_batch(vs: list) -> PlantBatch:
-    """The d2m2_plant dicts of N runs, of one structure (substeps, command_delay, control_rate)."""
+    """The d2m2_plant dicts of N runs, of one substeps and control_rate."""
     return PlantBatch([config.make_plant(v) for v in vs])

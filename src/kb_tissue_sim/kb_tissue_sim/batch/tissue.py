@@ -1,5 +1,7 @@
-"""tissue.TissueContact over runs: the motion, the five tissue models, the sensor's noise and
-dropout in numpy over N; an inexact tracker (rare in studies) stays each run's own Tracker.
+"""tissue.TissueContact over runs: the motion, the tissue models, the sensor's noise and dropout in
+numpy over N. The runs' models are one stack per model (kb_common.variants: each computes its
+runs' force); a run's motion is the block's sum of sinusoids if it is periodic, else its own
+(a replayed file, a varying rhythm); a run's inexact tracker (a camera) is its own Tracker.
 
 Each run's noise comes from its own Generator, drawn CHUNK periods at a time: the same numbers, in
 the same order, as one draw of 3 a period (a Generator's uniform fills an array draw by draw).
@@ -9,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from kb_common import runs
+from kb_common.variants import Variants
 from kb_common.stamps import NS
 from kb_tissue_sim import config
 from kb_tissue_sim.batch import BatchContact
@@ -29,13 +32,17 @@ class TissueBatch:
 
     def _arrays(self):
         c = self.contacts
-        self.model = runs.stack([x.tissue for x in c])  # its own drive and step give the N values
+        # each model's own drive and step give its runs' values
+        self.models = Variants([runs.kind(x.tissue) for x in c], lambda positions: runs.stack([c[i].tissue
+                                                                                              for i in positions]))
         self.amplitude = np.array([x.noise_amplitude for x in c])
         self.dropout = np.array([x.dropout for x in c], float).reshape(len(c), 2)
-        self.exact = all(x.tracker.exact for x in c)
-        self.synthetic = isinstance(c[0].motion, PhysiologicalMotion)
-        if self.synthetic:
-            self.motion_terms = tuple(np.stack(x, axis=-1) for x in zip(*(x.motion.terms for x in c)))
+        self.inexact = np.flatnonzero([not x.tracker.exact for x in c])
+        synthetic = np.array([isinstance(x.motion, PhysiologicalMotion) for x in c], bool)
+        self.synthetic, self.own_motion = np.flatnonzero(synthetic), np.flatnonzero(~synthetic)
+        if len(self.synthetic):
+            self.motion_terms = tuple(np.stack(x, axis=-1)
+                                      for x in zip(*(c[i].motion.terms for i in self.synthetic)))
 
     def keep(self, idx):
         idx = np.asarray(idx, int)
@@ -48,11 +55,18 @@ class TissueBatch:
             self._last = (t, drive[idx], f_e[idx])
 
     def _motion(self, t: float) -> tuple:
-        """PhysiologicalMotion.sample over runs; any other motion (a replay, VariableMotion), run by run."""
-        if not self.synthetic:  # a replayed file, or a varying rhythm: each run's own
-            m = [c.motion.sample(t) for c in self.contacts]
-            return tuple(np.array([getattr(x, f) for x in m]) for f in ("position", "velocity", "acceleration"))
-        return tuple(x.T for x in sinusoid_sums(self.motion_terms, t))
+        """PhysiologicalMotion.sample over its runs; any other motion (a replay, VariableMotion), run by run."""
+        if not len(self.own_motion):
+            return tuple(x.T for x in sinusoid_sums(self.motion_terms, t))
+        out = tuple(np.empty((len(self.contacts), 3)) for _ in range(3))
+        if len(self.synthetic):
+            for x, periodic in zip(out, sinusoid_sums(self.motion_terms, t)):
+                x[self.synthetic] = periodic.T
+        for i in self.own_motion:  # a replayed file, or a varying rhythm: the run's own
+            m = self.contacts[i].motion.sample(t)
+            for x, f in zip(out, (m.position, m.velocity, m.acceleration)):
+                x[i] = f
+        return out
 
     def _draw_noise(self) -> np.ndarray:
         if not self._noise.shape[1]:
@@ -66,12 +80,12 @@ class TissueBatch:
         position, velocity, acceleration = self._motion(t)
         x_c = self._rest[:, 2] + position[:, 2] - tool_p[:, 2]  # eq. 1: xc = x + xt
         x_c_dot = velocity[:, 2] - tool_v[:, 2]
-        drive = self.model.drive(x_c, x_c_dot)
+        drive = self.models.call("drive", x_c, x_c_dot)
         if self._last is None:
             f_e = np.zeros(len(x_c))  # first contact
         else:
             t0, drive_0, f_0 = self._last
-            f_e = self.model.step(f_0, drive_0, drive, t - t0)
+            f_e = self.models.call("step", f_0, drive_0, drive, t - t0)
         self._last = (t, drive, f_e)
         force = np.zeros((len(f_e), 3))
         force[:, 2] = f_e
@@ -79,14 +93,19 @@ class TissueBatch:
         measured[(self.dropout[:, 0] <= t) & (t < self.dropout[:, 1])] = np.nan
         tissue = (self._rest + position, velocity, acceleration)
         ns = round(t * NS)
-        if self.exact:  # the capture time as the single contact's tracker gives it: t to the ns
-            return BatchContact(force, measured, *tissue, np.full(len(f_e), ns / NS))
-        tracked = [c.tracker.update(ns, MotionSample(*(x[i] for x in tissue))) for i, c in enumerate(self.contacts)]
-        return BatchContact(force, measured, *(np.array([getattr(m, f) for m in tracked])
-                                               for f in ("position", "velocity", "acceleration")),
-                            np.array([c.tracker.sample_ns / NS for c in self.contacts]))
+        tracked_at = np.full(len(f_e), ns / NS)  # an exact tracker's capture time: t to the ns
+        if not len(self.inexact):
+            return BatchContact(force, measured, *tissue, tracked_at)
+        tracked = tuple(x.copy() for x in tissue)
+        for i in self.inexact:  # a camera: the run's own Tracker
+            tracker = self.contacts[i].tracker
+            m = tracker.update(ns, MotionSample(*(x[i] for x in tissue)))
+            for x, f in zip(tracked, (m.position, m.velocity, m.acceleration)):
+                x[i] = f
+            tracked_at[i] = tracker.sample_ns / NS
+        return BatchContact(force, measured, *tracked, tracked_at)
 
 
 def make_tissue_batch(vs: list) -> TissueBatch:
-    """The tissue_sim dicts of N runs, of one structure (model, motion file, tracker exact or not)."""
+    """The tissue_sim dicts of N runs (any mix of models, motions and trackers)."""
     return TissueBatch([config.make_tissue(v) for v in vs])
