@@ -7,7 +7,8 @@ Per-run-period cost (CPU s of the process over the runs' periods) of the single-
 (engine.run) and of blocks of each size (batch_engine.run_block), start-up (building each run's
 objects) measured apart; the throughput of both cores (one block per worker process, as kb_sweep
 hands them); the memory of the largest block (peak RSS of a process of its own); a 10 000-run
-Monte Carlo of 30 s extrapolated from them. Paper runs, each its own tissue seed.
+Monte Carlo of 30 s extrapolated from them. Paper runs, each its own tissue seed; the blocks also
+mixed as a robustness study mixes them (MIXED: laws, tissue models, trackers, command delays).
 """
 from __future__ import annotations
 
@@ -24,8 +25,12 @@ from kb_experiments import study
 from kb_experiments.bench import machine
 from kb_suite import batch_engine, engine
 from kb_suite.scenario import make_plan
+from kb_tissue_sim import tissue_models
 
 MC_RUNS, MC_DURATION = 10_000, 30.0  # the Monte Carlo the report extrapolates to
+# a mixed block's axes (docs/results/robustness-study.md's wide study): run i takes value i of each, cycled
+MIXED = {"law": ("kb_fixed", "kb_adaptive", "kb_identified"), "model": tissue_models.NAMES,
+         "tracking_rate": (0.0, 30.0), "command_delay": (0, 1, 2)}
 
 
 def _values(n: int, duration: float) -> list:
@@ -35,6 +40,15 @@ def _values(n: int, duration: float) -> list:
     for i, v in enumerate(runs):
         v["tissue_sim"]["seed"] = i + 1
     return runs
+
+
+def _mixed_values(n: int, duration: float) -> list:
+    """n paper runs, tissue seeds 1..n, run i the i-th of each of MIXED's axes (cycled; the delays
+    shifted every third run, so that each law meets each delay)."""
+    return [make_plan("paper", MIXED["law"][i % 3], duration=duration, seed=i + 1, changes={
+        "tissue_sim": {"model": MIXED["model"][i % len(MIXED["model"])],
+                       "tracking_rate": MIXED["tracking_rate"][i // len(MIXED["model"]) % 2]},
+        "d2m2_plant": {"command_delay": MIXED["command_delay"][(i + i // 3) % 3]}}).values for i in range(n)]
 
 
 def _cpu(fn) -> float:
@@ -51,9 +65,9 @@ def single_cost(duration: float) -> tuple[float, float]:
     return start, (total - start) / round(duration * 1000)
 
 
-def block_cost(n: int, duration: float) -> tuple[float, float]:
-    """(start-up CPU s per run, CPU s per run-period) of a block of n runs."""
-    vs = _values(n, duration)
+def block_cost(n: int, duration: float, values=_values) -> tuple[float, float]:
+    """(start-up CPU s per run, CPU s per run-period) of a block of n runs (values(n, duration))."""
+    vs = values(n, duration)
     start = _cpu(lambda: [engine.Loop(v) for v in vs]) / n
     total = _cpu(lambda: batch_engine.run_block(vs, duration, [10.0] * n))
     return start, (total / n - start) / round(duration * 1000)
@@ -92,7 +106,7 @@ def block_memory(n: int, duration: float) -> tuple[float, float]:
     return before, peak
 
 
-def report(args, single, blocks, parallel, memory, load) -> str:
+def report(args, single, blocks, mixed, parallel, memory, load) -> str:
     start_1, period_1 = single
     n_max = max(blocks)
     start_b, period_b = blocks[n_max]
@@ -117,9 +131,14 @@ def report(args, single, blocks, parallel, memory, load) -> str:
         "|---|---|---|---|---|---|",
         f"| single run (`engine.run`) | - | {period_1 * 1e6:.1f} | 1.0 | {1e-3 / period_1:.1f} | {start_1 * 1e3:.1f} |",
     ]
-    for n, (start, period) in blocks.items():
-        lines.append(f"| batch (`batch_engine.run_block`) | {n} | {period * 1e6:.1f} | {period_1 / period:.1f} | "
-                     f"{1e-3 / period:.1f} | {start * 1e3:.1f} |")
+    for kind, costs in (("", blocks), (", mixed", mixed)):
+        for n, (start, period) in costs.items():
+            lines.append(f"| batch (`batch_engine.run_block`){kind} | {n} | {period * 1e6:.1f} | "
+                         f"{period_1 / period:.1f} | {1e-3 / period:.1f} | {start * 1e3:.1f} |")
+    lines += ["", "Mixed: run i of a block takes the i-th value of each of " + ", ".join(
+        f"{name} {', '.join(map(str, values))}" for name, values in MIXED.items()) + " (cycled, the delays "
+        "shifted every third run; a camera's runs with the controller's tissue filter), as a robustness study's "
+        "block holds them."]
     lines += [
         "", "## Both cores", "",
         f"{args.jobs} worker processes, each a block of {n_max} runs (study.spread of study.summarize_block, as "
@@ -158,9 +177,10 @@ def main(argv=None) -> int:
     load = os.getloadavg()
     single = single_cost(args.duration)
     blocks = {n: block_cost(n, args.duration) for n in sorted(args.sizes)}
+    mixed = {n: block_cost(n, args.duration, _mixed_values) for n in sorted(args.sizes)}
     parallel = both_cores(max(args.sizes), args.duration, args.jobs)
     memory = block_memory(max(args.sizes), min(args.duration, 0.05))
-    text = report(args, single, blocks, parallel, memory, load)
+    text = report(args, single, blocks, mixed, parallel, memory, load)
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0
