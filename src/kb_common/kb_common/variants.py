@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from kb_common import runs
+
 
 class Variants:
     """The runs of a block (positions 0..N-1) by variant: parts, [(positions, sub-batch)]."""
@@ -59,3 +61,17 @@ class Variants:
         for (positions, _), x in zip(self.parts, arrays):
             out[positions] = x
         return out
+
+
+class Stacked:
+    """A variant's single objects as one (runs.stack): its attributes and methods the stacked
+    object's (its class's own kernels over the runs), keep(idx) by runs.take."""
+
+    def __init__(self, items: list):
+        self.stacked = runs.stack(items)
+
+    def keep(self, idx):
+        self.stacked = runs.take(self.stacked, idx)
+
+    def __getattr__(self, name):
+        return getattr(self.stacked, name)

@@ -34,6 +34,12 @@ class Tracker:
         self._held = None
         self.sample_ns = 0  # the capture time of the sample reported (a driver stamps it with this)
 
+    @property
+    def next_change_ns(self) -> float:
+        """The first period stamp at which update may report anything new (a sample taken or
+        delivered); before it, update reports the sample it holds."""
+        return min(self._next_ns, self._in_transit[0][0] if self._in_transit else math.inf)
+
     def update(self, ns: int, true: MotionSample) -> MotionSample:
         """What the tracker reports at the period stamped ns, given the true tissue point then."""
         if self.exact:

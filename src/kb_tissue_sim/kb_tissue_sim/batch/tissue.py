@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from kb_common import runs
-from kb_common.variants import Variants
+from kb_common.variants import Stacked, Variants
 from kb_common.stamps import NS
 from kb_tissue_sim import config
 from kb_tissue_sim.batch import BatchContact
@@ -24,31 +24,38 @@ class TissueBatch:
     """update(t, tool_p (N,3), tool_v (N,3)) -> BatchContact, as TissueContact.update for each run."""
 
     def __init__(self, contacts: list):
-        self.contacts = list(contacts)  # each run's TissueContact: its generator, tracker, motion
-        self._arrays()
-        self._noise = np.empty((len(contacts), 0, 3))
+        c = self.contacts = list(contacts)  # each run's TissueContact: its generator, tracker, motion
+        n = len(c)
+        self.models = Variants([runs.kind(x.tissue) for x in c], lambda positions: Stacked([c[i].tissue
+                                                                                           for i in positions]))
+        self.amplitude = np.array([x.noise_amplitude for x in c])
+        self.dropout = np.array([x.dropout for x in c], float).reshape(n, 2)
+        self._sets(np.array([not x.tracker.exact for x in c], bool),
+                   np.array([isinstance(x.motion, PhysiologicalMotion) for x in c], bool))
+        if len(self.periodic):
+            self.motion_terms = tuple(np.stack(x, axis=-1) for x in zip(*(c[i].motion.terms for i in self.periodic)))
+        self._noise = np.empty((n, 0, 3))
         self._rest = None  # (N, 3) m, the tool tips at first contact
         self._last = None  # (t, drive (N,), Fe (N,))
+        # each camera's report, as its Tracker last gave it, until the stamp it may change at
+        self._held, self._held_at, self._wake = np.zeros((n, 3)), np.zeros(n), np.zeros(n)
 
-    def _arrays(self):
-        c = self.contacts
-        # each model's own drive and step give its runs' values
-        self.models = Variants([runs.kind(x.tissue) for x in c], lambda positions: runs.stack([c[i].tissue
-                                                                                              for i in positions]))
-        self.amplitude = np.array([x.noise_amplitude for x in c])
-        self.dropout = np.array([x.dropout for x in c], float).reshape(len(c), 2)
-        self.inexact = np.flatnonzero([not x.tracker.exact for x in c])
-        synthetic = np.array([isinstance(x.motion, PhysiologicalMotion) for x in c], bool)
-        self.synthetic, self.own_motion = np.flatnonzero(synthetic), np.flatnonzero(~synthetic)
-        if len(self.synthetic):
-            self.motion_terms = tuple(np.stack(x, axis=-1)
-                                      for x in zip(*(c[i].motion.terms for i in self.synthetic)))
+    def _sets(self, camera: np.ndarray, periodic: np.ndarray):
+        self.camera, self.periodic, self.own_motion = (np.flatnonzero(camera), np.flatnonzero(periodic),
+                                                       np.flatnonzero(~periodic))
 
     def keep(self, idx):
         idx = np.asarray(idx, int)
+        n = len(self.contacts)
         self.contacts = [self.contacts[i] for i in idx]
-        self._arrays()
-        self._noise = self._noise[idx]
+        self.models.keep(idx)
+        camera, periodic = np.zeros(n, bool), np.zeros(n, bool)
+        camera[self.camera], periodic[self.periodic] = True, True
+        if len(self.periodic):  # the kept periodic runs' terms (their places among the periodic runs)
+            self.motion_terms = tuple(x[..., (np.cumsum(periodic) - 1)[idx[periodic[idx]]]] for x in self.motion_terms)
+        self._sets(camera[idx], periodic[idx])
+        self.amplitude, self.dropout, self._noise = self.amplitude[idx], self.dropout[idx], self._noise[idx]
+        self._held, self._held_at, self._wake = self._held[idx], self._held_at[idx], self._wake[idx]
         if self._rest is not None:
             self._rest = self._rest[idx]
             t, drive, f_e = self._last
@@ -59,9 +66,9 @@ class TissueBatch:
         if not len(self.own_motion):
             return tuple(x.T for x in sinusoid_sums(self.motion_terms, t))
         out = tuple(np.empty((len(self.contacts), 3)) for _ in range(3))
-        if len(self.synthetic):
+        if len(self.periodic):
             for x, periodic in zip(out, sinusoid_sums(self.motion_terms, t)):
-                x[self.synthetic] = periodic.T
+                x[self.periodic] = periodic.T
         for i in self.own_motion:  # a replayed file, or a varying rhythm: the run's own
             m = self.contacts[i].motion.sample(t)
             for x, f in zip(out, (m.position, m.velocity, m.acceleration)):
@@ -94,15 +101,16 @@ class TissueBatch:
         tissue = (self._rest + position, velocity, acceleration)
         ns = round(t * NS)
         tracked_at = np.full(len(f_e), ns / NS)  # an exact tracker's capture time: t to the ns
-        if not len(self.inexact):
+        if not len(self.camera):
             return BatchContact(force, measured, *tissue, tracked_at)
-        tracked = tuple(x.copy() for x in tissue)
-        for i in self.inexact:  # a camera: the run's own Tracker
+        for i in self.camera[ns >= self._wake[self.camera]]:  # the cameras whose report may change: their Tracker
             tracker = self.contacts[i].tracker
-            m = tracker.update(ns, MotionSample(*(x[i] for x in tissue)))
-            for x, f in zip(tracked, (m.position, m.velocity, m.acceleration)):
-                x[i] = f
-            tracked_at[i] = tracker.sample_ns / NS
+            self._held[i] = tracker.update(ns, MotionSample(*(x[i] for x in tissue))).position
+            self._held_at[i], self._wake[i] = tracker.sample_ns / NS, tracker.next_change_ns
+        tracked = tuple(x.copy() for x in tissue)
+        tracked[0][self.camera] = self._held[self.camera]  # a camera reports a held position, no derivatives
+        tracked[1][self.camera] = tracked[2][self.camera] = 0.0
+        tracked_at[self.camera] = self._held_at[self.camera]
         return BatchContact(force, measured, *tracked, tracked_at)
 
 
