@@ -7,6 +7,7 @@ import pytest
 from bag_io import read_raw, read_topics, topic_types
 from kb_bringup import bag_recover
 from kb_bringup.bag_writer import CHUNK_BYTES, DiskFull, InlineBag
+from kb_bringup.run_setup import RECORD_WINDOW
 from kb_common.topics import loop_topics
 
 pytestmark = pytest.mark.process
@@ -59,7 +60,8 @@ def test_a_full_disk_ends_the_run_in_one_line_with_the_bag_closed_or_recoverable
     assert periods > 1000
     for topic in ("/clock", "/tissue/contact_wrench", "/force_sensor/wrench_raw", "/d2m2/wrench_command"):
         stamps = [ns for ns, _ in topics[topic]]
-        assert stamps == [i * 1_000_000 for i in range(len(stamps))] and abs(len(stamps) - periods) < 50, topic
+        # the disk may fill while the recorder is behind on some topics by up to the loop's window
+        assert stamps == [i * 1_000_000 for i in range(len(stamps))] and abs(len(stamps) - periods) <= RECORD_WINDOW, topic
     # all that the disk held but at most a chunk, the bag's summary and the logs (rosbags' 1 MiB
     # chunks lost the chunk in progress, and a chunk cut short was all lost)
     assert _held_bytes(readable) > SIZE - 4 * CHUNK_BYTES

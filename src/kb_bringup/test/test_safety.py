@@ -257,9 +257,11 @@ def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_pat
     import signal
     from run_output import started_pids, wait_running
     # k slow enough at 200 Hz, a lagging loop is not stale; the force limit raised, since on a loaded
-    # machine the real-time start overshot past 8 N before the freeze (found in CI: 9.1 N at 0.475 s)
+    # machine the real-time start overshot past 8 N before the freeze (found in CI: 9.1 N at 0.475 s);
+    # stale after 2 s (400 periods): on a loaded machine the filter and the reference lagged 0.5 s
+    # once, and their stop came before the frozen tracker's
     text = (CONFIG / "paper.yaml").read_text().replace(
-        "    k: 0.5\n", "    k: 0.1\n    stale_periods: 100\n    force_limit: 30.0\n", 1)
+        "    k: 0.5\n", "    k: 0.1\n    stale_periods: 400\n    force_limit: 30.0\n", 1)
     scenario = tmp_path / "scenario.yaml"
     scenario.write_text(text)
     bag = tmp_path / "bag"
@@ -272,6 +274,6 @@ def test_stale_tissue_tracking_in_real_time_latches_the_safe_stop(procs, tmp_pat
     assert proc.returncode in (1, 3), err
     topics = read_topics(bag, {"/diagnostics", "/d2m2/wrench_command"})
     stops = [s.message for s in diagnostics_of(topics, "adaptive_force_controller") if s.level == s.ERROR]
-    assert stops and "inputs older than 100 periods" in stops[0] and "/tissue/tracker/pose" in stops[0]  # the tracker
+    assert stops and "inputs older than 400 periods" in stops[0] and "/tissue/tracker/pose" in stops[0]  # the tracker
     commands = np.array([m.wrench.force.z for _, m in topics["/d2m2/wrench_command"]])
     assert np.isfinite(commands).all()
