@@ -539,3 +539,16 @@ def test_the_notes_say_none_only_when_there_is_none(bags, tmp_path):
     text = write_report(data, km.compute_metrics(data), {}, tmp_path).read_text()
     notes = text.split("## Notes\n\n")[1].strip().splitlines()
     assert len(notes) == 1 and "parameter estimates" in notes[0] and "timing" in notes[0]
+
+
+@pytest.mark.unit
+def test_metadata_counts_the_storage_does_not_hold_are_noted_in_the_report(tmp_path):
+    import yaml
+    from kb_analysis.reading import read_bag
+    bag = write_bag(tmp_path / "inflated_counts", duration=1.0)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    for topic in meta["rosbag2_bagfile_information"]["topics_with_message_count"]:
+        topic["message_count"] = 999_999_999_999
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert ("metadata.yaml disagrees with the storage: /force_reference: 999999999999 in metadata.yaml, 100 in the "
+            "storage") in read_bag(bag).notes  # kb_bag_analyze's report

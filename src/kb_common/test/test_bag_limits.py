@@ -12,7 +12,6 @@ import yaml
 from bag_bomb import bomb_bag
 from bag_fixtures import write_bag
 from bag_io import read_raw
-from kb_analysis.reading import read_bag
 from node_procs import BIN
 from kb_common.bag_limits import MAX_CHUNK_BYTES, BagLimitError, check_bag
 
@@ -131,5 +130,3 @@ def test_kb_bag_info_warns_of_metadata_counts_the_storage_does_not_hold(tmp_path
     assert result.returncode == 0, result.stderr
     assert ("Warning: metadata.yaml disagrees with the storage: /force_reference: 999999999999 in metadata.yaml, "
             "100 in the storage") in result.stdout
-    assert ("metadata.yaml disagrees with the storage: /force_reference: 999999999999 in metadata.yaml, 100 in the "
-            "storage") in read_bag(bag).notes  # kb_bag_analyze's report
