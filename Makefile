@@ -20,15 +20,15 @@ demo: $(STAMP)
 	$(VENV)/bin/kb_demo
 
 check: $(STAMP)
-	$(PY) -m pytest -n 2 -m unit
+	$(PY) -m pytest -n 2 --dist loadgroup -m unit
 
 # numpy's AVX-512 kernels off (harmless on a CPU without them): the equality tests (marker simd)
 # again on the other SIMD path, so that both are checked on any CI host
 NO_AVX512 := AVX512F AVX512CD AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR X86_V4
 
 test: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadscope --durations=20
-	NPY_DISABLE_CPU_FEATURES="$(NO_AVX512)" $(PY) -m pytest -n 2 --dist loadscope -m simd
+	$(PY) -m pytest -n 2 --dist loadgroup --durations=20
+	NPY_DISABLE_CPU_FEATURES="$(NO_AVX512)" $(PY) -m pytest -n 2 --dist loadgroup -m simd
 
 bench: $(STAMP)
 	$(VENV)/bin/kb_bench

@@ -42,6 +42,17 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("timeout") is None:
             item.add_marker(pytest.mark.timeout(LIMIT_S[tier_of(item)]))
+        if shares_a_module_fixture(item):  # one worker builds it once (pytest-xdist --dist loadgroup)
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+
+
+def shares_a_module_fixture(item) -> bool:
+    """Whether the test uses a module- or wider-scoped fixture of the suite's own (a pipeline, a
+    cluster, a bag): the module's tests then run on one worker; any other test goes to whichever
+    worker is free."""
+    info = getattr(item, "_fixtureinfo", None)
+    return info is not None and any(d.scope in ("module", "package") and d.baseid
+                                    for defs in info.name2fixturedefs.values() for d in defs)
 
 
 @pytest.hookimpl(wrapper=True)
