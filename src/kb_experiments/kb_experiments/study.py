@@ -187,8 +187,8 @@ class WorkerDied(Exception):
 
 
 class Stopped(Exception):
-    """Ctrl-C or SIGTERM came before every run had started; cut: the tasks in progress that a
-    second stop signal ended unfinished."""
+    """A stop signal came before every run had ended (Ctrl-C: before every run had started); cut:
+    the tasks in progress that SIGTERM or a second stop signal ended unfinished."""
 
     def __init__(self, signum: int, cut: int = 0):
         super().__init__(signal.Signals(signum).name)
@@ -202,6 +202,11 @@ def _worker_init():
     die_with_parent(signal.SIGKILL)
 
 
+def _at_once(stop: list) -> bool:
+    """Whether the stop signals received (spread's) end the runs in progress now: a SIGTERM, or a second signal."""
+    return len(stop) > 1 or signal.SIGTERM in stop
+
+
 def _cut(pool, workers, running: dict, signum: int):
     """End the pool's workers now (they ignore the stop signals) and raise Stopped naming how many tasks were cut."""
     pool.shutdown(wait=False, cancel_futures=True)
@@ -212,10 +217,12 @@ def _cut(pool, workers, running: dict, signum: int):
 
 def spread(fn, tasks: dict, jobs: int):
     """Yield (key, fn(*args)) for each key: args of tasks, as each finishes, over `jobs` worker
-    processes (never more than tasks); a run is handed to a worker only when one is free. Ctrl-C
-    or SIGTERM (whenever it comes, even while the caller handles a result) starts no other run:
-    those in progress finish and are yielded, then Stopped is raised if some runs never started;
-    a second stop signal ends the workers at once (Stopped). WorkerDied if a worker dies."""
+    processes (never more than tasks); a run is handed to a worker only when one is free. A stop
+    signal (whenever it comes, even while the caller handles a result) starts no other run.
+    SIGTERM (a batch scheduler's, a system's shutdown) ends the workers at once, within POLL_S,
+    after yielding every run already finished: Stopped. Ctrl-C lets the runs in progress finish
+    and yields them, then raises Stopped if some runs never started; a second stop signal ends
+    the workers at once (Stopped). WorkerDied if a worker dies."""
     todo, stop, others = iter(tasks.items()), [], set(multiprocessing.active_children())
     with stop_signals(stop.append):
         with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))), initializer=_worker_init) as pool:
@@ -238,7 +245,7 @@ def spread(fn, tasks: dict, jobs: int):
                     if not stop:
                         start_next()
                     yield key, result
-                if running and len(stop) > 1:  # after every finished run is yielded
+                if running and _at_once(stop) and not any(f.done() for f in running):  # every finished run yielded
                     _cut(pool, lambda: set(multiprocessing.active_children()) - others, running, stop[0])
     if stop and next(todo, None) is not None:  # a run that never started
         raise Stopped(stop[0])

@@ -36,9 +36,10 @@ the run); unstable (|Fe| above 100 N or not finite); error (the run raised; deta
 --jobs, each a task handed out when a worker thread is free; the rows come as blocks end. A block whose
 worker dies is run again (once, if the scheduler has allowed-failures 1), then its runs end `error`.
 
-Ctrl-C or SIGTERM: no other run starts, the runs in progress finish and are written (on a cluster:
-the blocks running are cancelled); a second signal ends those still running with their worker
-processes, unwritten. Exit status:
+SIGTERM: no other run starts, and the runs in progress end at once with their worker processes,
+unwritten (the rows of the runs that ended are written; on a cluster: the blocks running are
+cancelled). Ctrl-C: no other run starts, the runs in progress finish and are written; a second
+signal ends those still running with their worker processes, unwritten. Exit status:
 0; 1 if a run raised or a worker died (a cluster: or the scheduler was lost); 2 for bad arguments
 or an unreachable --scheduler; 130 / 143 when stopped by Ctrl-C /
 SIGTERM; 141 if stdout was closed (e.g. `| head`).

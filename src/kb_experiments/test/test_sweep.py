@@ -201,26 +201,53 @@ def test_a_stop_signal_after_the_last_run_has_started_is_no_stop():
 
 
 @pytest.mark.process
-def test_a_stop_signal_starts_no_other_run_and_yields_those_in_progress():
+def test_ctrl_c_starts_no_other_run_and_yields_those_in_progress():
     results = []
     with pytest.raises(study.Stopped) as stop:
         for key, value in study.spread(abs, {i: (-i,) for i in range(5)}, 1):
             if not results:
-                os.kill(os.getpid(), signal.SIGTERM)
+                os.kill(os.getpid(), signal.SIGINT)
             results.append((key, value))
-    assert stop.value.signum == signal.SIGTERM
+    assert stop.value.signum == signal.SIGINT
     assert results == [(0, 0), (1, 1)]  # run 1 had started when run 0 was handed over
 
 
+SLEEPS = {0: (0,), 1: (60,), 2: (0,)}  # time.sleep's: run 1 is in progress for a minute once run 0 is handed over
+
+
 @pytest.mark.process
-def test_sigterm_writes_the_run_in_progress_and_leaves_no_worker(procs, group_ended):
+def test_sigterm_ends_the_run_in_progress_at_once_and_keeps_those_handed_over():
+    results = []
+    with pytest.raises(study.Stopped) as stop:
+        for key, value in study.spread(time.sleep, SLEEPS, 1):
+            os.kill(os.getpid(), signal.SIGTERM)  # as a batch scheduler sends it: the minute's run is cut
+            results.append(key)
+    assert (stop.value.signum, stop.value.cut) == (signal.SIGTERM, 1)
+    assert results == [0]
+
+
+@pytest.mark.process
+def test_a_second_ctrl_c_ends_the_run_in_progress_at_once():
+    results = []
+    with pytest.raises(study.Stopped) as stop:
+        for key, value in study.spread(time.sleep, SLEEPS, 1):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the first handled before the second comes (two at once are one)
+            os.kill(os.getpid(), signal.SIGINT)
+            results.append(key)
+    assert (stop.value.signum, stop.value.cut) == (signal.SIGINT, 1)
+    assert results == [0]
+
+
+@pytest.mark.process
+def test_sigterm_ends_the_run_in_progress_keeps_the_rows_written_and_leaves_no_worker(procs, group_ended):
     proc, out = _started_sweep(procs, 6, group_ended)
     workers = wait_for(lambda: children(proc.pid), 30, "the sweep's worker process")
     proc.send_signal(signal.SIGTERM)  # as a batch scheduler sends it: to kb_sweep alone
     rest, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
-    assert [r["run"] for r in csv.DictReader(io.StringIO(out + rest))] == ["0", "1"]
-    assert "stopped by SIGTERM: 2 of 6 runs written" in err
+    assert [r["run"] for r in csv.DictReader(io.StringIO(out + rest))] == ["0"]  # run 1's 5 s were cut
+    assert "stopped by SIGTERM: 1 of 6 runs written; 1 task(s) in progress ended unfinished" in err
     wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 30, "the workers to end")
 
 
@@ -338,7 +365,7 @@ def test_a_study_says_its_size_as_its_runs_start(capsys):
 
 
 @pytest.mark.process
-def test_jobs_past_the_cores_are_capped_and_a_second_sigterm_ends_the_study_and_its_workers(procs, group_ended):
+def test_jobs_past_the_cores_are_capped_and_sigterm_ends_the_study_and_its_workers(procs, group_ended):
     proc = procs.start([BIN / "kb_sweep", "--param", SEED, *map(str, range(1, 7)), "--duration", "3", "--jobs", "100000",
                         "--block", "1"], start_new_session=True)
     group_ended(proc.pid)
@@ -346,9 +373,7 @@ def test_jobs_past_the_cores_are_capped_and_a_second_sigterm_ends_the_study_and_
     assert re.match(r"\d,paper,", first), header + first
     workers = children(proc.pid)
     assert 0 < len(workers) <= study.cores()  # not 100000: the pool is capped at the cores
-    proc.send_signal(signal.SIGTERM)
-    time.sleep(1.0)  # two signals at once would be handled as one
-    proc.send_signal(signal.SIGTERM)  # the second: the runs in progress end now, unwritten
+    proc.send_signal(signal.SIGTERM)  # the runs in progress end now, unwritten
     rest, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert f"kb_sweep: --jobs 100000 capped at {study.cores()}, the cores this process may run on" in err
