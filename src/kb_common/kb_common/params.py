@@ -2,8 +2,9 @@
 
 A node lists its parameters as `Param` specs; `declare(node, specs, check)` declares them all
 with a ParameterDescriptor (description with units, range, read_only), installs one validation
-callback (finite, in range, one of the choices, then the node's own cross-check), and refuses
-a parameter file that names a parameter the node does not have.
+callback (finite, in range, one of the choices, then the node's own cross-check), refuses
+a parameter file that names a parameter the node does not have, and names an undeclared
+parameter that a set_parameters request asks for.
 """
 from __future__ import annotations
 
@@ -12,11 +13,11 @@ from typing import Callable
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.exceptions import InvalidParameterValueException, ParameterException, ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from kb_common import param_file
-from kb_common.spec import ROS_OWN, SEQUENCES, ConfigError, Param, given_text
+from kb_common.spec import ROS_OWN, SEQUENCES, ConfigError, Param, given_text, quote
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
@@ -94,8 +95,28 @@ def declare(node, specs, check: Callable[[dict], str | None] | None = None) -> L
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+    _name_undeclared(node)
     return live
 
+
+def _name_undeclared(node):
+    """rclpy's check of a set request (Node._check_undeclared_parameters, Jazzy's rclpy) lists the
+    undeclared names from a generator that its any() has already consumed: a client of the
+    set_parameters services was told "Invalid access to undeclared parameter(s): []". The node
+    gets a check that names them (the first NAMED, each quoted in QUOTE_CHARS at most)."""
+    def check(parameter_list):
+        if not all(isinstance(p, Parameter) for p in parameter_list):
+            raise TypeError(f"parameter must be instance of type {Parameter!r}")
+        undeclared = [p.name for p in parameter_list if not node.has_parameter(p.name)]
+        if undeclared:
+            more = f" and {len(undeclared) - NAMED} more" if len(undeclared) > NAMED else ""
+            raise ParameterNotDeclaredException(
+                f"{', '.join(map(quote, undeclared[:NAMED]))}{more}: not declared by node /{node.get_name()} "
+                f"(`kb_param list /{node.get_name()}` names its parameters)")
+    node._check_undeclared_parameters = check
+
+
+NAMED = 3  # undeclared parameters a refusal names
 
 _PROCESS_NAMES: set = set()  # the parameters some node of this process declares (share_command_line)
 
