@@ -22,17 +22,13 @@ _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 @dataclass(frozen=True)
 class ToolBatch:
     """model.ToolState over runs: p (N,3), R (N,3,3), v_lin (N,3), omega (N,3), J (N,6,nv), Jdot_qdot (N,6)."""
+    RUN_AXIS = 0  # the runs are its rows (kb_common.runs.take)
     p: np.ndarray
     R: np.ndarray
     v_lin: np.ndarray
     omega: np.ndarray
     J: np.ndarray
     Jdot_qdot: np.ndarray | None  # None where not asked for (tool_kinematics(drift=False))
-
-    def take(self, idx) -> "ToolBatch":
-        """Only the runs idx, in that order."""
-        return ToolBatch(*(None if x is None else x[idx] for x in (self.p, self.R, self.v_lin, self.omega, self.J,
-                                                                   self.Jdot_qdot)))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from kb_common import msgs
 from kb_common.qos import LOOP_QOS
 from kb_common.safe_stop import parse_safe_stop
 from kb_force_control.cartesian import Measurement
-from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor
+from kb_force_control.safety import Mode, SafetyLimits, SafetySupervisor, translation_scale
 
 LIMITS = SafetyLimits(force_limit=8.0, release_force=0.5, retract_speed=0.01, u_limit=50.0, wrench_limit=60.0)
 
@@ -40,13 +40,14 @@ def test_saturation_of_accelerations():
 
 @pytest.mark.unit
 def test_the_force_limit_scales_the_translation_only():
-    s = SafetySupervisor(LIMITS)
+    def scale(Mx, bias, u, f):
+        return translation_scale(Mx, bias, u, f, LIMITS.wrench_limit)
     Mx, bias, f = np.diag([2.0, 2.0, 2.0, 0.1, 0.1]), np.array([0.0, 0.0, 20.0, 0.3, 0.0]), np.zeros(3)
     u = np.array([0.0, 0.0, 40.0, 5.0, 0.0])  # force 2·40 + 20 = 100 N > 60 N
-    lam = s.translation_scale(Mx, bias, u, f)
+    lam = scale(Mx, bias, u, f)
     assert lam == pytest.approx((60.0 - 20.0) / 80.0)
-    assert s.translation_scale(Mx, bias, u * 0.1, f) == 1.0  # 28 N: within the limit
-    assert s.translation_scale(Mx, np.array([0.0, 0.0, 70.0, 0.0, 0.0]), u, f) == 0.0  # gravity alone > 60 N
+    assert scale(Mx, bias, u * 0.1, f) == 1.0  # 28 N: within the limit
+    assert scale(Mx, np.array([0.0, 0.0, 70.0, 0.0, 0.0]), u, f) == 0.0  # gravity alone > 60 N
 
 
 @pytest.mark.unit

@@ -15,10 +15,16 @@ str and bool fields are a stack's structure (kind): equal in every run, they sta
 (a block of runs that differ holds one stack per kind: kb_common.variants).
 select and clip are the kernels' branches, a Python branch on one run and numpy's on N; matvec
 and dot their products, numpy's @ on one run (its cost on a 3-vector is half einsum's).
+
+The batched engine's signals between the parts (a pose, a force, a wrench) are (N, k) arrays, the
+run axis first: row_matvec, row_dot and per_row are the products and the broadcast of kernels
+written for them ((k,) for one run). A class with RUN_AXIS = 0 holds such rows (take keeps them
+so). Runs is the base of a batch object: its keep(idx) keeps the runs idx in every attribute.
 """
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 
 import numpy as np
 
@@ -68,10 +74,11 @@ def stack(items: list):
 
 
 def take(obj, idx):
-    """obj with only the runs idx, in that order."""
+    """obj with only the runs idx, in that order (on its class's RUN_AXIS, the last by default)."""
     idx = np.asarray(idx, int)
     kind = type(obj)
-    return _build(kind, {name: v if _single(v) else v[..., idx]
+    axis = getattr(kind, "RUN_AXIS", -1)
+    return _build(kind, {name: v if _single(v) else np.take(v, idx, axis)
                          for name in _fields(kind) for v in (getattr(obj, name),)})
 
 
@@ -104,3 +111,57 @@ def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 def dot(a: np.ndarray, b: np.ndarray):
     """a·b for one run ((n,) each) or for each of N ((n, N) each)."""
     return a @ b if a.ndim == 1 else np.einsum("i...,i...->...", a, b)
+
+
+def row_matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A·x for one run (A (m, n), x (n,)) or for each of N rows (A (N, m, n), x (N, n))."""
+    return A @ x if A.ndim == 2 else np.einsum("nij,nj->ni", A, x)
+
+
+def row_dot(a: np.ndarray, b: np.ndarray):
+    """a·b for one run ((k,) each) or for each of N rows ((N, k) each)."""
+    return a @ b if a.ndim == 1 else np.einsum("ni,ni->n", a, b)
+
+
+def per_row(x):
+    """A per-run value against (N, k) rows: (N,) -> (N, 1); a float as it is."""
+    return x[:, None] if isinstance(x, np.ndarray) and x.ndim == 1 else x
+
+
+class Rows:
+    """The base of a batch's signals of N rows (a dataclass, the run axis first): take(idx)."""
+    RUN_AXIS = 0
+
+    def take(self, idx):
+        return take(self, idx)
+
+
+class Runs:
+    """The base of a batch object: keep(idx) keeps only the runs idx, in that order, in each of its
+    attributes (kept())."""
+
+    def keep(self, idx):
+        idx = np.asarray(idx, int)
+        for name, value in vars(self).items():
+            setattr(self, name, kept(value, idx))
+
+
+def kept(value, idx):
+    """The runs idx of a batch object's attribute: a nested Runs keeps them itself; an array its
+    rows (the run axis first); a list or deque one item a run, or one item of rows each (a delay
+    line); a plain tuple item by item; a stacked state or settings object through take; anything
+    else (a model, a period, a flag) is the block's and stays."""
+    if isinstance(value, Runs):
+        value.keep(idx)
+        return value
+    if isinstance(value, np.ndarray):
+        return value[idx] if value.ndim else value
+    if isinstance(value, list):
+        return [value[i] for i in idx]
+    if isinstance(value, deque):
+        return deque(kept(x, idx) for x in value)
+    if type(value) is tuple:
+        return tuple(kept(x, idx) for x in value)
+    if dataclasses.is_dataclass(value) or (isinstance(value, tuple) and hasattr(value, "_fields")):
+        return take(value, idx)
+    return value

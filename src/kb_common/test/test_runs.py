@@ -1,5 +1,6 @@
 """kb_common.runs: a block's state for any single-run class (stack, take, where), and the kernels'
 branches."""
+from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -51,3 +52,47 @@ def test_select_and_clip_branch_for_one_run_and_for_runs():
     assert np.isnan(runs.clip(float("nan"), 0.0, 1.0))
     assert runs.select(np.array([True, False]), 1.0, 2.0).tolist() == [1.0, 2.0]
     assert runs.clip(np.array([-1.0, np.nan, 3.0]), 0.0, 1.0).tolist()[::2] == [0.0, 1.0]
+
+
+@dataclass(frozen=True)
+class Signals(runs.Rows):
+    p: np.ndarray  # (N, 3): the run axis first
+
+
+class Inner(runs.Runs):
+    def __init__(self):
+        self.x = np.arange(3.0)
+
+
+class Block(runs.Runs):
+    def __init__(self):
+        self.rows = np.arange(6.0).reshape(3, 2)  # (N, 2)
+        self.names = ["a", "b", "c"]
+        self.state = runs.stack([State(float(i), np.array([i, 10 * i]), "a") for i in range(3)])  # (2, N)
+        self.signals = Signals(np.arange(9.0).reshape(3, 3))
+        self.delay = deque([np.arange(3.0), np.arange(3.0) + 10])
+        self.last = (0.5, np.arange(3.0))
+        self.inner = Inner()
+        self.period, self.model, self.pending = 0.001, object(), None
+
+
+def test_keep_keeps_the_runs_of_every_attribute_on_its_run_axis():
+    block = Block()
+    model = block.model
+    block.keep([2, 0])
+    assert block.rows.tolist() == [[4.0, 5.0], [0.0, 1.0]] and block.names == ["c", "a"]
+    assert block.state.x.tolist() == [2.0, 0.0] and block.state.v.tolist() == [[2, 0], [20, 0]]
+    assert block.signals.p.tolist() == [[6.0, 7.0, 8.0], [0.0, 1.0, 2.0]]
+    assert block.signals.take([1]).p.tolist() == [[0.0, 1.0, 2.0]]
+    assert [d.tolist() for d in block.delay] == [[2.0, 0.0], [12.0, 10.0]]
+    assert block.last[0] == 0.5 and block.last[1].tolist() == [2.0, 0.0] and block.inner.x.tolist() == [2.0, 0.0]
+    assert block.period == 0.001 and block.model is model and block.pending is None
+
+
+def test_row_products_and_per_row_for_one_run_and_for_rows():
+    A, x = np.arange(4.0).reshape(2, 2), np.array([1.0, 2.0])
+    assert runs.row_matvec(A, x).tolist() == (A @ x).tolist() and runs.row_dot(x, x) == 5.0
+    rows = runs.row_matvec(np.stack((A, 2 * A)), np.stack((x, x)))
+    assert rows.tolist() == [(A @ x).tolist(), (2 * A @ x).tolist()]
+    assert runs.row_dot(np.stack((x, 2 * x)), np.stack((x, x))).tolist() == [5.0, 10.0]
+    assert runs.per_row(2.0) == 2.0 and runs.per_row(np.array([1.0, 2.0])).shape == (2, 1)

@@ -12,9 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from d2m2_description.model import TASK_ROWS, TOOL_DOWN, dynamics_terms, operational_space, tool_kinematics
+from kb_common.runs import per_row, row_matvec
 from kb_force_control.force_law import ForceInputs, ForceOutput
 from kb_force_control.oscillation_guard import OscillationGuard
-from kb_force_control.safety import SafetySupervisor, track_xy
+from kb_force_control.safety import SafetySupervisor, track_xy, translation_scale
+
+ROWS = np.array(TASK_ROWS)
 
 
 @dataclass(frozen=True)
@@ -42,7 +45,26 @@ class Command:
     wrench: np.ndarray  # (6,) actuated force (N) and torque (N·m) at the tool tip, world axes
     u_task: np.ndarray  # (5,) task acceleration: m/s² (x, y, z), rad/s² (ωx, ωy)
     theta_hat: np.ndarray  # (3,) the estimates used this period
-    force: ForceOutput | None  # the force law's internals (u, s, ΔF); None in the safe stop
+    force: ForceOutput | None = None  # the force law's internals (u, s, ΔF); None in the safe stop (and the batch's)
+
+
+def axis_acceleration(R, omega, kp_axis, kd_axis) -> np.ndarray:
+    """Keep the tool axis (tool +z, out of the tool) pointing down: PD on its tilt (z × d)[:2];
+    one run (R (3, 3)) or N rows (R (N, 3, 3), the gains (N,))."""
+    z, d = R[..., 2], TOOL_DOWN
+    tilt = np.array((z[..., 1] * d[2] - z[..., 2] * d[1], z[..., 2] * d[0] - z[..., 0] * d[2])).T  # no np.cross overhead
+    return per_row(kp_axis) * tilt - per_row(kd_axis) * omega[..., :2]
+
+
+def task_wrench(Mx, bias, u_task, cancel, wrench_limit) -> tuple:
+    """(wrench (6,), u_task) of eq. 4 from the saturated task acceleration: u_xyz scaled down to the
+    wrench limit (safety.translation_scale), Fa = Mx·u + bias − cancel on TASK_ROWS; one run or N rows."""
+    u_task[..., :3] *= per_row(translation_scale(Mx, bias, u_task, cancel, wrench_limit))
+    f_task = row_matvec(Mx, u_task) + bias
+    f_task[..., :3] -= cancel
+    wrench = np.zeros(u_task.shape[:-1] + (6,))
+    wrench[..., ROWS] = f_task
+    return wrench, u_task
 
 
 class CartesianController:
@@ -56,12 +78,11 @@ class CartesianController:
         self.law = law
         self.tracking = tracking
         self.safety = safety
-        self._rows = np.array(TASK_ROWS)
 
     def status(self) -> tuple[bool, str, dict]:
         """(safe stop latched, the state in one line, its mode and θ̂): the controller's /diagnostics."""
         return self.safety.stopped, self.safety.summary(), {
-            "mode": self.safety.mode.value, "theta_hat": [round(float(x), 6) for x in self.law.theta_hat],
+            "mode": self.safety.mode.label, "theta_hat": [round(float(x), 6) for x in self.law.theta_hat],
             "oscillation guard": self.guard.summary()}
 
     def update(self, t: float, m: Measurement, period: float) -> Command:
@@ -96,17 +117,12 @@ class CartesianController:
                 x_c=m.tissue_p[2] - tool.p[2]), period)
             u_task = self._task_acceleration(tool, m, force.u)
         u_task = self.safety.saturate_acceleration(u_task)
-        rows = self._rows
-        Mx, bias = operational_space(M, h, tool.J[rows], tool.Jdot_qdot[rows])
+        Mx, bias = operational_space(M, h, tool.J[ROWS], tool.Jdot_qdot[ROWS])
         # Cancel the measured contact force (eq. 4) while tracking, where it is below force_limit; in
         # the safe stop the tissue's push is left to help the retract (a glitch of the sensor must
         # never make the robot push harder).
         cancel = np.zeros(3) if self.safety.stopped else m.force
-        u_task[:3] *= self.safety.translation_scale(Mx, bias, u_task, cancel)
-        f_task = Mx @ u_task + bias
-        f_task[:3] -= cancel
-        wrench = np.zeros(6)
-        wrench[rows] = f_task
+        wrench, u_task = task_wrench(Mx, bias, u_task, cancel, self.safety.limits.wrench_limit)
         theta_hat = force.theta_hat if force is not None else self.law.theta_hat.copy()
         return Command(wrench=wrench, u_task=u_task, theta_hat=theta_hat, force=force)
 
@@ -119,8 +135,4 @@ class CartesianController:
         return u
 
     def _axis_acceleration(self, tool) -> np.ndarray:
-        """Keep the tool axis (tool +z, out of the tool) pointing down: PD on its tilt."""
-        g = self.tracking
-        z, d = tool.R[:, 2], TOOL_DOWN
-        tilt = np.array((z[1] * d[2] - z[2] * d[1], z[2] * d[0] - z[0] * d[2]))  # (z × d)[:2], no np.cross overhead
-        return g.kp_axis * tilt - g.kd_axis * tool.omega[:2]
+        return axis_acceleration(tool.R, tool.omega, self.tracking.kp_axis, self.tracking.kd_axis)

@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
+
+from kb_common.runs import clip, select
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,38 @@ class GuardSettings:
             raise ValueError("guard: window and threshold > 0, factor in (0, 1), steps and hold >= 0")
 
 
+class GuardState(NamedTuple):
+    """The guard's memory: floats for one run, (N,) arrays for N (kb_common.runs)."""
+    energy: float = 0.0  # (m/s²)², E
+    steps_taken: int = 0
+    last_step_at: float = math.nan  # s; nan: no step yet
+    older: float = 0.0  # m/s², u[n−2]
+    newer: float = 0.0  # m/s², u[n−1]
+    seen: int = 0  # commands seen, up to 2
+
+
+def observe_step(g: GuardSettings, s: GuardState, t: float, u, period: float):
+    """One tracking period's judgement of u: (next state, soften, stop), the energy above with
+    d2[n] = u − 2·u[n−1] + u[n−2] once two commands are known; a nan energy counts as an
+    oscillation. Floats, or (N,) arrays with g and s stacked (kb_common.runs)."""
+    full = s.seen >= 2
+    d2 = u - 2.0 * s.newer + s.older
+    energy = select(full, s.energy + (d2 * d2 - s.energy) * clip(period / g.window, 0.0, 1.0), s.energy)
+    quiet = select(energy ** 0.5 <= g.threshold, True, t - s.last_step_at < g.hold)  # nan: not quiet
+    judged = select(quiet, False, g.enabled)
+    stop = judged & (s.steps_taken >= g.steps)
+    soften = judged & (s.steps_taken < g.steps)
+    state = GuardState(energy, select(soften, s.steps_taken + 1, s.steps_taken), select(soften, t, s.last_step_at),
+                       s.newer, u, select(full, s.seen, s.seen + 1))
+    return state, soften, stop
+
+
+def stop_reason(energy: float, threshold: float, steps_taken: int) -> str:
+    """Why the guard stopped a run: its energy, threshold and steps at the stop."""
+    return (f"force oscillation (rms of the command's second difference {math.sqrt(energy):.1f} m/s² "
+            f"above {threshold:g} m/s²) after {steps_taken} gain step(s)")
+
+
 class OscillationGuard:
     """observe(t, u, period) once per tracking period -> None, 'soften' or 'stop'."""
 
@@ -48,37 +83,27 @@ class OscillationGuard:
         self.reset()
 
     def reset(self):
-        self.energy, self.steps_taken, self.last_step_at = 0.0, 0, None
-        self._last = []  # the two previous commands, m/s²
+        self.state = GuardState()
         self.stop_reason = ""
 
     @property
+    def steps_taken(self) -> int:
+        return self.state.steps_taken
+
+    @property
     def rms(self) -> float:
-        return math.sqrt(self.energy)
+        return math.sqrt(self.state.energy)
 
     def summary(self) -> str:
-        if not self.steps_taken:
+        s = self.state
+        if not s.steps_taken:
             return "no gain step"
-        gain = self.settings.factor ** self.steps_taken
-        return f"{self.steps_taken} gain step(s), gain × {gain:g}, last at t = {self.last_step_at:.3f} s"
+        gain = self.settings.factor ** s.steps_taken
+        return f"{s.steps_taken} gain step(s), gain × {gain:g}, last at t = {s.last_step_at:.3f} s"
 
     def observe(self, t: float, u: float, period: float) -> str | None:
-        g = self.settings
-        if len(self._last) == 2:
-            d2 = u - 2.0 * self._last[1] + self._last[0]
-            self.energy += (d2 * d2 - self.energy) * min(period / g.window, 1.0)
-            self._last[0] = self._last[1]
-            self._last[1] = u
-        else:
-            self._last.append(u)
-        if not g.enabled or self.rms <= g.threshold:
-            return None
-        if self.last_step_at is not None and t - self.last_step_at < g.hold:
-            return None
-        if self.steps_taken >= g.steps:
-            self.stop_reason = (f"force oscillation (rms of the command's second difference {self.rms:.1f} m/s² "
-                                f"above {g.threshold:g} m/s²) after {self.steps_taken} gain step(s)")
+        self.state, soften, stop = observe_step(self.settings, self.state, t, u, period)
+        if stop:
+            self.stop_reason = stop_reason(self.state.energy, self.settings.threshold, self.state.steps_taken)
             return "stop"
-        self.steps_taken += 1
-        self.last_step_at = t
-        return "soften"
+        return "soften" if soften else None

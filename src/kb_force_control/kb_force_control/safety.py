@@ -12,20 +12,26 @@ consistent: clipping the wrench itself would leave the tool-axis torque unbalanc
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import IntEnum
 
 import numpy as np
 
+from kb_common.runs import clip, per_row, row_dot, row_matvec, select
 from kb_common.safe_stop import format_safe_stop
 
 STOP_KP = 400.0  # 1/s², position hold in the safe stop
 STOP_KD = 40.0  # 1/s, velocity tracking and damping in the safe stop
 
 
-class Mode(Enum):
-    TRACKING = "tracking"
-    RETRACT = "safe stop: retracting"
-    HOLD = "safe stop: holding"
+class Mode(IntEnum):
+    """The supervisor's mode (an int per run in the batch)."""
+    TRACKING = 0
+    RETRACT = 1
+    HOLD = 2
+
+    @property
+    def label(self) -> str:
+        return ("tracking", "safe stop: retracting", "safe stop: holding")[self]
 
 
 @dataclass(frozen=True)
@@ -67,13 +73,57 @@ def track_xy(p, v_lin, tissue_p, tissue_v, tissue_a, kp, kd) -> np.ndarray:
     return tissue_a[..., :2] + kd * (tissue_v[..., :2] - v_lin[..., :2]) + kp * (tissue_p[..., :2] - p[..., :2])
 
 
+def force_reason(f_e: float, force_limit: float) -> str:
+    return f"contact force {f_e:.3f} N above the limit {force_limit:g} N"
+
+
+def stop_step(limits: SafetyLimits, mode, hold, p, v_lin, f_e, tissue_p, tissue_track):
+    """One period of the latched safe stop: retract on Z (X, Y follow the tissue: tissue_track,
+    track_xy's), then, once f_e is below release_force, hold `hold_point`. -> (mode, hold, u on
+    X, Y, Z): one run (hold (3,)) or N rows (hold (N, 3), mode and f_e (N,), limits stacked)."""
+    release = (mode == Mode.RETRACT) & (f_e < limits.release_force)
+    hold = select(per_row(release), hold_point(p, tissue_p, limits.clearance), hold)
+    mode = select(release, Mode.HOLD, mode)
+    retract = mode == Mode.RETRACT
+    held = hold_acceleration(hold, p, v_lin)
+    u = held.copy()
+    u[..., :2] = select(per_row(retract), tissue_track, held[..., :2])
+    u[..., 2] = select(retract, retract_z(v_lin, limits.retract_speed), held[..., 2])
+    return mode, hold, u
+
+
+def saturate(u: np.ndarray, u_limit) -> np.ndarray:
+    """u within ±u_limit per task axis (np.clip, at a third of its cost); u (5,) or (N, 5)."""
+    limit = per_row(u_limit)
+    return np.minimum(np.maximum(u, -limit), limit)
+
+
+def translation_scale(Mx, bias, u, f_measured, wrench_limit):
+    """The largest λ in [0, 1] such that the actuated force of Mx·[λ·u_xyz, u_axis] + bias − f
+    stays within wrench_limit (0 if even the gravity and contact terms exceed it; nan with a nan
+    input): one run (Mx (5, 5)) or N rows (Mx (N, 5, 5), wrench_limit (N,))."""
+    a = row_matvec(Mx[..., :3, 3:], u[..., 3:]) + bias[..., :3] - f_measured  # without translational acceleration
+    b = row_matvec(Mx[..., :3, :3], u[..., :3])
+    limit2 = wrench_limit * wrench_limit
+    full = a + b
+    inside = row_dot(full, full) <= limit2
+    if inside.all():  # the usual period: no root to take
+        return inside * 1.0
+    # |a + λ b|² = limit²: b·b λ² + 2 a·b λ + a·a − limit² = 0, largest root, clipped to [0, 1]
+    bb, ab, aa = row_dot(b, b), row_dot(a, b), row_dot(a, a) - limit2
+    disc = ab * ab - bb * aa
+    with np.errstate(all="ignore"):
+        root = clip((-ab + np.sqrt(disc)) / bb, 0.0, 1.0)
+    return select(inside, 1.0, select((bb == 0.0) | (disc < 0.0), 0.0, root))
+
+
 class SafetySupervisor:
     def __init__(self, limits: SafetyLimits):
         self.limits = limits
         self.mode = Mode.TRACKING
         self.reason = ""
         self.stop_time = None  # s, when the safe stop latched
-        self._hold = None
+        self.hold = np.zeros(3)  # m, the held position (HOLD)
 
     @property
     def stopped(self) -> bool:
@@ -92,38 +142,16 @@ class SafetySupervisor:
 
     def check_force(self, t: float, f_e: float):
         if f_e > self.limits.force_limit:
-            self.trigger(t, f"contact force {f_e:.3f} N above the limit {self.limits.force_limit:g} N")
+            self.trigger(t, force_reason(f_e, self.limits.force_limit))
 
     def stop_acceleration(self, tool, f_e: float, tissue_p, tissue_v, tissue_a, tracking) -> np.ndarray:
-        """Task acceleration of the safe stop: retract on Z (X, Y follow the tissue), then hold.
-        The tool-axis part (u[3:]) is the caller's: it keeps the tool axis down as in tracking."""
+        """Task acceleration of the safe stop (stop_step). The tool-axis part (u[3:]) is the
+        caller's: it keeps the tool axis down as in tracking."""
         u = np.zeros(5)
-        if self.mode is Mode.RETRACT and f_e < self.limits.release_force:
-            self._hold = hold_point(tool.p, tissue_p, self.limits.clearance)
-            self.mode = Mode.HOLD
-        if self.mode is Mode.RETRACT:
-            u[:2] = track_xy(tool.p, tool.v_lin, tissue_p, tissue_v, tissue_a, tracking.kp, tracking.kd)
-            u[2] = retract_z(tool.v_lin, self.limits.retract_speed)
-        else:
-            u[:3] = hold_acceleration(self._hold, tool.p, tool.v_lin)
+        tissue_track = track_xy(tool.p, tool.v_lin, tissue_p, tissue_v, tissue_a, tracking.kp, tracking.kd)
+        self.mode, self.hold, u[:3] = stop_step(self.limits, self.mode, self.hold, tool.p, tool.v_lin, f_e, tissue_p,
+                                                tissue_track)
         return u
 
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:
-        limit = self.limits.u_limit
-        return np.minimum(np.maximum(u, -limit), limit)  # np.clip, at a third of its cost
-
-    def translation_scale(self, Mx: np.ndarray, bias: np.ndarray, u: np.ndarray, f_measured: np.ndarray) -> float:
-        """The largest λ in [0, 1] such that the actuated force of Mx·[λ·u_xyz, u_axis] + bias − f
-        stays within wrench_limit (0 if even the gravity and contact terms exceed it)."""
-        a = Mx[:3, 3:] @ u[3:] + bias[:3] - f_measured  # the force without translational acceleration
-        b = Mx[:3, :3] @ u[:3]
-        limit = self.limits.wrench_limit
-        full = a + b
-        if full @ full <= limit * limit:
-            return 1.0
-        # |a + λ b|² = limit²: b·b λ² + 2 a·b λ + a·a − limit² = 0, largest root, clipped to [0, 1]
-        bb, ab, aa = b @ b, a @ b, a @ a - limit * limit
-        disc = ab * ab - bb * aa
-        if bb == 0.0 or disc < 0.0:
-            return 0.0
-        return float(np.clip((-ab + np.sqrt(disc)) / bb, 0.0, 1.0))
+        return saturate(u, self.limits.u_limit)

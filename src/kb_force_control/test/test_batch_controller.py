@@ -117,5 +117,5 @@ def test_closed_loop_with_a_toy_plant(law, structure):
     rng = np.random.default_rng(12)
     twins = Twins(_runs(law, rng, **structure))
     _closed_loop(twins, rng)
-    modes = {c.safety.mode.value for c in twins.singles}
+    modes = {c.safety.mode.label for c in twins.singles}
     assert "tracking" in modes and len(modes) > 1  # some runs stopped (retract, and for most laws hold), others go on

@@ -10,6 +10,7 @@ import stat
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,6 +24,15 @@ class MotionSample:
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+
+
+class MotionTerms(NamedTuple):
+    """PhysiologicalMotion's sinusoids (K of them): angular frequency (K, 1), amplitude and phase
+    (K, 3), the sine of the phase; with a trailing run axis when stacked (kb_common.runs)."""
+    w: np.ndarray
+    amp: np.ndarray
+    phase: np.ndarray
+    sin_phase_0: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -41,7 +51,7 @@ class PhysiologicalMotion:
     heart_harmonics: tuple  # relative amplitude of harmonics 1, 2, ...
 
     @cached_property
-    def terms(self) -> tuple:
+    def terms(self) -> "MotionTerms":
         """Every sinusoid as arrays: angular frequency (K, 1), amplitude and phase (K, 3), and the
         sine of the phase (the position at t = 0)."""
         w = [2 * np.pi * self.respiration_frequency]
@@ -52,7 +62,7 @@ class PhysiologicalMotion:
             amp.append(weight * np.asarray(self.heart_amplitude, float))
             phase.append(n * np.asarray(self.heart_phase, float))
         w, amp, phase = np.array(w)[:, None], np.array(amp), np.array(phase)
-        return w, amp, phase, np.sin(phase)
+        return MotionTerms(w, amp, phase, np.sin(phase))
 
     def sample(self, t: float) -> MotionSample:
         return MotionSample(*sinusoid_sums(self.terms, t))

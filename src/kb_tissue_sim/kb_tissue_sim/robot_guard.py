@@ -13,12 +13,14 @@ safety monitor on the true contact force (docs/SAFETY.md, docs/SECURITY.md). No 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from d2m2_description.model import TASK_ROWS, dynamics_terms, operational_space
-from kb_common.runs import select
+from kb_common.runs import per_row, row_dot, select
 
 KP = 2500.0  # 1/s², position hold of the guard's stop (critically damped with KD)
 KD = 100.0  # 1/s (0.1 per 1 ms period: well within the discrete loop's stability), velocity tracking and damping of the guard's stop
@@ -36,9 +38,11 @@ class GuardLimits:
     clearance: float  # m, held above the point of release
 
 
-def _clip_norm(x: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
-    norm = float(np.sqrt(x @ x))
-    return (x * (limit / norm), True) if norm > limit else (x, False)
+def clip_norm(x: np.ndarray, limit) -> tuple:
+    """(x scaled down to the norm limit if above it, whether it was): one run (3,) or N rows (N, 3)."""
+    norm = np.sqrt(row_dot(x, x))
+    over = norm > limit
+    return select(per_row(over), x * per_row(limit / select(over, norm, 1.0)), x), over
 
 
 RATE_PERIODS = 5  # the force rates the guard's prediction takes the median of
@@ -65,6 +69,25 @@ def force_rate(t, f_e, last_t, last_f):
     return select(later, (f_e - last_f) / select(later, t - last_t, 1.0), 0.0)
 
 
+def tool_speed(v_lin: np.ndarray):
+    """|v|, m/s: one run (3,) or N rows (N, 3)."""
+    return np.sqrt(row_dot(v_lin, v_lin))
+
+
+class RateState(NamedTuple):
+    """The force rate's memory: floats for one run, (N,) arrays for N (kb_common.runs)."""
+    last_t: float = math.nan  # s, the previous period (nan: none yet)
+    last_f: float = 0.0  # N, its contact force
+    rates: tuple = (0.0,) * (RATE_PERIODS - 1)  # N/s, the force rates of the periods before this one
+
+
+def predict_force(limits: GuardLimits, s: RateState, t: float, f_e) -> tuple:
+    """(next state, the sustained rise, the force predicted `horizon` ahead) at t with f_e."""
+    rate = force_rate(t, f_e, s.last_t, s.last_f)
+    rising = sustained_rate((rate, *s.rates))
+    return RateState(t, f_e, (rate, *s.rates[:-1])), rising, f_e + limits.horizon * rising
+
+
 def speed_reason(speed: float, limits: GuardLimits) -> str:
     return f"tool speed {speed:.3f} m/s above the robot's limit {limits.max_speed:g} m/s"
 
@@ -84,8 +107,7 @@ class RobotGuard:
         self.reason = ""
         self.retracting = True
         self._hold = None
-        self._last = (np.nan, 0.0)  # (t, F) of the previous period: the force rate (t nan: none yet)
-        self._rates = (0.0,) * (RATE_PERIODS - 1)  # N/s, the force rates of the periods before this one
+        self.rate = RateState()
 
     @property
     def stopped(self) -> bool:
@@ -104,8 +126,8 @@ class RobotGuard:
     def command(self, wrench: np.ndarray, f_contact: np.ndarray, t: float, model, data, state, tool) -> np.ndarray:
         f_e = float(f_contact[2])
         self._check(t, f_e, tool)
-        force, clipped_f = _clip_norm(wrench[:3], self.limits.max_force)
-        torque, clipped_t = _clip_norm(wrench[3:], self.limits.max_torque)
+        force, clipped_f = clip_norm(wrench[:3], self.limits.max_force)
+        torque, clipped_t = clip_norm(wrench[3:], self.limits.max_torque)
         if clipped_f or clipped_t:  # counted in the stop too: it shows who commanded what
             self.clipped += 1
             wrench = np.concatenate((force, torque))
@@ -116,13 +138,10 @@ class RobotGuard:
     def _check(self, t: float, f_e: float, tool):
         """Trip on the force predicted `horizon` ahead (the robot must brake before the limit: a
         tool moving into the tissue goes on pushing while it brakes), and on the tool's speed."""
-        speed = float(np.sqrt(tool.v_lin @ tool.v_lin))
+        speed = float(tool_speed(tool.v_lin))
         if speed > self.limits.max_speed:
             self.trip(t, speed_reason(speed, self.limits))
-        rate = force_rate(t, f_e, *self._last)
-        self._last, rising = (t, f_e), sustained_rate((rate, *self._rates))
-        self._rates = (rate, *self._rates[:-1])
-        predicted = f_e + self.limits.horizon * rising
+        self.rate, rising, predicted = predict_force(self.limits, self.rate, t, f_e)
         if predicted > self.limits.contact_force_limit:
             self.trip(t, force_reason(f_e, rising, predicted, self.limits))
 

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from kb_common import runs
 from kb_force_control import config
 from kb_force_control.kalman import AXES, ORDER, accepted
 
 
-class ForceFilterBatch:
+class ForceFilterBatch(runs.Runs):
     """update(measured (N, 3), valid (N,)) -> (f_hat, f_hat_dot (N, 3), fault (N,), messages)."""
 
     def __init__(self, singles: list):
@@ -30,10 +31,6 @@ class ForceFilterBatch:
         self.R = np.array([f.kf.R[0, 0] for f in singles])
         self.P = np.array([f.kf.P[block, block] for f in singles])
         self.x = np.zeros((len(singles), AXES, ORDER))
-
-    def keep(self, idx):
-        for name in ("max_coast", "sensor_range", "coasting", "F", "Q", "R", "P", "x"):
-            setattr(self, name, getattr(self, name)[idx])
 
     def update(self, measured: np.ndarray, valid: np.ndarray):
         valid = valid & accepted(measured, self.sensor_range[:, None])

@@ -11,7 +11,7 @@ from kb_force_control.force_law import ForceInputs
 from kb_force_control.laws import make_law
 
 
-class LawBatch:
+class LawBatch(runs.Runs):
     """update(m, period, active) -> (u (N,), θ̂ used (N, 3)); soften(mask, factor); theta_hat (N, 3)."""
 
     def __init__(self, singles: list):
@@ -21,9 +21,6 @@ class LawBatch:
         self.step, self.theta_of = singles[0].step, singles[0].theta_of
         self.gains = runs.stack([law.gains for law in singles])
         self.state = runs.stack([law.state for law in singles])
-
-    def keep(self, idx):
-        self.gains, self.state = runs.take(self.gains, idx), runs.take(self.state, idx)
 
     @property
     def theta_hat(self) -> np.ndarray:

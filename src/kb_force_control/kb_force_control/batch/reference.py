@@ -19,20 +19,17 @@ def _padded(x: np.ndarray, size: int) -> np.ndarray:
     return np.concatenate((x, np.zeros(size - len(x))))
 
 
-class MultisineBatch:
+class MultisineBatch(runs.Runs):
     def __init__(self, singles: list):
         size = max(len(r.terms.a) for r in singles)
         self.terms = runs.stack([r.terms._replace(**{f: _padded(getattr(r.terms, f), size) for f in r.terms._fields[1:]})
                                  for r in singles])
 
-    def keep(self, idx):
-        self.terms = runs.take(self.terms, idx)
-
     def sample(self, t: float):
         return sinusoids(self.terms, t, runs.dot)
 
 
-class StepsBatch:
+class StepsBatch(runs.Runs):
     """StepsReference per run: levels held `hold` s, quintic edges of `edge` s, cycling."""
 
     def __init__(self, singles: list):
@@ -40,9 +37,6 @@ class StepsBatch:
         self.steps = runs.stack([StepsReference(tuple(_padded(np.array(r.levels, float), size)), r.hold, r.edge)
                                  for r in singles])  # levels (K, N), hold and edge (N,)
         self.count = np.array([len(r.levels) for r in singles])
-
-    def keep(self, idx):
-        self.steps, self.count = runs.take(self.steps, idx), self.count[idx]
 
     def sample(self, t: float):
         x = self.steps

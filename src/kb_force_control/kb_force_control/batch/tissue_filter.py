@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from kb_common import runs
 from kb_force_control import config
 from kb_force_control.tissue_filter import SampledMotionFilter, TissueMotionFilter, correct, predict
 
 
-class TissueFilterBatch(TissueMotionFilter):
+class TissueFilterBatch(runs.Runs, TissueMotionFilter):
     def __init__(self, singles: list):
         self.omega = np.array([f.omega for f in singles], float)[:, None]  # rad/s
         self.period = np.array([f.period for f in singles], float)[:, None]  # s
@@ -22,11 +23,6 @@ class TissueFilterBatch(TissueMotionFilter):
         if not self.passthrough and np.any(self.omega == 0.0):
             raise ValueError("a tissue filter batch holds runs of bandwidth 0 or runs of bandwidth > 0, not both")
         self._state = None  # p̂, v̂, â, each (N, 3)
-
-    def keep(self, idx):
-        self.omega, self.period = self.omega[idx], self.period[idx]
-        if self._state is not None:
-            self._state = tuple(x[idx] for x in self._state)
 
 
 class SampledFilterBatch(TissueFilterBatch, SampledMotionFilter):
@@ -36,12 +32,6 @@ class SampledFilterBatch(TissueFilterBatch, SampledMotionFilter):
         super().__init__(singles)
         self._last_p = None  # each run's newest sample, m (N, 3)
         self._periods = np.zeros((len(singles), 1))  # control periods since it arrived
-
-    def keep(self, idx):
-        super().keep(idx)
-        self._periods = self._periods[idx]
-        if self._last_p is not None:
-            self._last_p = self._last_p[idx]
 
     def _step(self, p: np.ndarray) -> tuple:
         predicted = predict(self._state, self.period)

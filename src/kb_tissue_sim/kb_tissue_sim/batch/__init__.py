@@ -9,9 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb_common import runs
+
 
 @dataclass(frozen=True)
-class BatchContact:
+class BatchContact(runs.Rows):
     force: np.ndarray  # (N, 3) true force of the tissue on the tool, N
     measured: np.ndarray  # (N, 3) the sensor's reading (NaN in a dropout)
     tracked_p: np.ndarray  # (N, 3) what the tracker reports: position, m
@@ -19,7 +21,3 @@ class BatchContact:
     tracked_a: np.ndarray  # (N, 3) m/s²
     tracked_at: np.ndarray  # (N,) s, when the tracker took the sample it reports
 
-    def take(self, idx) -> "BatchContact":
-        """Only the runs idx, in that order."""
-        return BatchContact(*(x[idx] for x in (self.force, self.measured, self.tracked_p, self.tracked_v,
-                                               self.tracked_a, self.tracked_at)))

@@ -1,17 +1,18 @@
 """plant.Plant over runs (eq. 2): RK4 in numpy over N, the tool kinematics and forward dynamics of
 d2m2_description.batch, the robot guard of guard.py, each run's command delay a tap of one delay
-line (the commands of the block's largest delay's periods, (D + 1, N, 6))."""
+line (the commands of the block's largest delay's periods, (N, D + 1, 6))."""
 from __future__ import annotations
 
 import numpy as np
 
 from d2m2_description.batch import Chain, Dynamics
+from kb_common import runs
 from kb_tissue_sim import config
 from kb_tissue_sim.batch.guard import GuardBatch
 from kb_tissue_sim.dynamics import rk4
 
 
-class PlantBatch:
+class PlantBatch(runs.Runs):
     """advance(wrench (N,6), f_contact (N,3)), as Plant.advance for each run; q, v (N,5), tool (ToolBatch).
 
     Built from the runs' own Plant objects (their initial pose, guard, command delay and settings:
@@ -25,17 +26,9 @@ class PlantBatch:
         self.q = np.array([p.state.q for p in plants])
         self.v = np.array([p.state.v for p in plants])
         self.guard = GuardBatch([p.guard for p in plants])
-        self.limit = first.model.effortLimit.copy()
         self.delay = np.array([p.command_delay for p in plants], int)  # periods, each run's tap
-        self._sent = np.zeros((self.delay.max(initial=0) + 1, len(plants), 6))  # ring: the last D + 1 commands
+        self.sent = np.zeros((len(plants), self.delay.max(initial=0) + 1, 6))  # ring: the last D + 1 commands
         self.tool = self.chain.tool_kinematics(self.q, self.v, drift=False)
-
-    def keep(self, idx):
-        idx = np.asarray(idx, int)
-        self.q, self.v = self.q[idx], self.v[idx]
-        self.guard.keep(idx)
-        self.delay, self._sent = self.delay[idx], self._sent[:, idx]
-        self.tool = self.tool.take(idx)
 
     @property
     def tool_p(self):
@@ -54,15 +47,16 @@ class PlantBatch:
         return np.array([g.stopped for g in self.guard.guards], bool)
 
     def advance(self, wrench: np.ndarray, f_contact: np.ndarray):
-        if len(self._sent) > 1:  # as Plant's queue: the command sent `delay` periods ago (zeros before)
-            depth = len(self._sent)
-            self._sent[self.periods % depth] = wrench
-            wrench = self._sent[(self.periods - self.delay) % depth, np.arange(len(self.delay))]
+        depth = self.sent.shape[1]
+        if depth > 1:  # as Plant's queue: the command sent `delay` periods ago (zeros before)
+            self.sent[:, self.periods % depth] = wrench
+            wrench = self.sent[np.arange(len(self.delay)), (self.periods - self.delay) % depth]
         wrench = self.guard.command(wrench, f_contact, self.periods * self.period, self.model, self.data, self.q,
                                     self.v, self.tool)
         self.periods += 1
         tau = np.einsum("nji,nj->ni", self.tool.J, wrench)  # τ = Jᵀ·Fa
-        tau = np.minimum(np.maximum(tau, -self.limit), self.limit)  # the amplifiers' effort limits
+        limit = self.model.effortLimit
+        tau = np.minimum(np.maximum(tau, -limit), limit)  # the amplifiers' effort limits
         self._step(tau, np.asarray(f_contact, float))
         self.tool = self.chain.tool_kinematics(self.q, self.v, drift=False)
 
