@@ -147,11 +147,12 @@ class Runs:
 
 
 def kept(value, idx):
-    """The runs idx of a batch object's attribute: a nested Runs keeps them itself; an array its
+    """The runs idx of a batch object's attribute: a nested batch object (Runs, variants.Variants:
+    anything with keep) keeps them itself; an array its
     rows (the run axis first); a list or deque one item a run, or one item of rows each (a delay
     line); a plain tuple item by item; a stacked state or settings object through take; anything
     else (a model, a period, a flag) is the block's and stays."""
-    if isinstance(value, Runs):
+    if hasattr(type(value), "keep"):
         value.keep(idx)
         return value
     if isinstance(value, np.ndarray):

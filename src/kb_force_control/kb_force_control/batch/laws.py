@@ -36,15 +36,12 @@ class LawBatch(runs.Runs):
         return u, theta
 
 
-class LawsBatch:
+class LawsBatch(runs.Runs):
     """LawBatch's interface over runs of several laws: one LawBatch per kind, each on its runs."""
 
     def __init__(self, singles: list):
         self.laws = Variants([(runs.kind(law.gains), runs.kind(law.state)) for law in singles],
                              lambda positions: LawBatch([singles[i] for i in positions]))
-
-    def keep(self, idx):
-        self.laws.keep(idx)
 
     @property
     def theta_hat(self) -> np.ndarray:
