@@ -91,20 +91,27 @@ def tool_kinematics(model, data, q, v):
     )
 
 
-def operational_space(M, h, J, Jdot_qdot):
+def operational_space(M, h, J, Jdot_qdot, solve=None):
     """Eq. 3: Mx = (J M⁻¹ Jᵀ)⁻¹ and bias = Cx·ẋ + gx = Mx J M⁻¹ h − Mx J̇q̇.
 
     J (m x n, full row rank) and Jdot_qdot (m,) are the task rows. Commanding
     F = Fe + Mx·u + bias, tau = Jᵀ F gives task acceleration ẍ = u (eq. 4-5).
     Both inverses are Cholesky solves (LAPACK dposv: M and J M⁻¹ Jᵀ are symmetric positive
     definite), a quarter of numpy.linalg's per-call cost at this size; LinAlgError at a
-    singular task Jacobian.
+    singular task Jacobian. N runs at once: M (N, n, n), h (N, n), J (N, m, n), Jdot_qdot (N, m)
+    with solve=spd_solve_runs.
     """
-    Minv_JT = _spd_solve(M, J.T, "the joint-space inertia M")
-    Mx = _spd_solve(J @ Minv_JT, np.eye(J.shape[0]), "J M⁻¹ Jᵀ (the task Jacobian is singular)")
-    Mx = 0.5 * (Mx + Mx.T)
-    bias = Mx @ (Minv_JT.T @ h - Jdot_qdot)
+    solve = solve or _spd_solve
+    Minv_JT = solve(M, np.swapaxes(J, -1, -2), "the joint-space inertia M")
+    Mx = solve(J @ Minv_JT, np.eye(J.shape[-2]), "J M⁻¹ Jᵀ (the task Jacobian is singular)")
+    Mx = 0.5 * (Mx + np.swapaxes(Mx, -1, -2))
+    bias = _matvec(Mx, _matvec(np.swapaxes(Minv_JT, -1, -2), h) - Jdot_qdot)
     return Mx, bias
+
+
+def _matvec(A, x):
+    """A·x of one run, or of each of N runs (A (N, m, n), x (N, n))."""
+    return A @ x if A.ndim == 2 else (A @ x[..., None])[..., 0]
 
 
 def _spd_solve(A, B, what: str):
@@ -113,6 +120,16 @@ def _spd_solve(A, B, what: str):
     if info != 0:
         raise np.linalg.LinAlgError(f"{what} is not positive definite (LAPACK dposv info {info})")
     return x
+
+
+def spd_solve_runs(A, B, what: str):
+    """A⁻¹B for N symmetric positive definite A (N, n, n): numpy's Cholesky proves them so
+    (LinAlgError naming `what` otherwise), numpy's solve over the runs."""
+    try:
+        np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        raise np.linalg.LinAlgError(f"{what} is not positive definite in a run") from None
+    return np.linalg.solve(A, B)
 
 
 def joint_torque(J, wrench6):

@@ -96,6 +96,13 @@ def select(condition, a, b):
     return a if condition else b
 
 
+def pick(items, k):
+    """items[k] of one run (k a whole float or int) or, for N runs, each run's own: items (K, N), k (N,)."""
+    if isinstance(k, np.ndarray):
+        return items[k.astype(int), np.arange(len(k))]
+    return items[int(k)]
+
+
 def clip(x, lo, hi):
     """x within [lo, hi] (nan stays nan): min/max on floats, numpy's on arrays."""
     if isinstance(x, float) and isinstance(lo, float) and isinstance(hi, float):

@@ -25,8 +25,15 @@ ORDER = 3  # F, Ḟ, F̈
 SENSOR_RANGE = 100.0  # N per axis: the default measuring range of the force sensor (force_filter.sensor_range)
 
 
+NOT_FINITE = "the filter's state is not finite; the filter stops"
+
+
 class SensorFault(Exception):
     """The sensor gave no valid reading for longer than the filter may extrapolate."""
+
+
+def coasted_too_long(coasting: int) -> str:
+    return f"no valid force reading for {coasting} periods in a row; the filter stops rather than extrapolate"
 
 
 def accepted(z: np.ndarray, sensor_range: float) -> np.ndarray:
@@ -80,7 +87,7 @@ class ForceFilter:
         if not self.faulted:
             x = self.kf.x.reshape(AXES, ORDER)
             return x[:, 0].copy(), x[:, 1].copy()
-        raise SensorFault("the filter's state is not finite; the filter stops")
+        raise SensorFault(NOT_FINITE)
 
     @property
     def faulted(self) -> bool:
@@ -92,8 +99,7 @@ class ForceFilter:
             self.coasting += 1
             self.coasted += 1
             if self.coasting > self.max_coast:
-                raise SensorFault(f"no valid force reading for {self.coasting} periods in a row; the filter "
-                                  "stops rather than extrapolate")
+                raise SensorFault(coasted_too_long(self.coasting))
             self.steady = False  # P grows while coasting
             self.kf.predict()
         else:

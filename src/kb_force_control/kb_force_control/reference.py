@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kb_common.runs import pick, select
+
 PROFILES = ("multisine", "steps", "random")  # force_reference.profile, the default first
 
 
@@ -72,14 +74,18 @@ class StepsReference:
             raise ValueError("steps reference: at least one level, hold > 0 s and edge > 0 s")
 
     def sample(self, t: float) -> tuple[float, float, float]:
-        cycle = self.hold + self.edge
-        k, within = divmod(max(t, 0.0), cycle)
-        n = len(self.levels)
-        a, b = self.levels[int(k) % n], self.levels[(int(k) + 1) % n]
-        if within < self.hold:
-            return float(a), 0.0, 0.0
-        f_d, f_d_dot, f_d_ddot = quintic_edge(a, b, (within - self.hold) / self.edge, self.edge)
+        f_d, f_d_dot, f_d_ddot = steps(self, len(self.levels), t)
         return float(f_d), float(f_d_dot), float(f_d_ddot)
+
+
+def steps(x: StepsReference, count, t: float) -> tuple:
+    """(Fd, Ḟd, F̈d) at t of a StepsReference, or of N stacked (kb_common.runs: levels (K, N),
+    count (N,) each run's number of levels, which it cycles through)."""
+    k, within = divmod(max(t, 0.0), x.hold + x.edge)  # Python's divmod (numpy's for N)
+    a, b = pick(x.levels, k % count), pick(x.levels, (k + 1) % count)
+    f_d, f_d_dot, f_d_ddot = quintic_edge(a, b, (within - x.hold) / x.edge, x.edge)
+    held = within < x.hold
+    return select(held, a, f_d), select(held, 0.0, f_d_dot), select(held, 0.0, f_d_ddot)
 
 
 def quintic_edge(a, b, tau, edge) -> tuple:

@@ -6,7 +6,10 @@ block per run (N, 3, 3) and x is (N, axes, order). Each period does filterpy's a
 order (predict: x = F·x, P = F·P·Fᵀ + Q; update: y = z − H·x, S = H·P·Hᵀ + R, K = P·Hᵀ·S⁻¹,
 x = x + K·y, P = (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ) with H = [1, 0, 0] written out. The single
 filter's steady-state shortcut (once P and K are bit-for-bit fixed) gives the full filter's
-numbers, so the twin always runs the full filter.
+numbers, so the batch always runs the full filter. This arithmetic is the batch's own, the single
+filter filterpy's: filterpy has no update over a run axis (its functional predict/update take one
+filter's arrays), and a KalmanFilter per run costs 10 to 50 times this block's period at 100 to
+1000 runs (the comparison is in docs/results/performance.md).
 """
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ import numpy as np
 
 from kb_common import runs
 from kb_force_control import config
-from kb_force_control.kalman import AXES, ORDER, accepted
+from kb_force_control.kalman import AXES, NOT_FINITE, ORDER, accepted, coasted_too_long
 
 
 class ForceFilterBatch(runs.Runs):
@@ -44,8 +47,7 @@ class ForceFilterBatch(runs.Runs):
         self.x = np.where(valid[:, None, None], x_upd, x)
         self.P = np.where(valid[:, None, None], P_upd, P)
         broken = ~(np.isfinite(self.x).all(axis=(1, 2)) & np.isfinite(self.P).all(axis=(1, 2)))
-        messages = [f"no valid force reading for {c} periods in a row; the filter stops rather than extrapolate"
-                    if f else "the filter's state is not finite; the filter stops" if b else ""
+        messages = [coasted_too_long(c) if f else NOT_FINITE if b else ""
                     for c, f, b in zip(self.coasting, fault, broken)]
         fault = fault | broken
         return self.x[:, :, 0].copy(), self.x[:, :, 1].copy(), fault, messages

@@ -2,7 +2,7 @@
 
 Each run's profile is built by config.make_reference (random: its seeded draw of the sinusoids).
 Multisine and random are the runs' reference.Sinusoids stacked (kb_common.runs) and summed by
-reference.sinusoids; steps are each run's levels, hold and edge, its edges reference.quintic_edge.
+reference.sinusoids; steps are the runs' StepsReference stacked, sampled by reference.steps.
 Runs of fewer terms or levels are padded: a zero sinusoid adds exactly 0; each run cycles
 through its own count of levels.
 """
@@ -12,7 +12,7 @@ import numpy as np
 
 from kb_common import runs
 from kb_force_control import config
-from kb_force_control.reference import StepsReference, quintic_edge, sinusoids
+from kb_force_control.reference import StepsReference, sinusoids, steps
 
 
 def _padded(x: np.ndarray, size: int) -> np.ndarray:
@@ -39,13 +39,7 @@ class StepsBatch(runs.Runs):
         self.count = np.array([len(r.levels) for r in singles])
 
     def sample(self, t: float):
-        x = self.steps
-        k, within = np.divmod(max(t, 0.0), x.hold + x.edge)  # Python's divmod, as the single
-        k, n, runs_ = k.astype(int), self.count, np.arange(len(x.hold))
-        a, b = x.levels[k % n, runs_], x.levels[(k + 1) % n, runs_]
-        f_d, f_d_dot, f_d_ddot = quintic_edge(a, b, (within - x.hold) / x.edge, x.edge)
-        held = within < x.hold
-        return np.where(held, a, f_d), np.where(held, 0.0, f_d_dot), np.where(held, 0.0, f_d_ddot)
+        return steps(self.steps, self.count, t)
 
 
 def make_reference_batch(vs: list):
