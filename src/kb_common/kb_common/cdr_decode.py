@@ -185,7 +185,19 @@ def _pose(body):
     return PoseStamped(header, Pose(Vector3(x, y, z), Quaternion(qx, qy, qz, qw)))
 
 
-def _joint_state(body):
+class _Names:
+    """The frame_id and joint names of the last joint state decoded, with their bytes: a driver sends
+    the same ones every period, and bytes equal to the last ones decode to the same strings."""
+    data, frame_id, names, end = None, "", (), 0
+
+
+def _joint_names(body):
+    """(header, names, offset after them) of a joint state body, the names' strings reused when
+    their bytes are the last message's."""
+    last = _Names
+    stamp = Time(*STAMP.unpack_from(body, 0))
+    if body[8:last.end] == last.data:
+        return Header(stamp, last.frame_id), list(last.names), last.end
     header, off = _read_header(body)
     off += -off % 4
     n, off = _read_count(body, off, 5)
@@ -193,6 +205,12 @@ def _joint_state(body):
     for _ in range(n):
         name, off = _read_string(body, off + -off % 4)
         names.append(name)
+    last.data, last.frame_id, last.names, last.end = body[8:off], header.frame_id, tuple(names), off
+    return header, names, off
+
+
+def _joint_state(body):
+    header, names, off = _joint_names(body)
     seqs = []
     for _ in range(3):
         values, off = _read_float64_seq(body, off + -off % 4)

@@ -71,6 +71,12 @@ class Inbox:
         if not self.sync.add(name, msg, ns):
             self.rejected[f"{name}: duplicate or stale stamp"] += 1
 
+    def put(self, name: str, value, ns: int):
+        """A value of period ns that this process computed itself from inputs it validated (an
+        in-process handoff, kb_force_control.controller_side): no envelope to check, only paired."""
+        if not self.sync.add(name, value, ns):
+            self.rejected[f"{name}: duplicate or stale stamp"] += 1
+
     def _copy(self, name: str, ns: int) -> bool:
         """Whether a message of name's stamp ns is held or was handled in the last two periods."""
         last = self.sync.last_ns

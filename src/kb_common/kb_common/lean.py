@@ -19,6 +19,7 @@ from kb_common import realtime
 WAKE_NS = 100_000_000  # re-check shutdown at least every 0.1 s
 CHECK_S = 0.01  # look for entities a node added (e.g. a timer) at most this often
 POLL_S = 0.0005  # keep taking without a wait for at most this long (then timers and services)
+SERVICE_S = 0.01  # services join a wait at most this often while wake-ups come faster (1 kHz)
 
 
 class _Entities:
@@ -30,12 +31,12 @@ class _Entities:
         self.timers = [(n, t, t.handle) for n in nodes for t in n.timers]
         self.services = [(n, s, s.handle) for n in nodes for s in n.services]
         self.key = self._key()
-        self.checked = time.monotonic()
+        self.checked = self.served = time.monotonic()
         self.wait_set = _rclpy.WaitSet(len(self.subs), 0, len(self.timers), 0, len(self.services), 0,
                                        nodes[0].context.handle)
         self._adds = ((self.wait_set.add_subscription, [h for _, _, h in self.subs]),
-                      (self.wait_set.add_timer, [h for _, _, h in self.timers]),
-                      (self.wait_set.add_service, [h for _, _, h in self.services]))
+                      (self.wait_set.add_timer, [h for _, _, h in self.timers]))
+        self._service_handles = [h for _, _, h in self.services]
         self._handlers = (  # wait-set kind -> {handle pointer: (node, run, entity, handle)}
             ("subscription", {h.pointer: (n, _drain, s, h) for n, s, h in self.subs}),
             ("timer", {h.pointer: (n, _fire, t, h) for n, t, h in self.timers}),
@@ -53,13 +54,22 @@ class _Entities:
         return self._key() != self.key
 
     def ready(self) -> list:
-        """Wait; the (node, run, entity, handle) of every entity that is ready, subscriptions first."""
+        """Wait; the (node, run, entity, handle) of every entity that is ready, subscriptions first.
+        The services (a composed process has dozens: parameters, lifecycle) join the wait only
+        if the last wait that had them is SERVICE_S old (at 1 kHz one wait in ten, idle every one);
+        a wait without them lasts at most SERVICE_S."""
         ws = self.wait_set
         ws.clear_entities()
         for add, handles in self._adds:
             for h in handles:
                 add(h)
-        ws.wait(WAKE_NS)
+        now = time.monotonic()
+        timeout = round(SERVICE_S * 1e9)  # a request waits at most SERVICE_S for its wait
+        if now - self.served >= SERVICE_S:
+            self.served, timeout = now, WAKE_NS
+            for h in self._service_handles:
+                ws.add_service(h)
+        ws.wait(timeout)
         return [table[p] for kind, table in self._handlers for p in ws.get_ready_entities(kind)]
 
 

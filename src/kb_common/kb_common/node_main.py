@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import sys
 import traceback
+from typing import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -59,12 +60,18 @@ HELP = ("usage: {name} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE ...]
         "Parameters: `kb_param list|describe NODE` on a running node; config/paper.yaml sets them all.\n")
 
 
-def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None = None) -> int:
-    """Create every class of node_classes in one fresh context and spin them in one wait set
+def _node_name(node_class) -> str:
+    return getattr(node_class, "NODE_NAME", None) or node_class.__name__
+
+
+def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None = None,
+              connect: Callable[[list], None] | None = None) -> int:
+    """Create every class of node_classes (or factory with a NODE_NAME) in one fresh context,
+    hand the nodes to connect (in-process wiring between them), and spin them in one wait set
     until shutdown (a composed process when there are several). Errors name the node; -h or
     --help (before any ROS argument) prints the usage with doc (default: the node's module
     docstring) and exits 0."""
-    name = name or getattr(node_classes[0], "NODE_NAME", node_classes[0].__name__)
+    name = name or _node_name(node_classes[0])
     argv = sys.argv if args is None else args
     if argv[1:argv.index("--ros-args") if "--ros-args" in argv else None] in (["-h"], ["--help"]):
         doc = doc or sys.modules[node_classes[0].__module__].__doc__ or ""
@@ -87,9 +94,11 @@ def run_nodes(node_classes, args=None, name: str | None = None, doc: str | None 
     nodes = []
     try:
         for node_class in node_classes:
-            name = getattr(node_class, "NODE_NAME", node_class.__name__)
+            name = _node_name(node_class)
             nodes.append(node_class())
             nodes.extend(getattr(nodes[-1], "companions", ()))  # nodes it built, spun with it
+        if connect is not None:
+            connect(nodes)
         realtime.prepare(nodes)
         lean.spin(nodes)
         return 0

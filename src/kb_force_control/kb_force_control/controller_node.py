@@ -8,7 +8,10 @@ while they have a subscriber). With L1 = L2 = L3 = 0 it is
 the fixed-parameter controller. Gains changed live apply from the next period. In real time
 (`realtime`, against a robot driver: docs/HARDWARE.md) the tracker's newest sample is used
 whatever its stamp (older than `tracker_timeout`: the safe stop), and inputs older than
-`stale_periods` latch the safe stop.
+`stale_periods` latch the safe stop. In process (`in_process`, kb_controller_side) it subscribes
+to the robot's joint states and the tracker only: the filter hands it F̂, dF̂/dt (`take_force`)
+and a fault (`filter_fault`, the safe stop), and it asks the reference for Fd of each period it
+computes (`reference_at`).
 
 A managed (lifecycle) node, as controllers are in ROS 2: configure builds the controller from
 the parameters, activate starts force tracking; deactivate latches the safe stop (retract, then
@@ -19,6 +22,7 @@ offered (docs/SAFETY.md). `autostart` (default true) configures and activates at
 """
 from __future__ import annotations
 
+import functools
 import sys
 import time
 
@@ -37,6 +41,7 @@ from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.node_main import RuntimeFailure
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS, input_qos
+from kb_common.realtime import Outputs
 from kb_common.stamps import period_ns, seconds, to_ns
 from kb_common import topics
 from kb_force_control.cartesian import Measurement
@@ -57,14 +62,23 @@ INPUTS = {  # the tracker's first (TRACKER): in real time it comes at its own ra
     "fd_accel": (WrenchStamped, topics.REFERENCE_ACCEL),
 }
 TRACKER = ("tissue_pose", "tissue_twist", "tissue_accel")
+FROM_FILTER_AND_REFERENCE = ("force", "force_rate", "fd", "fd_rate", "fd_accel")  # in process: handed, not taken
+IN_PROCESS_FORCE = ("force", f"{topics.WRENCH_FILTERED}, {topics.WRENCH_RATE}")  # (F̂, dF̂/dt) from the filter
 
 
-def measurement(ns: int, m: dict, tissue_filter, clock: HeldSampleClock | None) -> Measurement:
+@functools.lru_cache(maxsize=8)
+def joint_order(names: tuple) -> np.ndarray:
+    """The index in names of each of JOINT_NAMES (a driver may send them in any order)."""
+    return np.array([names.index(n) for n in JOINT_NAMES])
+
+
+def measurement(ns: int, m: dict, force, force_rate, reference: tuple, tissue_filter,
+                clock: HeldSampleClock | None) -> Measurement:
     """The law's inputs of period ns; the tracker sample's capture time is its header stamp (real
     time: the driver's), or, by clock, the period's less the tracker's latency (lock-step, where the
     held report is stamped with its period)."""
     joints = m["joints"]
-    order = [list(joints.name).index(n) for n in JOINT_NAMES]
+    order = joint_order(tuple(joints.name))
     p = msgs.vec(m["tissue_pose"].pose.position)
     now = seconds(ns)
     captured = seconds(to_ns(m["tissue_pose"].header.stamp)) if clock is None else clock.captured(p, now)
@@ -73,16 +87,17 @@ def measurement(ns: int, m: dict, tissue_filter, clock: HeldSampleClock | None) 
     return Measurement(
         q=np.asarray(joints.position)[order], v=np.asarray(joints.velocity)[order],
         tissue_p=tissue_p, tissue_v=tissue_v, tissue_a=tissue_a,
-        force=msgs.vec(m["force"].wrench.force), force_rate=msgs.vec(m["force_rate"].wrench.force),
-        reference=(m["fd"].wrench.force.z, m["fd_rate"].wrench.force.z, m["fd_accel"].wrench.force.z))
+        force=force, force_rate=force_rate, reference=reference)
 
 
 class AdaptiveForceControllerNode(LifecycleNode):
     NODE_NAME = "adaptive_force_controller"
 
-    def __init__(self):
+    def __init__(self, in_process: bool = False):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, CONTROLLER_PARAMS, check_controller)
+        self.in_process = in_process
+        self.reference_at = None  # in process: the reference node's at(ns), set by kb_controller_side
         self.controller = None
         self.commanding = False  # active, or deactivated after being active (commanding the safe stop)
         self._version = self.params.version
@@ -91,10 +106,15 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._pub_command = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, LOOP_QOS)
         self._pub_theta = self.create_publisher(Float64MultiArray, topics.PARAMETER_ESTIMATES, LOOP_QOS)
         self._pub_u = self.create_publisher(AccelStamped, topics.CONTROL_INPUT, LOOP_QOS)
+        self.introspection = Outputs((self._pub_u, self._pub_theta), always=not self.params["realtime"])
         self._held = None  # (stamp, inputs) of a period that came before the activation
         step_ns = period_ns(self.params["control_rate"])
         realtime = self.params["realtime"]
-        synced = [n for n in INPUTS if not (realtime and n in TRACKER)]
+        subscribed = {n: v for n, v in INPUTS.items() if not (in_process and n in FROM_FILTER_AND_REFERENCE)}
+        self._labels = {n: topic for n, (_, topic) in subscribed.items()}  # input -> its topic(s), for reasons
+        if in_process:
+            self._labels.update([IN_PROCESS_FORCE])
+        synced = [n for n in self._labels if not (realtime and n in TRACKER)]
         self.inbox = Inbox(synced, self._on_inputs, self.frame_id, step_ns, {"joints": 10}, lockstep=not realtime)
         inboxes = dict.fromkeys(synced, self.inbox)
         self._tracker = None  # real time: (stamp, messages) of the newest tracker sample
@@ -104,7 +124,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
                                                         lockstep=False, rejected=self.inbox.rejected)))
         self._last_valid = {}
         self.diagnostics = NodeDiagnostics(self, self._status, step_ns, self.inbox.rejected)
-        for name, (msg_type, topic) in INPUTS.items():
+        for name, (msg_type, topic) in subscribed.items():
             msgs.subscribe(self, msg_type, topic, lambda msg, n=name: inboxes[n].offer(n, msg), input_qos(realtime),
                            self.inbox.rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: self.commanding and not unmatched(self))
@@ -114,7 +134,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_command_ns = -1
         self._reported_stop, self._reported_steps = False, 0
         self._latched = None  # (t, reason) of a safe stop before a cleanup: it holds for the run
-        watch_inputs(self, [topic for _, topic in INPUTS.values()], self.diagnostics, self._on_foreign)
+        watch_inputs(self, [topic for _, topic in subscribed.values()], self.diagnostics, self._on_foreign)
         if self.params["realtime"]:  # twice per stale_periods: a stale input is seen within 1.5 times its limit
             self.create_timer(max(self.period, self.params["stale_periods"] * self.period / 2), self._watchdog)
         if self.params["autostart"]:
@@ -132,7 +152,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
         ns, held = self.inbox.sync.newest_pending()
         if ns is None or ns <= self._last_command_ns:
             return
-        stale = [INPUTS[n][1] for n in INPUTS if n not in held and (n not in TRACKER or self._tracker_stale(ns))]
+        stale = [label for n, label in self._labels.items()
+                 if n not in held and (n not in TRACKER or self._tracker_stale(ns))]
         self.controller.safety.trigger(seconds(ns), f"inputs older than {self.params['stale_periods']} periods: "
                                                     f"{', '.join(stale)}")
         m = dict(self._last_valid)
@@ -153,11 +174,22 @@ class AdaptiveForceControllerNode(LifecycleNode):
 
     def _on_foreign(self, found):
         """A foreign publisher on an input: the safe stop, latched for the run (now, or at configure)."""
-        t = seconds(self.inbox.sync.last_ns) if self.inbox.sync.last_ns >= 0 else 0.0
-        reason = f"foreign publisher on {found.describe()}"
+        self._latch(seconds(self.inbox.sync.last_ns) if self.inbox.sync.last_ns >= 0 else 0.0,
+                    f"foreign publisher on {found.describe()}")
+
+    def _latch(self, t: float, reason: str):
         if self.controller is not None:
             self.controller.safety.trigger(t, reason)
         self._latched = self._latched or (t, reason)
+
+    def take_force(self, ns: int, f_hat, f_hat_dot):
+        """In process: the filter's F̂, dF̂/dt of period ns (finite: the filter checked its state)."""
+        self.inbox.put("force", (f_hat, f_hat_dot), ns)
+
+    def filter_fault(self, ns: int, reason: str):
+        """In process: the filter has stopped; the safe stop, latched for the run, is then
+        commanded from the newest joint state by the watchdog (the filtered force goes stale)."""
+        self._latch(seconds(ns), reason)
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         self.controller = make_controller(self.params.values)
@@ -199,7 +231,7 @@ class AdaptiveForceControllerNode(LifecycleNode):
         """Rejected inputs (None) are replaced by their last valid message, and stop the controller."""
         for name, msg in m.items():
             if msg is None:
-                self.controller.safety.trigger(seconds(ns), f"invalid message on {INPUTS[name][1]}")
+                self.controller.safety.trigger(seconds(ns), f"invalid message on {self._labels[name]}")
                 m[name] = self._last_valid.get(name)
         self._last_valid.update(m)
         return m
@@ -240,7 +272,8 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._command(ns, m)
 
     def _command(self, ns: int, m: dict):
-        cmd = self.controller.update(seconds(ns), measurement(ns, m, self.tissue_filter, self.clock), self.period)
+        cmd = self.controller.update(seconds(ns), measurement(ns, m, *self._force_and_reference(ns, m),
+                                                              self.tissue_filter, self.clock), self.period)
         if not np.isfinite(cmd.wrench).all():  # even the safe stop failed: send nothing, end the node
             raise RuntimeFailure(f"no finite command at t = {seconds(ns):.3f} s, not even the safe stop's; "
                                  "nothing was sent")
@@ -257,16 +290,19 @@ class AdaptiveForceControllerNode(LifecycleNode):
         self._last_command_ns = ns
         frame = self.frame_id
         outputs = [(self._pub_command, msgs.wrench(ns, frame, cmd.wrench[:3], cmd.wrench[3:]))]
-        if self._wanted(self._pub_u):
+        published = self.introspection.published()
+        if self._pub_u in published:
             outputs.append((self._pub_u, msgs.accel(ns, frame, cmd.u_task[:3], (cmd.u_task[3], cmd.u_task[4], 0.0))))
         self.resender.publish(ns, outputs)  # θ̂ has no stamp: not re-sent, only the recorder takes it
-        if self._wanted(self._pub_theta):
+        if self._pub_theta in published:
             self._pub_theta.publish(msgs.float64_array(cmd.theta_hat))
 
-    def _wanted(self, pub) -> bool:
-        """Whether to publish an introspection output: always in lock-step (a recorder that
-        matches late still gets every period), in real time only while someone subscribes."""
-        return not self.params["realtime"] or pub.get_subscription_count() > 0
+    def _force_and_reference(self, ns: int, m: dict) -> tuple:
+        """(F̂, dF̂/dt, (Fd, Ḟd, F̈d)) of period ns: handed in process, else from their messages."""
+        if self.in_process:
+            return (*m["force"], self.reference_at(ns))
+        return (msgs.vec(m["force"].wrench.force), msgs.vec(m["force_rate"].wrench.force),
+                (m["fd"].wrench.force.z, m["fd_rate"].wrench.force.z, m["fd_accel"].wrench.force.z))
 
 
 def main(args=None):

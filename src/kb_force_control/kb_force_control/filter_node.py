@@ -5,6 +5,11 @@
 Configure builds the filter from the parameters; only an active filter publishes (inactive, it
 pauses the lock-step loop: the period that came meanwhile is filtered when it is activated). `autostart` (default true) configures and activates it at start;
 kb_run starts it with autostart false and drives the transitions itself.
+
+In process (`in_process`, kb_controller_side): each period's F̂, dF̂/dt go to `deliver(ns, f_hat,
+f_hat_dot)`, the controller's, and out on the two topics only for a recorder (kb_common.realtime.Outputs);
+a SensorFault goes to `on_fault(ns, reason)` (the controller's safe stop) and the filter stops,
+instead of ending the process.
 """
 from __future__ import annotations
 
@@ -20,6 +25,7 @@ from kb_common.inbox import Inbox
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.params import declare
 from kb_common.qos import LOOP_QOS, input_qos
+from kb_common.realtime import Outputs
 from kb_common.node_main import RuntimeFailure
 from kb_common.stamps import period_ns, seconds
 from kb_common.topics import WRENCH_FILTERED, WRENCH_RATE, WRENCH_RAW
@@ -30,15 +36,18 @@ from kb_force_control.kalman import SensorFault
 class ForceFilterNode(LifecycleNode):
     NODE_NAME = "force_filter"
 
-    def __init__(self):
+    def __init__(self, in_process: bool = False):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, FILTER_PARAMS)
         self.filter = None
         self.active = False
+        self.deliver = self.on_fault = None  # in process: set by kb_controller_side
+        self.stopped = None  # in process: the reason the filter stopped (a SensorFault)
         self._version = self.params.version
         self.frame_id = self.params["frame_id"]
         self._pub_filtered = self.create_publisher(WrenchStamped, WRENCH_FILTERED, LOOP_QOS)
         self._pub_rate = self.create_publisher(WrenchStamped, WRENCH_RATE, LOOP_QOS)
+        self.outputs = Outputs((self._pub_filtered, self._pub_rate), always=not (in_process and self.params["realtime"]))
         self._held = None  # (stamp, inputs) of a period that came while inactive
         step_ns = period_ns(self.params["control_rate"])
         self.inbox = Inbox(("raw",), self._on_raw, self.frame_id, step_ns, lockstep=not self.params["realtime"])
@@ -74,6 +83,8 @@ class ForceFilterNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _status(self):
+        if self.stopped:
+            return ERROR, f"stopped: {self.stopped}", {"coasted periods": self.filter.coasted}
         if not self.active:
             return WARN, "inactive (lifecycle): not filtering", {"coasted periods": 0}
         if self.filter.faulted:
@@ -87,6 +98,8 @@ class ForceFilterNode(LifecycleNode):
         if not self.active:  # the inbox has moved on: keep the period for the activation
             self._held = (ns, m)
             return
+        if self.stopped:
+            return
         self.readiness.started()
         self.resender.done()
         if self.params.version != self._version:  # live retune, from this period on
@@ -96,11 +109,25 @@ class ForceFilterNode(LifecycleNode):
         try:
             f_hat, f_hat_dot = self.filter.update(None if raw is None else msgs.vec(raw.wrench.force))
         except SensorFault as err:
-            self.diagnostics.publish()
-            raise RuntimeFailure(f"at t = {seconds(ns):.3f} s: {err}") from None
+            self._fault(ns, err)
+            return
         self.diagnostics.tick(ns)
-        self.resender.publish(ns, ((self._pub_filtered, msgs.wrench(ns, self.frame_id, f_hat)),
-                                   (self._pub_rate, msgs.wrench(ns, self.frame_id, f_hat_dot))))
+        if self.deliver is not None:
+            self.deliver(ns, f_hat, f_hat_dot)
+        values = {self._pub_filtered: f_hat, self._pub_rate: f_hat_dot}
+        self.resender.publish(ns, [(pub, msgs.wrench(ns, self.frame_id, values[pub])) for pub in self.outputs.published()])
+
+    def _fault(self, ns: int, err: SensorFault):
+        """The filter cannot go on: the process ends (exit 1), or in process the filter stops and
+        the controller latches its safe stop."""
+        reason = f"at t = {seconds(ns):.3f} s: {err}"
+        if self.on_fault is None:
+            self.diagnostics.publish()
+            raise RuntimeFailure(reason) from None
+        self.stopped = reason
+        self.get_logger().error(f"stopped: {reason}")
+        self.diagnostics.publish()
+        self.on_fault(ns, f"{self.NODE_NAME}: {err}")
 
 
 def main(args=None):

@@ -4,7 +4,9 @@ Publishes /force_reference (force.z = Fd), /force_reference/rate (Ḟd) and
 /force_reference/accel (F̈d), WrenchStamped stamped with the clock's time. A surgeon's input
 device can replace this node by publishing the same three topics. With `realtime` (against a
 robot driver, docs/HARDWARE.md) there is no /clock: it ticks on the robot's /d2m2/joint_states,
-reading only their stamp, and publishes Fd of that stamp.
+reading only their stamp, and publishes Fd of that stamp. In process (`in_process`,
+kb_controller_side) it has no input: the controller calls `at(ns)` for the period it computes,
+and the three topics go out only for a recorder (kb_common.realtime.Outputs).
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ from kb_common.graph_watch import watch_inputs
 from kb_common.params import declare
 from kb_common.lockstep import Readiness, Resender, unmatched
 from kb_common.qos import LOOP_QOS, input_qos
+from kb_common.realtime import Outputs
 from kb_common.stamps import seconds, to_ns
 from kb_common.topics import CLOCK, JOINT_STATES, REFERENCE, REFERENCE_ACCEL, REFERENCE_RATE
 from kb_force_control.config import REFERENCE_PARAMS, check_reference, make_reference
@@ -32,7 +35,7 @@ from kb_force_control.config import REFERENCE_PARAMS, check_reference, make_refe
 class ForceReferenceNode(Node):
     NODE_NAME = "force_reference"
 
-    def __init__(self):
+    def __init__(self, in_process: bool = False):
         super().__init__(self.NODE_NAME)
         self.params = declare(self, REFERENCE_PARAMS, check_reference)
         self.reference = make_reference(self.params.values)
@@ -40,21 +43,24 @@ class ForceReferenceNode(Node):
         self.frame_id = self.params["frame_id"]
         pub = lambda topic: self.create_publisher(WrenchStamped, topic, LOOP_QOS)  # noqa: E731
         self._pubs = (pub(REFERENCE), pub(REFERENCE_RATE), pub(REFERENCE_ACCEL))
+        self.outputs = Outputs(self._pubs, always=not (in_process and self.params["realtime"]))
         rejected = Counter()
         self.diagnostics = NodeDiagnostics(self, lambda: (OK, "publishing Fd, Ḟd, F̈d", {}), rejected=rejected)
-        if self.params["realtime"]:
-            tick = JOINT_STATES
-            self.create_subscription(JointState, tick, lambda data: self._on_robot(data, rejected),
+        # in process no input: the controller asks for each period's Fd
+        ticks = () if in_process else (JOINT_STATES,) if self.params["realtime"] else (CLOCK,)
+        if ticks == (JOINT_STATES,):
+            self.create_subscription(JointState, JOINT_STATES, lambda data: self._on_robot(data, rejected),
                                      input_qos(True), raw=True)
-        else:
-            tick = CLOCK
-            msgs.subscribe(self, Clock, tick, lambda msg: self._tick(to_ns(msg.clock)), LOOP_QOS, rejected)
+        elif ticks == (CLOCK,):
+            msgs.subscribe(self, Clock, CLOCK, lambda msg: self._tick(to_ns(msg.clock)), LOOP_QOS, rejected)
         self.readiness = Readiness(self, self.params["run_id"], lambda: not unmatched(self))
         self._last_ns = None  # the last /clock stamp handled
+        self._last = None  # (Fd, Ḟd, F̈d) of that stamp
         # it answers re-send requests; it never asks: whoever waits for Fd(t) asks for period t, and
         # the plant then sends /clock for t again
         self.resender = Resender(self, lambda: None, enabled=not self.params["realtime"])
-        watch_inputs(self, (tick,), self.diagnostics)  # reported (Fd is bounded whatever the clock says)
+        if ticks:
+            watch_inputs(self, ticks, self.diagnostics)  # reported (Fd is bounded whatever the clock says)
 
     def _on_robot(self, data: bytes, rejected: Counter):
         """Real time: a joint state's stamp is the period's time (the rest is not read)."""
@@ -68,6 +74,11 @@ class ForceReferenceNode(Node):
             return
         self._tick(ns)
 
+    def at(self, ns: int) -> tuple[float, float, float]:
+        """In process: (Fd, Ḟd, F̈d) of period ns, for the controller of the same process."""
+        self._tick(ns)
+        return self._last
+
     def _tick(self, ns: int):
         if self.params.version != self._version:  # live change of Fd, from this period on
             self._version = self.params.version
@@ -75,11 +86,13 @@ class ForceReferenceNode(Node):
         if ns == self._last_ns:  # a re-sent /clock (kb_common.lockstep)
             return
         self._last_ns = ns
+        self._last = self.reference.sample(seconds(ns))
         self.readiness.started()
         self.resender.done()
         self.diagnostics.tick(ns)
-        self.resender.publish(ns, ((pub, msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))
-                                   for pub, value in zip(self._pubs, self.reference.sample(seconds(ns)))))
+        published = self.outputs.published()
+        self.resender.publish(ns, [(pub, msgs.wrench(ns, self.frame_id, (0.0, 0.0, value)))
+                                   for pub, value in zip(self._pubs, self._last) if pub in published])
 
 
 def main(args=None):
