@@ -18,6 +18,7 @@ from kb_force_control.oscillation_guard import OscillationGuard
 from kb_force_control.safety import SafetySupervisor, track_xy, translation_scale
 
 ROWS = np.array(TASK_ROWS)
+NON_FINITE = "the force law gave a non-finite command"
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,28 @@ class Command:
 def axis_acceleration(R, omega, kp_axis, kd_axis) -> np.ndarray:
     """Keep the tool axis (tool +z, out of the tool) pointing down: PD on its tilt (z × d)[:2];
     one run (R (3, 3)) or N rows (R (N, 3, 3), the gains (N,))."""
-    z, d = R[..., 2], TOOL_DOWN
-    tilt = np.array((z[..., 1] * d[2] - z[..., 2] * d[1], z[..., 2] * d[0] - z[..., 0] * d[2])).T  # no np.cross overhead
+    z, d = R[..., 2].T, TOOL_DOWN  # z[i]: a float, or (N,)
+    tilt = np.array((z[1] * d[2] - z[2] * d[1], z[2] * d[0] - z[0] * d[2])).T  # (z × d)[:2], no np.cross overhead
     return per_row(kp_axis) * tilt - per_row(kd_axis) * omega[..., :2]
+
+
+def force_inputs(tool, m: Measurement) -> ForceInputs:
+    """What the force law reads along the contact normal (−Z: x_dot = −ż_tool) from the tool and
+    the measurement: floats for one run, (N,) for N rows (x.T[2]: the Z of (3,) or of (N, 3))."""
+    f_d, f_d_dot, f_d_ddot = m.reference
+    return ForceInputs(f_e=m.force.T[2], f_e_dot=m.force_rate.T[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
+                       x_dot=-tool.v_lin.T[2], x_t_dot=m.tissue_v.T[2], x_t_ddot=m.tissue_a.T[2],
+                       x_c=m.tissue_p.T[2] - tool.p.T[2])
+
+
+def task_acceleration(tool, m: Measurement, g: TrackingGains, u_force) -> np.ndarray:
+    """Tracking's task acceleration, (5,) or (N, 5): X, Y follow the tissue point (track_xy), Z is
+    the force law's −u, the tool axis is kept down (g: one run's gains, or the N runs' stacked)."""
+    u = np.empty(tool.p.shape[:-1] + (5,))
+    u[..., :2] = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, per_row(g.kp), per_row(g.kd))
+    u[..., 2] = -u_force
+    u[..., 3:] = axis_acceleration(tool.R, tool.omega, g.kp_axis, g.kd_axis)
+    return u
 
 
 def task_wrench(Mx, bias, u_task, cancel, wrench_limit) -> tuple:
@@ -93,7 +113,7 @@ class CartesianController:
         if command.force is not None:  # tracking: the guard judges the law's command (from the next period)
             self._guard(t, command.force.u, period)
         if not np.isfinite(command.wrench).all():  # never send it: stop safely instead
-            self.safety.trigger(t, "the force law gave a non-finite command")
+            self.safety.trigger(t, NON_FINITE)
             command = self._command(M, h, tool, m, period)
         return command
 
@@ -108,14 +128,11 @@ class CartesianController:
         force = None
         if self.safety.stopped:
             u_task = self.safety.stop_acceleration(tool, m.force[2], m.tissue_p, m.tissue_v, m.tissue_a, self.tracking)
-            u_task[3:] = self._axis_acceleration(tool)
+            g = self.tracking
+            u_task[3:] = axis_acceleration(tool.R, tool.omega, g.kp_axis, g.kd_axis)
         else:
-            f_d, f_d_dot, f_d_ddot = m.reference
-            force = self.law.update(ForceInputs(
-                f_e=m.force[2], f_e_dot=m.force_rate[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
-                x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2],
-                x_c=m.tissue_p[2] - tool.p[2]), period)
-            u_task = self._task_acceleration(tool, m, force.u)
+            force = self.law.update(force_inputs(tool, m), period)
+            u_task = task_acceleration(tool, m, self.tracking, force.u)
         u_task = self.safety.saturate_acceleration(u_task)
         Mx, bias = operational_space(M, h, tool.J[ROWS], tool.Jdot_qdot[ROWS])
         # Cancel the measured contact force (eq. 4) while tracking, where it is below force_limit; in
@@ -125,14 +142,3 @@ class CartesianController:
         wrench, u_task = task_wrench(Mx, bias, u_task, cancel, self.safety.limits.wrench_limit)
         theta_hat = force.theta_hat if force is not None else self.law.theta_hat.copy()
         return Command(wrench=wrench, u_task=u_task, theta_hat=theta_hat, force=force)
-
-    def _task_acceleration(self, tool, m: Measurement, u_force: float) -> np.ndarray:
-        g = self.tracking
-        u = np.empty(5)
-        u[:2] = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, g.kp, g.kd)
-        u[2] = -u_force
-        u[3:] = self._axis_acceleration(tool)
-        return u
-
-    def _axis_acceleration(self, tool) -> np.ndarray:
-        return axis_acceleration(tool.R, tool.omega, self.tracking.kp_axis, self.tracking.kd_axis)

@@ -77,13 +77,23 @@ class SampledMotionFilter(TissueMotionFilter):
         return super().update(p, v, a, captured, now)
 
     def _step(self, p: np.ndarray) -> tuple:
-        state = predict(self._state, self.period)
-        self._periods += 1
-        if np.array_equal(p, self._last_p):
-            return state
-        state = correct(state, p, self.omega, self._periods * self.period)
-        self._last_p, self._periods = np.array(p, float), 0
+        state, self._last_p, self._periods = sampled_step(self._state, self._last_p, self._periods, p, self.omega,
+                                                          self.period)
         return state
+
+
+def sampled_step(state: tuple, last_p, periods, p, w, dt) -> tuple:
+    """One control period of the sampled mode: predict, and correct where p is a new sample ->
+    (state, the newest sample, periods since it); one run (p (3,)) or N rows (p (N, 3), periods,
+    w and dt (N, 1))."""
+    predicted = predict(state, dt)
+    periods = periods + 1
+    new = np.any(p != last_p, axis=-1, keepdims=True)
+    if not new.any():
+        return predicted, last_p, periods
+    corrected = correct(predicted, p, w, periods * dt)
+    return (tuple(np.where(new, c, x) for c, x in zip(corrected, predicted)), np.where(new, p, last_p),
+            np.where(new, 0, periods))
 
 
 def observer_step(state: tuple, p, w, dt) -> tuple:

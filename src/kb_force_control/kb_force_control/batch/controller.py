@@ -18,12 +18,8 @@ from kb_force_control import config
 from kb_force_control.batch.dynamics import BatchTool, tool_terms
 from kb_force_control.batch.laws import make_law_batch
 from kb_force_control.batch.safety import SafetyBatch
-from kb_force_control.cartesian import Command, Measurement, axis_acceleration, task_wrench
-from kb_force_control.force_law import ForceInputs
+from kb_force_control.cartesian import NON_FINITE, Command, Measurement, force_inputs, task_acceleration, task_wrench
 from kb_force_control.oscillation_guard import GuardState, observe_step, stop_reason
-from kb_force_control.safety import track_xy
-
-NON_FINITE = "the force law gave a non-finite command"
 
 
 class ControllerBatch(runs.Runs):
@@ -53,7 +49,7 @@ class ControllerBatch(runs.Runs):
         self.safety.check_force(t, m.force[:, 2])
         tracking = ~self.safety.stopped
         with np.errstate(all="ignore"):
-            u_force, theta = self.law.update(self._force_inputs(tool, m), period, tracking)
+            u_force, theta = self.law.update(force_inputs(tool, m), period, tracking)
             guard, soften, stop = observe_step(self.guard_settings, self.guard, t, u_force, period)
         wrench, u_task = self._command(tool, m, tracking, u_force)
         theta = np.where(tracking[:, None], theta, self.law.theta_hat)
@@ -69,25 +65,12 @@ class ControllerBatch(runs.Runs):
             theta = np.where(bad[:, None], self.law.theta_hat, theta)
         return Command(wrench=wrench, u_task=u_task, theta_hat=theta)
 
-    @staticmethod
-    def _force_inputs(tool: BatchTool, m: Measurement) -> ForceInputs:
-        f_d, f_d_dot, f_d_ddot = m.reference
-        return ForceInputs(f_e=m.force[:, 2], f_e_dot=m.force_rate[:, 2], f_d=f_d, f_d_dot=f_d_dot,
-                           f_d_ddot=f_d_ddot, x_dot=-tool.v_lin[:, 2], x_t_dot=m.tissue_v[:, 2],
-                           x_t_ddot=m.tissue_a[:, 2], x_c=m.tissue_p[:, 2] - tool.p[:, 2])
-
     def _command(self, tool: BatchTool, m: Measurement, tracking: np.ndarray, u_force: np.ndarray):
         """(wrench (N, 6), u_task (N, 5)): tracking rows from the law's u, the others the safe stop's."""
-        g = self.gains
-        tracked = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, runs.per_row(g.kp),
-                           runs.per_row(g.kd))
-        if tracking.all():  # no safe stop to compute (it changes the state of stopped runs only)
-            u_task = np.empty((len(tracking), 5))
-        else:
-            u_task = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, tracked)
-        u_task[:, :2] = np.where(tracking[:, None], tracked, u_task[:, :2])
-        u_task[:, 2] = np.where(tracking, -u_force, u_task[:, 2])
-        u_task[:, 3:] = axis_acceleration(tool.R, tool.omega, g.kp_axis, g.kd_axis)
+        u_task = task_acceleration(tool, m, self.gains, u_force)
+        if not tracking.all():  # the safe stop's on X, Y, Z (it changes the state of stopped runs only)
+            stop = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, u_task[:, :2])
+            u_task[:, :3] = np.where(tracking[:, None], u_task[:, :3], stop)
         u_task = self.safety.saturate_acceleration(u_task)
         # cancel the measured contact force while tracking only (CartesianController._command: why)
         cancel = np.where(tracking[:, None], m.force, 0.0)

@@ -34,11 +34,9 @@ class SafetyBatch(runs.Runs):
         self.trigger(t, f_e > limit, lambda i: force_reason(f_e[i], limit[i]))
 
     def stop_acceleration(self, p, v_lin, f_e, tissue_p, tissue_track) -> np.ndarray:
-        """(N, 5) task acceleration of the safe stop on X, Y, Z (u[:, 3:] the caller's); rows in
-        tracking give values the caller drops. Idempotent within a period."""
-        u = np.zeros((len(f_e), 5))
-        self.mode, self.hold, u[:, :3] = stop_step(self.limits, self.mode, self.hold, p, v_lin, f_e, tissue_p,
-                                                   tissue_track)
+        """(N, 3) task acceleration of the safe stop on X, Y, Z; rows in tracking give values the
+        caller drops. Idempotent within a period."""
+        self.mode, self.hold, u = stop_step(self.limits, self.mode, self.hold, p, v_lin, f_e, tissue_p, tissue_track)
         return u
 
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 
 from kb_common import runs
 from kb_force_control import config
-from kb_force_control.tissue_filter import SampledMotionFilter, TissueMotionFilter, correct, predict
+from kb_force_control.tissue_filter import SampledMotionFilter, TissueMotionFilter
 
 
 class TissueFilterBatch(runs.Runs, TissueMotionFilter):
@@ -32,15 +32,6 @@ class SampledFilterBatch(TissueFilterBatch, SampledMotionFilter):
         super().__init__(singles)
         self._last_p = None  # each run's newest sample, m (N, 3)
         self._periods = np.zeros((len(singles), 1))  # control periods since it arrived
-
-    def _step(self, p: np.ndarray) -> tuple:
-        predicted = predict(self._state, self.period)
-        self._periods += 1
-        new = np.any(p != self._last_p, axis=1, keepdims=True)
-        corrected = correct(predicted, p, self.omega, self._periods * self.period)
-        self._last_p = np.where(new, p, self._last_p)
-        self._periods = np.where(new, 0.0, self._periods)
-        return tuple(np.where(new, c, x) for c, x in zip(corrected, predicted))
 
 
 def make_tissue_filter_batch(vs: list) -> TissueFilterBatch | None:
