@@ -133,8 +133,9 @@ def spd_solve_runs(A, B, what: str):
 
 
 def joint_torque(J, wrench6):
-    """Joint torques tau = Jᵀ·wrench realising a wrench at the tool tip."""
-    return J.T @ wrench6
+    """Joint torques tau = Jᵀ·wrench realising a wrench at the tool tip: one run (J (6, n)) or N
+    (J (N, 6, n), wrench6 (N, 6))."""
+    return _matvec(np.swapaxes(J, -1, -2), wrench6)
 
 
 def forward_dynamics(model, data, q, v, tau):
