@@ -5,12 +5,13 @@ Each adapter loops over its runs, calling the very objects the single-run engine
 batched twin (numpy over the run axis) replaces an adapter once it is tested equal to it. What a
 run's object raises is that run's error (`failed`, position -> "Type: message", as
 study.summarize_run words it); the run's outputs are then NaN and the engine drops it at the end
-of the period. Every adapter has keep(idx): only those runs, in that order.
+of the period. Every adapter has keep(idx) (kb_common.runs.Runs): only those runs, in that order.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from kb_common import runs
 from kb_force_control.batch import BatchCommand
 from kb_force_control.kalman import SensorFault
 from kb_tissue_sim.batch import BatchContact
@@ -25,7 +26,7 @@ class Failures(dict):
         self.setdefault(i, f"{type(err).__name__}: {err}")
 
 
-class PerRun:
+class PerRun(runs.Runs):
     """The single objects of a block, one per run, and the errors they raise."""
 
     def __init__(self, objects: list, failed: Failures):
@@ -34,9 +35,6 @@ class PerRun:
 
     def __len__(self) -> int:
         return len(self.objects)
-
-    def keep(self, idx):
-        self.objects = [self.objects[i] for i in idx]
 
     def each(self, call, fallback):
         """[call(i, obj)] over runs, fallback where it raised (the run's error is recorded)."""

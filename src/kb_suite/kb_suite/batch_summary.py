@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kb_common import runs
+
 
 @dataclass(frozen=True)
 class RunEnd:
@@ -29,8 +31,8 @@ class RunEnd:
     peak_error: float = math.nan  # N
 
 
-class Running:
-    """Per-run accumulators over a leading run axis; keep(idx) as the twins."""
+class Running(runs.Runs):
+    """Per-run accumulators over a leading run axis (keep(idx): kb_common.runs.Runs)."""
 
     def __init__(self, n: int, window_start: np.ndarray):
         self.window_start = np.asarray(window_start, float)  # s: periods with t > this are in the window
@@ -54,11 +56,6 @@ class Running:
             self.sum_sq += err * err
             self.in_window += inside
             np.maximum(self.peak, np.where(inside, np.abs(err), -np.inf), out=self.peak)
-
-    def keep(self, idx):
-        for name in ("window_start", "periods", "max_abs_f_e", "max_abs_u", "theta_hat", "sum_sq", "in_window",
-                     "peak"):
-            setattr(self, name, getattr(self, name)[idx])
 
     def end(self, i: int, **how) -> RunEnd:
         """Run i's RunEnd; how: fault, error, safe_stop_at, safe_stop_reason, guard_stop."""
