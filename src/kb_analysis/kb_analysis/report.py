@@ -132,8 +132,8 @@ def safety_line(metrics: dict[str, Any]) -> str:
     peak = (f"true contact force peak {fmt(metrics.get('contact_force_max'))} N at t = "
             f"{fmt(metrics.get('contact_force_max_at_s'))} s (force_limit {fmt(metrics.get('force_limit'))} N)")
     if metrics.get("safety_clean"):
-        return (f"Safety: clean: {peak}; every command within the wrench limits; no foreign publisher reported on "
-                "/diagnostics; no robot guard stop, no safe stop.")
+        return (f"Safety: clean: {peak}; every command within the wrench limits; no foreign publisher or squatter "
+                "reported on /diagnostics; no robot guard stop, no safe stop.")
     return f"**Safety: NOT CLEAN: {'; '.join(metrics.get('safety_problems') or [])}.** ({peak})"
 
 

@@ -1,6 +1,7 @@
 """What a run did against its safety limits (docs/SECURITY.md): the true contact force's peak against
 the controller's force_limit, the commanded forces against the wrench limits, the foreign
-publishers and the robot guard's stop that the nodes reported on /diagnostics. A run is clean only
+publishers and the robot guard's stop that the nodes reported on /diagnostics, and the squatters on
+the suite's names that kb_run found (its own status there). A run is clean only
 when none of these happened and the controller did not stop; a run whose true contact force passed
 force_limit is never clean, whatever the diagnostics say (or whether they were recorded).
 """
@@ -11,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-FOREIGN_KEY = "foreign publisher"  # "foreign publisher N" in any node's status (kb_common.diagnostics)
+from kb_common.topics import FOREIGN_KEY, SQUATTER_KEY
+
 GUARD_PREFIX = "ROBOT GUARD STOP"  # the plant's "guard" value once its guard latched (kb_tissue_sim.robot_guard)
 PLANT = "d2m2_plant"
 CONTROLLER = "adaptive_force_controller"
@@ -22,6 +24,7 @@ DEFAULT_FORCE_LIMIT = 8.0  # N, the controller's default: for a bag without its 
 @dataclasses.dataclass
 class DiagnosticFindings:
     foreign: list[str] = dataclasses.field(default_factory=list)  # each described once, in order seen
+    squatters: list[str] = dataclasses.field(default_factory=list)  # the same
     guard_stop: str | None = None  # the plant's first guard stop
     commands_clipped: int | None = None  # the plant's count at its last status
 
@@ -31,8 +34,9 @@ class DiagnosticFindings:
             plant = str(status.name).rstrip("/").split("/")[-1] == PLANT
             for kv in status.values:
                 key, value = str(kv.key), str(kv.value)
-                if key.startswith(FOREIGN_KEY) and value not in self.foreign:
-                    self.foreign.append(value)
+                for prefix, found in ((FOREIGN_KEY, self.foreign), (SQUATTER_KEY, self.squatters)):
+                    if key.startswith(prefix) and value not in found:
+                        found.append(value)
                 if plant and key == "guard" and value.startswith(GUARD_PREFIX) and self.guard_stop is None:
                     self.guard_stop = value
                 if plant and key == "commands clipped" and value.isdigit():
@@ -64,6 +68,7 @@ def safety_metrics(data, controller: dict | None, plant: dict | None) -> dict[st
     found: DiagnosticFindings = data.findings
     m["commands_clipped"] = found.commands_clipped
     m["foreign_publishers"] = list(found.foreign)
+    m["squatters"] = list(found.squatters)
     m["robot_guard_stop"] = found.guard_stop
     problems = safety_problems(m, data.safe_stop is not None)
     m["safety_clean"] = not problems
@@ -83,6 +88,7 @@ def safety_problems(m: dict[str, Any], safe_stop: bool) -> list[str]:
     if m.get("commands_clipped"):
         out.append(f"the robot clipped {m['commands_clipped']} command(s) at its own limit")
     out += [f"foreign publisher: {f}" for f in m.get("foreign_publishers") or []]
+    out += [f"squatter: {s}" for s in m.get("squatters") or []]
     if m.get("robot_guard_stop"):
         out.append(f"the robot's guard stopped the robot: {m['robot_guard_stop']}")
     if safe_stop:

@@ -1,5 +1,5 @@
 """kb_bag_analyze says what happened to the safety limits: a run whose true contact force
-passed force_limit, or with a foreign publisher or a robot guard stop on /diagnostics, is never clean."""
+passed force_limit, or with a foreign publisher, a squatter or a robot guard stop on /diagnostics, is never clean."""
 import json
 
 import pytest
@@ -45,3 +45,13 @@ def test_foreign_publishers_and_the_robot_guard_on_diagnostics_are_reported_firs
     assert m["foreign_publishers"] == [FOREIGN] and m["robot_guard_stop"] == GUARD and m["commands_clipped"] == 7
     assert m["safety_clean"] is False
     assert report[2].startswith("**Safety: NOT CLEAN:") and "/hostile" in report[2] and "clipped 7" in report[2]
+
+
+def test_a_squatter_that_kb_run_wrote_into_the_bag_is_never_clean(tmp_path):
+    """kb_run's own status on /diagnostics, as its recorder writes it when the run watch finds a
+    second node under a suite name (the run's other statuses all ok)."""
+    runner = diag_array(1_000_000_000, diag_status("kb_run", ERROR, "squatter: a second node named /force_filter",
+                                                   squatter_1="a second node named /force_filter"))
+    m, report = analyse(tmp_path, "squatted", diagnostics=suite_diagnostics(5.0) + [(1_000_000_000, runner)])
+    assert m["squatters"] == ["a second node named /force_filter"] and m["safety_clean"] is False
+    assert report[2].startswith("**Safety: NOT CLEAN: squatter: a second node named /force_filter")

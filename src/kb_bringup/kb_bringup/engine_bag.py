@@ -34,7 +34,7 @@ def controller_status(ns: int, controller, periods: int) -> bytes:
     Status = T["diagnostic_msgs/msg/DiagnosticStatus"]
     values = {"periods": periods, "sim time (s)": f"{seconds(ns):.3f}", **extra}
     status = Status(level=Status.ERROR if stopped else Status.OK, name=CONTROLLER,
-                    message=message, hardware_id="kb_force_control_suite",
+                    message=message, hardware_id=topics.HARDWARE_ID,
                     values=[T["diagnostic_msgs/msg/KeyValue"](key=k, value=str(v)) for k, v in values.items()])
     stamp = T["builtin_interfaces/msg/Time"](sec=ns // NS, nanosec=ns % NS)
     header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="")

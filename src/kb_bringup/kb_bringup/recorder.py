@@ -24,7 +24,7 @@ from importlib import import_module
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_parameter_events
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from kb_bringup.bag_process import BagProcess
 from kb_bringup.bag_writer import InlineBag
@@ -101,6 +101,14 @@ class Recorder(Node):
     def watch(self, topic: str, msgtype: str, callback):
         """Also deliver topic's messages, deserialized, to callback (in the spin thread)."""
         self._watchers[topic] = (message_class(msgtype), callback)
+
+    def note(self, topic: str, msg):
+        """Write msg, a message of this process's own (kb_run's findings), at the latest stamp seen."""
+        data = serialize_message(msg)
+        with self._lock:
+            if not self.closed:
+                self.bag.write(topic, self.latest_ns, data)
+                self.counts[topic] += 1
 
     def _write(self, topic: str, stamped: bool, data: bytes):
         watcher = self._watchers.get(topic)

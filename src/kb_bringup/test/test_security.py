@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis_cli import cli
 from bag_io import read_topics
 from cli_calls import parallel, start_controller
 from node_procs import ROOT, wait_for
@@ -254,9 +255,9 @@ def test_every_node_gets_its_own_enclave_when_security_is_on(monkeypatch, tmp_pa
     assert "--enclave" not in node_argv("force_filter", plan, tmp_path / "o.yaml")
 
 
-def squatter(procs, name, after=None):
-    proc = procs.start([sys.executable, SQUATTER, name, *([after] if after else [])])
-    if after is None:
+def squatter(procs, name, *after):
+    proc = procs.start([sys.executable, SQUATTER, name, *map(str, after)])
+    if not after:
         assert proc.stdout.readline().strip() == "up", proc.communicate()[1]
     return proc
 
@@ -300,7 +301,7 @@ def test_an_endpoint_of_a_loop_topic_before_the_start_refuses_it(procs, tmp_path
 def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
     """A second node named /force_filter once the run has started: its parameter services answer beside
     the suite's (kb_param reaches either)."""
-    squatter(procs, "force_filter", after="kb_recorder")
+    squatter(procs, "force_filter", "kb_recorder", 1.0)  # 1 s after the recorder: in the loop, on most machines
     result = procs.run("kb_run", "--duration", "2.0", "--bag", tmp_path / "bag", "--quiet")
     assert result.returncode == 4, result.stderr
     assert "Traceback" not in result.stderr
@@ -309,9 +310,17 @@ def test_a_squatter_during_the_run_is_named_and_ends_it(procs, tmp_path):
         return
     assert "kb_run: error: another participant took the suite's names during the run: a second node named " \
            "/force_filter" in result.stderr and "the run ends" in result.stderr, result.stderr
-    recorded = read_topics(tmp_path / "bag", {topics.CONTACT_WRENCH})
+    recorded = read_topics(tmp_path / "bag", {topics.CONTACT_WRENCH, topics.DIAGNOSTICS})
     # a squatter seen before the first contact ends the run with no contact force recorded
     assert max((m.wrench.force.z for _, m in recorded.get(topics.CONTACT_WRENCH, [])), default=0.0) <= HARD_LIMIT
+    runner = [values(s) for _, m in recorded[topics.DIAGNOSTICS] for s in m.status if s.name == topics.RUNNER]
+    assert runner and runner[0]["squatter 1"] == "a second node named /force_filter", recorded  # in the record
+    analysis = cli(str(tmp_path / "bag"), "--out", str(tmp_path / "analysis"))
+    if not recorded.get(topics.CONTACT_WRENCH):  # before the loop's first period: no run to analyse
+        assert analysis.returncode == 2 and "has no messages" in analysis.stderr, analysis.stderr
+        return
+    assert "Safety: NOT CLEAN: squatter: a second node named /force_filter" in \
+        (tmp_path / "analysis" / "report.md").read_text(), analysis.stderr
 
 
 @pytest.fixture(scope="module")

@@ -70,9 +70,9 @@ class NodeDiagnostics:
         values.update(extra)
         if self.foreign:  # whatever else the node reports: its inputs are not the suite's alone
             level, message = ERROR, f"FOREIGN PUBLISHER {self.foreign[0]}; {message}"
-            values.update({f"foreign publisher {i + 1}": f for i, f in enumerate(self.foreign)})
+            values.update({f"{topics.FOREIGN_KEY} {i + 1}": f for i, f in enumerate(self.foreign)})
         status = DiagnosticStatus(level=level, name=self.node.get_name(), message=message,
-                                  hardware_id="kb_force_control_suite",
+                                  hardware_id=topics.HARDWARE_ID,
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         array = DiagnosticArray(status=[status])
         set_stamp(array.header.stamp, self.last_ns or 0)

@@ -56,6 +56,14 @@ RESEND = "/kb/resend"
 PARAMETERS_KEY = "kb.parameters"
 RUN_KEY = "kb.run"
 
+# the keys of a /diagnostics status that the analysis reads as a run's security findings, "KEY N":
+# a foreign publisher (any node's status, and kb_run's), a second holder of a suite node name or
+# service (kb_run's status, named RUNNER, written into the bag by its recorder)
+FOREIGN_KEY = "foreign publisher"
+SQUATTER_KEY = "squatter"
+RUNNER = "kb_run"
+HARDWARE_ID = "kb_force_control_suite"  # every status's hardware_id
+
 # what each node publishes each period, in loop order: (topic, type)
 PUBLISHES = {
     "d2m2_plant": ((CLOCK, CLOCK_TYPE), (EE_POSE, POSE), (EE_TWIST, TWIST), (JOINT_STATES, JOINTS)),
