@@ -16,10 +16,10 @@ str and bool fields are a stack's structure (kind): equal in every run, they sta
 select and clip are the kernels' branches, a Python branch on one run and numpy's on N; matvec
 and dot their products, numpy's @ on one run (its cost on a 3-vector is half einsum's).
 
-The batched engine's signals between the parts (a pose, a force, a wrench) are (N, k) arrays, the
-run axis first: row_matvec, row_dot and per_row are the products and the broadcast of kernels
-written for them ((k,) for one run). A class with RUN_AXIS = 0 holds such rows (take keeps them
-so). Runs is the base of a batch object: its keep(idx) keeps the runs idx in every attribute.
+The batched engine's signals between the parts (a pose, a force, a wrench) are (N, k) rows, the
+run axis first: runs_last gives a kernel their (k, N) view, and a class with RUN_AXIS = 0 holds
+such rows (take keeps them so). every(condition) is the kernels' early exit. Runs is the base of
+a batch object: its keep(idx) keeps the runs idx in every attribute.
 """
 from __future__ import annotations
 
@@ -89,6 +89,19 @@ def where(mask: np.ndarray, new, old):
                          for name in _fields(kind) for n in (getattr(new, name),)})
 
 
+def every(condition) -> bool:
+    """Whether condition holds for the one run (a bool) or for every one of N ((N,) bool)."""
+    return condition.all() if isinstance(condition, np.ndarray) else condition
+
+
+def runs_last(obj):
+    """A dataclass or NamedTuple of (N, …) rows as the kernels take N runs: each array's run axis
+    moved last (views; other fields as they are)."""
+    kind = type(obj)
+    return _build(kind, {name: np.moveaxis(v, 0, -1) if isinstance(v, np.ndarray) else v
+                         for name in _fields(kind) for v in (getattr(obj, name),)})
+
+
 def select(condition, a, b):
     """a where condition holds, else b: a Python branch for one run (bool), np.where for N."""
     if isinstance(condition, np.ndarray) and condition.ndim:
@@ -118,21 +131,6 @@ def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 def dot(a: np.ndarray, b: np.ndarray):
     """a·b for one run ((n,) each) or for each of N ((n, N) each)."""
     return a @ b if a.ndim == 1 else np.einsum("i...,i...->...", a, b)
-
-
-def row_matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A·x for one run (A (m, n), x (n,)) or for each of N rows (A (N, m, n), x (N, n))."""
-    return A @ x if A.ndim == 2 else np.einsum("nij,nj->ni", A, x)
-
-
-def row_dot(a: np.ndarray, b: np.ndarray):
-    """a·b for one run ((k,) each) or for each of N rows ((N, k) each)."""
-    return a @ b if a.ndim == 1 else np.einsum("ni,ni->n", a, b)
-
-
-def per_row(x):
-    """A per-run value against (N, k) rows: (N,) -> (N, 1); a float as it is."""
-    return x[:, None] if isinstance(x, np.ndarray) and x.ndim == 1 else x
 
 
 class Rows:

@@ -89,10 +89,8 @@ def test_keep_keeps_the_runs_of_every_attribute_on_its_run_axis():
     assert block.period == 0.001 and block.model is model and block.pending is None
 
 
-def test_row_products_and_per_row_for_one_run_and_for_rows():
-    A, x = np.arange(4.0).reshape(2, 2), np.array([1.0, 2.0])
-    assert runs.row_matvec(A, x).tolist() == (A @ x).tolist() and runs.row_dot(x, x) == 5.0
-    rows = runs.row_matvec(np.stack((A, 2 * A)), np.stack((x, x)))
-    assert rows.tolist() == [(A @ x).tolist(), (2 * A @ x).tolist()]
-    assert runs.row_dot(np.stack((x, 2 * x)), np.stack((x, x))).tolist() == [5.0, 10.0]
-    assert runs.per_row(2.0) == 2.0 and runs.per_row(np.array([1.0, 2.0])).shape == (2, 1)
+
+def test_runs_last_and_every_for_one_run_and_for_runs():
+    rows = runs.runs_last(Signals(np.arange(6.0).reshape(2, 3)))
+    assert rows.p.shape == (3, 2) and rows.p[2].tolist() == [2.0, 5.0]
+    assert runs.every(True) and not runs.every(np.array([True, False])) and runs.every(np.array([True, True]))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from d2m2_description.model import TASK_ROWS, TOOL_DOWN, dynamics_terms, operational_space, tool_kinematics
-from kb_common.runs import per_row, row_matvec
+from kb_common.runs import matvec
 from kb_force_control.force_law import ForceInputs, ForceOutput
 from kb_force_control.oscillation_guard import OscillationGuard
 from kb_force_control.safety import SafetySupervisor, track_xy, translation_scale
@@ -51,39 +51,40 @@ class Command:
 
 def axis_acceleration(R, omega, kp_axis, kd_axis) -> np.ndarray:
     """Keep the tool axis (tool +z, out of the tool) pointing down: PD on its tilt (z × d)[:2];
-    one run (R (3, 3)) or N rows (R (N, 3, 3), the gains (N,))."""
-    z, d = R[..., 2].T, TOOL_DOWN  # z[i]: a float, or (N,)
-    tilt = np.array((z[1] * d[2] - z[2] * d[1], z[2] * d[0] - z[0] * d[2])).T  # (z × d)[:2], no np.cross overhead
-    return per_row(kp_axis) * tilt - per_row(kd_axis) * omega[..., :2]
+    one run (R (3, 3)) or N (R (3, 3, N), the gains (N,))."""
+    z, d = R[:, 2], TOOL_DOWN
+    tilt = np.array((z[1] * d[2] - z[2] * d[1], z[2] * d[0] - z[0] * d[2]))  # no np.cross overhead
+    return kp_axis * tilt - kd_axis * omega[:2]
 
 
 def force_inputs(tool, m: Measurement) -> ForceInputs:
     """What the force law reads along the contact normal (−Z: x_dot = −ż_tool) from the tool and
-    the measurement: floats for one run, (N,) for N rows (x.T[2]: the Z of (3,) or of (N, 3))."""
+    the measurement: floats for one run, (N,) for N (their vectors (3, N))."""
     f_d, f_d_dot, f_d_ddot = m.reference
-    return ForceInputs(f_e=m.force.T[2], f_e_dot=m.force_rate.T[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
-                       x_dot=-tool.v_lin.T[2], x_t_dot=m.tissue_v.T[2], x_t_ddot=m.tissue_a.T[2],
-                       x_c=m.tissue_p.T[2] - tool.p.T[2])
+    return ForceInputs(f_e=m.force[2], f_e_dot=m.force_rate[2], f_d=f_d, f_d_dot=f_d_dot, f_d_ddot=f_d_ddot,
+                       x_dot=-tool.v_lin[2], x_t_dot=m.tissue_v[2], x_t_ddot=m.tissue_a[2],
+                       x_c=m.tissue_p[2] - tool.p[2])
 
 
 def task_acceleration(tool, m: Measurement, g: TrackingGains, u_force) -> np.ndarray:
-    """Tracking's task acceleration, (5,) or (N, 5): X, Y follow the tissue point (track_xy), Z is
+    """Tracking's task acceleration, (5,) or (5, N): X, Y follow the tissue point (track_xy), Z is
     the force law's −u, the tool axis is kept down (g: one run's gains, or the N runs' stacked)."""
-    u = np.empty(tool.p.shape[:-1] + (5,))
-    u[..., :2] = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, per_row(g.kp), per_row(g.kd))
-    u[..., 2] = -u_force
-    u[..., 3:] = axis_acceleration(tool.R, tool.omega, g.kp_axis, g.kd_axis)
+    u = np.empty((5, *tool.p.shape[1:]))
+    u[:2] = track_xy(tool.p, tool.v_lin, m.tissue_p, m.tissue_v, m.tissue_a, g.kp, g.kd)
+    u[2] = -u_force
+    u[3:] = axis_acceleration(tool.R, tool.omega, g.kp_axis, g.kd_axis)
     return u
 
 
 def task_wrench(Mx, bias, u_task, cancel, wrench_limit) -> tuple:
     """(wrench (6,), u_task) of eq. 4 from the saturated task acceleration: u_xyz scaled down to the
-    wrench limit (safety.translation_scale), Fa = Mx·u + bias − cancel on TASK_ROWS; one run or N rows."""
-    u_task[..., :3] *= per_row(translation_scale(Mx, bias, u_task, cancel, wrench_limit))
-    f_task = row_matvec(Mx, u_task) + bias
-    f_task[..., :3] -= cancel
-    wrench = np.zeros(u_task.shape[:-1] + (6,))
-    wrench[..., ROWS] = f_task
+    wrench limit (safety.translation_scale), Fa = Mx·u + bias − cancel on TASK_ROWS; one run or N
+    (Mx (5, 5, N), the vectors (k, N))."""
+    u_task[:3] *= translation_scale(Mx, bias, u_task, cancel, wrench_limit)
+    f_task = matvec(Mx, u_task) + bias
+    f_task[:3] -= cancel
+    wrench = np.zeros((6, *f_task.shape[1:]))
+    wrench[ROWS] = f_task
     return wrench, u_task
 
 

@@ -16,7 +16,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from kb_common.runs import clip, per_row, row_dot, row_matvec, select
+from kb_common.runs import clip, dot, every, matvec, select
 from kb_common.safe_stop import format_safe_stop
 
 STOP_KP = 400.0  # 1/s², position hold in the safe stop
@@ -51,15 +51,15 @@ class SafetyLimits:
 def hold_point(p: np.ndarray, tissue_p: np.ndarray, clearance):
     """Where the safe stop holds, m: `clearance` above the tool or the tracked tissue point,
     whichever is higher (the force can drop below the release threshold while the tool is still
-    in the tissue: the viscous part of eq. 6 while retracting); (3,) or (N, 3)."""
+    in the tissue: the viscous part of eq. 6 while retracting); (3,) or (3, N)."""
     hold = np.array(p, float)
-    hold[..., 2] = np.maximum(p[..., 2], tissue_p[..., 2]) + clearance
+    hold[2] = np.maximum(p[2], tissue_p[2]) + clearance
     return hold
 
 
 def retract_z(v_lin: np.ndarray, retract_speed):
     """The retract's acceleration on Z, m/s²: track retract_speed upwards."""
-    return STOP_KD * (retract_speed - v_lin[..., 2])
+    return STOP_KD * (retract_speed - v_lin[2])
 
 
 def hold_acceleration(hold: np.ndarray, p: np.ndarray, v_lin: np.ndarray) -> np.ndarray:
@@ -68,9 +68,9 @@ def hold_acceleration(hold: np.ndarray, p: np.ndarray, v_lin: np.ndarray) -> np.
 
 
 def track_xy(p, v_lin, tissue_p, tissue_v, tissue_a, kp, kd) -> np.ndarray:
-    """The tissue tracking's acceleration on X, Y, m/s² (tracking and retracting); (2,) or (N, 2)
-    with kp, kd floats or (N, 1)."""
-    return tissue_a[..., :2] + kd * (tissue_v[..., :2] - v_lin[..., :2]) + kp * (tissue_p[..., :2] - p[..., :2])
+    """The tissue tracking's acceleration on X, Y, m/s² (tracking and retracting); (2,) or (2, N)
+    with kp, kd floats or (N,)."""
+    return tissue_a[:2] + kd * (tissue_v[:2] - v_lin[:2]) + kp * (tissue_p[:2] - p[:2])
 
 
 def force_reason(f_e: float, force_limit: float) -> str:
@@ -80,41 +80,40 @@ def force_reason(f_e: float, force_limit: float) -> str:
 def stop_step(limits: SafetyLimits, mode, hold, p, v_lin, f_e, tissue_p, tissue_track):
     """One period of the latched safe stop: retract on Z (X, Y follow the tissue: tissue_track,
     track_xy's), then, once f_e is below release_force, hold `hold_point`. -> (mode, hold, u on
-    X, Y, Z): one run (hold (3,)) or N rows (hold (N, 3), mode and f_e (N,), limits stacked)."""
+    X, Y, Z): one run (hold (3,)) or N (hold (3, N), mode and f_e (N,), limits stacked)."""
     release = (mode == Mode.RETRACT) & (f_e < limits.release_force)
-    hold = select(per_row(release), hold_point(p, tissue_p, limits.clearance), hold)
+    hold = select(release, hold_point(p, tissue_p, limits.clearance), hold)
     mode = select(release, Mode.HOLD, mode)
     retract = mode == Mode.RETRACT
     held = hold_acceleration(hold, p, v_lin)
     u = held.copy()
-    u[..., :2] = select(per_row(retract), tissue_track, held[..., :2])
-    u[..., 2] = select(retract, retract_z(v_lin, limits.retract_speed), held[..., 2])
+    u[:2] = select(retract, tissue_track, held[:2])
+    u[2] = select(retract, retract_z(v_lin, limits.retract_speed), held[2])
     return mode, hold, u
 
 
 def saturate(u: np.ndarray, u_limit) -> np.ndarray:
-    """u within ±u_limit per task axis (np.clip, at a third of its cost); u (5,) or (N, 5)."""
-    limit = per_row(u_limit)
-    return np.minimum(np.maximum(u, -limit), limit)
+    """u within ±u_limit per task axis (np.clip, at a third of its cost); u (5,) or (5, N)."""
+    return np.minimum(np.maximum(u, -u_limit), u_limit)
 
 
 def translation_scale(Mx, bias, u, f_measured, wrench_limit):
     """The largest λ in [0, 1] such that the actuated force of Mx·[λ·u_xyz, u_axis] + bias − f
     stays within wrench_limit (0 if even the gravity and contact terms exceed it; nan with a nan
-    input): one run (Mx (5, 5)) or N rows (Mx (N, 5, 5), wrench_limit (N,))."""
-    a = row_matvec(Mx[..., :3, 3:], u[..., 3:]) + bias[..., :3] - f_measured  # without translational acceleration
-    b = row_matvec(Mx[..., :3, :3], u[..., :3])
+    input): one run (Mx (5, 5)) or N (Mx (5, 5, N), wrench_limit (N,))."""
+    a = matvec(Mx[:3, 3:], u[3:]) + bias[:3] - f_measured  # the force without translational acceleration
+    b = matvec(Mx[:3, :3], u[:3])
     limit2 = wrench_limit * wrench_limit
     full = a + b
-    inside = row_dot(full, full) <= limit2
-    if inside.all():  # the usual period: no root to take
-        return inside * 1.0
+    inside = dot(full, full) <= limit2
+    if every(inside):  # the usual period: no root to take
+        return 1.0
     # |a + λ b|² = limit²: b·b λ² + 2 a·b λ + a·a − limit² = 0, largest root, clipped to [0, 1]
-    bb, ab, aa = row_dot(b, b), row_dot(a, b), row_dot(a, a) - limit2
+    bb, ab, aa = dot(b, b), dot(a, b), dot(a, a) - limit2
     disc = ab * ab - bb * aa
-    with np.errstate(all="ignore"):
-        root = clip((-ab + np.sqrt(disc)) / bb, 0.0, 1.0)
-    return select(inside, 1.0, select((bb == 0.0) | (disc < 0.0), 0.0, root))
+    none = (bb == 0.0) | (disc < 0.0)
+    root = clip((-ab + np.sqrt(np.maximum(disc, 0.0))) / select(bb == 0.0, 1.0, bb), 0.0, 1.0)
+    return select(inside, 1.0, select(none, 0.0, root))
 
 
 class SafetySupervisor:

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from d2m2_description.model import TASK_ROWS, dynamics_terms, operational_space
-from kb_common.runs import per_row, row_dot, select
+from kb_common.runs import dot, every, select
 
 KP = 2500.0  # 1/s², position hold of the guard's stop (critically damped with KD)
 KD = 100.0  # 1/s (0.1 per 1 ms period: well within the discrete loop's stability), velocity tracking and damping of the guard's stop
@@ -39,10 +39,12 @@ class GuardLimits:
 
 
 def clip_norm(x: np.ndarray, limit) -> tuple:
-    """(x scaled down to the norm limit if above it, whether it was): one run (3,) or N rows (N, 3)."""
-    norm = np.sqrt(row_dot(x, x))
+    """(x scaled down to the norm limit if above it, whether it was): one run (3,) or N (3, N)."""
+    norm = np.sqrt(dot(x, x))
     over = norm > limit
-    return select(per_row(over), x * per_row(limit / select(over, norm, 1.0)), x), over
+    if every(~over):
+        return x, over
+    return select(over, x * (limit / select(over, norm, 1.0)), x), over
 
 
 RATE_PERIODS = 5  # the force rates the guard's prediction takes the median of
@@ -70,8 +72,8 @@ def force_rate(t, f_e, last_t, last_f):
 
 
 def tool_speed(v_lin: np.ndarray):
-    """|v|, m/s: one run (3,) or N rows (N, 3)."""
-    return np.sqrt(row_dot(v_lin, v_lin))
+    """|v|, m/s: one run (3,) or N (3, N)."""
+    return np.sqrt(dot(v_lin, v_lin))
 
 
 class RateState(NamedTuple):

@@ -45,8 +45,9 @@ class ControllerBatch(runs.Runs):
         return self.safety.reason
 
     def update(self, t: float, m: Measurement, period: float) -> Command:
-        tool = tool_terms(self.dynamics, self.scale, m.q, m.v)
-        self.safety.check_force(t, m.force[:, 2])
+        tool = runs.runs_last(tool_terms(self.dynamics, self.scale, m.q, m.v))
+        m = runs.runs_last(m)  # the kernels' layout: (3, N)
+        self.safety.check_force(t, m.force[2])
         tracking = ~self.safety.stopped
         with np.errstate(all="ignore"):
             u_force, theta = self.law.update(force_inputs(tool, m), period, tracking)
@@ -57,7 +58,7 @@ class ControllerBatch(runs.Runs):
         self.law.soften(soften & tracking, self.guard_settings.factor)
         threshold = self.guard_settings.threshold
         self.safety.trigger(t, stop & tracking, lambda i: stop_reason(g.energy[i], threshold[i], g.steps_taken[i]))
-        bad = ~np.isfinite(wrench).all(axis=1)
+        bad = ~np.isfinite(wrench).all(axis=1)  # wrench (N, 6)
         if bad.any():  # never send it: stop safely instead, this period
             self.safety.trigger(t, bad, NON_FINITE)
             again, u_again = self._command(tool, m, np.zeros_like(bad), u_force)
@@ -66,16 +67,17 @@ class ControllerBatch(runs.Runs):
         return Command(wrench=wrench, u_task=u_task, theta_hat=theta)
 
     def _command(self, tool: BatchTool, m: Measurement, tracking: np.ndarray, u_force: np.ndarray):
-        """(wrench (N, 6), u_task (N, 5)): tracking rows from the law's u, the others the safe stop's."""
-        u_task = task_acceleration(tool, m, self.gains, u_force)
+        """(wrench (N, 6), u_task (N, 5)): tracking runs' from the law's u, the others' the safe stop's."""
+        u_task = task_acceleration(tool, m, self.gains, u_force)  # (5, N)
         if not tracking.all():  # the safe stop's on X, Y, Z (it changes the state of stopped runs only)
-            stop = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[:, 2], m.tissue_p, u_task[:, :2])
-            u_task[:, :3] = np.where(tracking[:, None], u_task[:, :3], stop)
+            stop = self.safety.stop_acceleration(tool.p, tool.v_lin, m.force[2], m.tissue_p, u_task[:2])
+            u_task[:3] = np.where(tracking, u_task[:3], stop)
         u_task = self.safety.saturate_acceleration(u_task)
         # cancel the measured contact force while tracking only (CartesianController._command: why)
-        cancel = np.where(tracking[:, None], m.force, 0.0)
+        cancel = np.where(tracking, m.force, 0.0)
         with np.errstate(all="ignore"):
-            return task_wrench(tool.Mx, tool.bias, u_task, cancel, self.safety.limits.wrench_limit)
+            wrench, u_task = task_wrench(tool.Mx, tool.bias, u_task, cancel, self.safety.limits.wrench_limit)
+        return wrench.T, u_task.T
 
 
 def make_controller_batch(vs: list) -> ControllerBatch:

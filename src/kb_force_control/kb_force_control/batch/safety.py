@@ -16,7 +16,7 @@ class SafetyBatch(runs.Runs):
         self.mode = np.full(n, Mode.TRACKING)
         self.reason = [""] * n
         self.stop_time = np.full(n, np.nan)  # s, nan until the safe stop latches
-        self.hold = np.zeros((n, 3))
+        self.hold = np.zeros((n, 3))  # m, each run's held point
 
     @property
     def stopped(self) -> np.ndarray:
@@ -34,9 +34,10 @@ class SafetyBatch(runs.Runs):
         self.trigger(t, f_e > limit, lambda i: force_reason(f_e[i], limit[i]))
 
     def stop_acceleration(self, p, v_lin, f_e, tissue_p, tissue_track) -> np.ndarray:
-        """(N, 3) task acceleration of the safe stop on X, Y, Z; rows in tracking give values the
-        caller drops. Idempotent within a period."""
-        self.mode, self.hold, u = stop_step(self.limits, self.mode, self.hold, p, v_lin, f_e, tissue_p, tissue_track)
+        """(3, N) task acceleration of the safe stop on X, Y, Z (the vectors (3, N)); runs in
+        tracking give values the caller drops. Idempotent within a period."""
+        self.mode, hold, u = stop_step(self.limits, self.mode, self.hold.T, p, v_lin, f_e, tissue_p, tissue_track)
+        self.hold = hold.T
         return u
 
     def saturate_acceleration(self, u: np.ndarray) -> np.ndarray:

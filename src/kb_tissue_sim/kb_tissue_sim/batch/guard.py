@@ -25,8 +25,8 @@ class GuardBatch(runs.Runs):
         """RobotGuard.command for every run: wrench (N,6), f_contact (N,3), the plant's q, v, ToolBatch."""
         f_e = f_contact[:, 2]
         self._check(t, f_e, tool)
-        wrench = np.concatenate((clip_norm(wrench[:, :3], self.limits.max_force)[0],
-                                 clip_norm(wrench[:, 3:], self.limits.max_torque)[0]), axis=1)
+        wrench = np.concatenate((clip_norm(wrench[:, :3].T, self.limits.max_force)[0],
+                                 clip_norm(wrench[:, 3:].T, self.limits.max_torque)[0])).T
         for i in np.flatnonzero(self.stopped):  # the guard's own command, on the robot's model (Pinocchio)
             wrench[i] = self.guards[i].stop_wrench(float(f_e[i]), model, data, PlantState(q[i], v[i]),
                                                    tool_kinematics(model, data, q[i], v[i]))
@@ -34,7 +34,7 @@ class GuardBatch(runs.Runs):
 
     def _check(self, t: float, f_e: np.ndarray, tool):
         """RobotGuard._check: the tool's speed, then the force predicted `horizon` ahead."""
-        speed = tool_speed(tool.v_lin)
+        speed = tool_speed(tool.v_lin.T)
         for i in np.flatnonzero(speed > self.limits.max_speed):
             self.guards[i].trip(t, speed_reason(float(speed[i]), self.guards[i].limits))
         rate, rising, predicted = predict_force(self.limits, self.rate, t, f_e)

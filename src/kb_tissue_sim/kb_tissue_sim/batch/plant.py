@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 
 from d2m2_description.batch import Chain, Dynamics
-from d2m2_description.model import joint_torque
 from kb_common import runs
 from kb_tissue_sim import config
 from kb_tissue_sim.batch.guard import GuardBatch
@@ -55,7 +54,7 @@ class PlantBatch(runs.Runs):
         wrench = self.guard.command(wrench, f_contact, self.periods * self.period, self.model, self.data, self.q,
                                     self.v, self.tool)
         self.periods += 1
-        tau = joint_torque(self.tool.J, wrench)
+        tau = np.einsum("nji,nj->ni", self.tool.J, wrench)  # model.joint_torque: τ = Jᵀ·Fa
         limit = self.model.effortLimit
         tau = np.minimum(np.maximum(tau, -limit), limit)  # the amplifiers' effort limits
         self._step(tau, np.asarray(f_contact, float))
