@@ -212,8 +212,9 @@ class Run:
         # before the plant's own timeouts, so that the error names the node that stopped answering
         timeout = self.plan.values["d2m2_plant"]["command_timeout"]
         while self.stop_signal is None:
-            time.sleep(0.05)
+            time.sleep(graph_watch.ROUND_S)
             self._check_processes()
+            self.safety.names.tick()  # here, not in the spin thread: its timers come late in a busy loop
             self._check_squatters()
             if self._complete():
                 return

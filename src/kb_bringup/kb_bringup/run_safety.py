@@ -32,7 +32,8 @@ class RunSafety:
     def watch(self, recorder, names, services):
         """Watch every loop and control topic's publishers from the recorder node (its spin thread
         runs the timer: the graph is asked only when a topic's matching changes, kb_common.graph_watch),
-        and the suite's node `names` and `services` for a second holder. The recorder already
+        and the suite's node `names` and `services` for a second holder (`names.tick()`, kb_run's
+        main thread). The recorder already
         subscribes to the loop topics and /kb/ready; /kb/resend and /kb/recorded are checked here."""
         self._recorder = recorder
         for topic, genuine in ((RESEND, genuine_request), (RECORDED, genuine_progress)):
@@ -40,7 +41,7 @@ class RunSafety:
                                          CONTROL_QOS)
         self.names = NameWatch(recorder, names, services, self._squatter)
         watch_inputs(recorder, [t for t, _ in loop_topics()] + [READY, RESEND, RECORDED],
-                     on_foreign=lambda f: self._add(f.describe()), names=self.names)
+                     on_foreign=lambda f: self._add(f.describe()))
 
     def on_status(self, status):
         """One DiagnosticStatus of /diagnostics."""

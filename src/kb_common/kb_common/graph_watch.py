@@ -15,9 +15,10 @@ whose QoS never matches the node's subscription (it cannot deliver to it) is not
 A foreign publisher is logged, listed on the node's /diagnostics (level ERROR, node name and GID)
 and handed to `on_foreign`, where the node fails safe.
 
-kb_run's watch also holds a NameWatch, ticked with it: the suite's node names and their
-parameter and lifecycle services, each of which must have one holder. Every ROUND_S the graph's
-node names are read (about 20 µs); a second node under a suite name is a squatter. A service's
+kb_run also holds a NameWatch, ticked from its main thread every ROUND_S (the spin thread's timers
+come late when the loop keeps it busy: 0.3 to 0.7 s after the graph knew a squatter): the suite's
+node names and their parameter and lifecycle services, each of which must have one holder. Each
+tick reads the graph's node names (about 20 µs); a second node under a suite name is a squatter. A service's
 servers are counted (about 0.1 ms a count) all at once when the node names change, and one
 service per round otherwise (a plain DDS participant serving a suite service has no node name).
 Before a run starts, `squatters` finds anything already holding a suite name, topic or service;
@@ -153,9 +154,8 @@ def _strangers(node, topic: str, pids) -> list:
 
 
 def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign], None] | None = None,
-                 round_s: float = ROUND_S, names: NameWatch | None = None) -> InputWatch:
-    """Watch node's subscriptions on `topics` for foreign publishers (and, with `names`, the
-    suite's names for squatters)."""
+                 round_s: float = ROUND_S) -> InputWatch:
+    """Watch node's subscriptions on `topics` for foreign publishers."""
     def report(found: Foreign):
         node.get_logger().error(f"foreign publisher on an input: {found.describe()}")
         if on_foreign is not None:
@@ -164,10 +164,5 @@ def watch_inputs(node, topics, diagnostics=None, on_foreign: Callable[[Foreign],
             diagnostics.foreign.append(found.describe())
             diagnostics.publish()  # now, not at the next 1 s tick
     inputs = InputWatch(node, topics, report)
-
-    def tick():
-        inputs.tick()
-        if names is not None:
-            names.tick()
-    node.create_timer(round_s, tick)
+    node.create_timer(round_s, inputs.tick)
     return inputs
