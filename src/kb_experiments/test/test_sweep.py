@@ -39,6 +39,16 @@ def without_wall(rows) -> list:
     return sorted((tuple(v for k, v in r.items() if k != "wall_s") for r in rows), key=lambda r: int(r[0]))
 
 
+def assert_same_study(got, want):
+    """The same runs, draws and outcomes; each figure within ROW_RTOL: how the runs are cut into
+    blocks depends on --jobs, and a block of fewer than study.MIN_BATCH runs goes run by run."""
+    assert [r["run"] for r in sorted(got, key=lambda r: int(r["run"]))] == [r["run"] for r in
+                                                                            sorted(want, key=lambda r: int(r["run"]))]
+    for a, b in zip(without_wall(got), without_wall(want)):
+        for x, y in zip(a, b):
+            assert x == y or float(x) == pytest.approx(float(y), rel=ROW_RTOL, abs=0.0), (a, b)
+
+
 @pytest.mark.simd
 @pytest.mark.process
 def test_a_grid_gives_one_row_per_combination_whatever_the_number_of_workers(capsys):
@@ -285,8 +295,8 @@ def test_a_monte_carlo_study_draws_each_sampled_value_in_its_bounds_paired_and_s
         assert (a["controller"], f["controller"]) == ("adaptive", "fixed") and (a[heart], a[delay]) == (f[heart], f[delay])
         assert 0.8 <= float(a[heart]) <= 2.0 and a[delay] in ("0", "1", "2")
     assert len({by_run[i][heart] for i in by_run}) == 6
-    _, again, _ = sweep_main(capsys, *args, "--jobs", "1")
-    assert without_wall(again) == without_wall(rows)  # the same study whatever the workers
+    _, again, _ = sweep_main(capsys, *args, "--jobs", "1")  # one block of 12 runs, batched; with 2, run by run
+    assert_same_study(again, rows)  # the same study whatever the workers
     _, other, _ = sweep_main(capsys, *args[:-5], "--sample-seed", "6", *args[-4:], "--jobs", "1")
     assert {r[heart] for r in other} != {r[heart] for r in rows}
     plan = make_plan("paper", "fixed", duration=0.05, changes={
