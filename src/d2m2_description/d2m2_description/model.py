@@ -102,16 +102,11 @@ def operational_space(M, h, J, Jdot_qdot, solve=None):
     with solve=spd_solve_runs.
     """
     solve = solve or _spd_solve
-    Minv_JT = solve(M, _T(J), "the joint-space inertia M")
+    Minv_JT = solve(M, J.swapaxes(-1, -2), "the joint-space inertia M")
     Mx = solve(J @ Minv_JT, np.eye(J.shape[-2]), "J M⁻¹ Jᵀ (the task Jacobian is singular)")
-    Mx = 0.5 * (Mx + _T(Mx))
-    bias = _matvec(Mx, _matvec(_T(Minv_JT), h) - Jdot_qdot)
+    Mx = 0.5 * (Mx + Mx.swapaxes(-1, -2))
+    bias = _matvec(Mx, _matvec(Minv_JT.swapaxes(-1, -2), h) - Jdot_qdot)
     return Mx, bias
-
-
-def _T(A):
-    """Aᵀ of one run's matrix, or of each of N (N, m, n)."""
-    return A.T if A.ndim == 2 else np.swapaxes(A, -1, -2)
 
 
 def _matvec(A, x):

@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from kb_common.runs import clip, select
+from kb_common.runs import select
 
 
 @dataclass(frozen=True)
@@ -59,13 +59,14 @@ def observe_step(g: GuardSettings, s: GuardState, t: float, u, period: float):
     oscillation. Floats, or (N,) arrays with g and s stacked (kb_common.runs)."""
     full = s.seen >= 2
     d2 = u - 2.0 * s.newer + s.older
-    energy = select(full, s.energy + (d2 * d2 - s.energy) * clip(period / g.window, 0.0, 1.0), s.energy)
+    energy = select(full, s.energy + (d2 * d2 - s.energy) * select(period < g.window, period / g.window, 1.0),
+                    s.energy)
     quiet = select(energy ** 0.5 <= g.threshold, True, t - s.last_step_at < g.hold)  # nan: not quiet
     judged = select(quiet, False, g.enabled)
     stop = judged & (s.steps_taken >= g.steps)
     soften = judged & (s.steps_taken < g.steps)
-    state = GuardState(energy, select(soften, s.steps_taken + 1, s.steps_taken), select(soften, t, s.last_step_at),
-                       s.newer, u, select(full, s.seen, s.seen + 1))
+    state = GuardState(energy, s.steps_taken + soften, select(soften, t, s.last_step_at), s.newer, u,
+                       s.seen + (s.seen < 2))
     return state, soften, stop
 
 

@@ -16,7 +16,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from kb_common.runs import clip, dot, every, matvec, select
+from kb_common.runs import clip, dot, matvec, select
 from kb_common.safe_stop import format_safe_stop
 
 STOP_KP = 400.0  # 1/s², position hold in the safe stop
@@ -106,7 +106,7 @@ def translation_scale(Mx, bias, u, f_measured, wrench_limit):
     limit2 = wrench_limit * wrench_limit
     full = a + b
     inside = dot(full, full) <= limit2
-    if every(inside):  # the usual period: no root to take
+    if inside.all():  # the usual period: no root to take (inside: a numpy bool, or (N,))
         return 1.0
     # |a + λ b|² = limit²: b·b λ² + 2 a·b λ + a·a − limit² = 0, largest root, clipped to [0, 1]
     bb, ab, aa = dot(b, b), dot(a, b), dot(a, a) - limit2
