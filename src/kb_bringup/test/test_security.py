@@ -1,5 +1,6 @@
 """Another participant on the ROS graph cannot move the robot past the hard limit, loosen a
 limit or clear a safe stop; it is named by kb_run, on /diagnostics and in the bag."""
+import re
 import sys
 from pathlib import Path
 
@@ -82,6 +83,16 @@ def test_a_control_topic_has_the_suites_publishers_of_it_alone():
     assert "not /kb_recorder" in watch.check(topics.RECORDED, [Publisher("tissue_sim", "/", "aa01")], 0.2)[0].why
 
 
+# How the suite names the hostile node's publisher: by its node name once the graph has it, or, when
+# the watch sees the endpoint first, as an unnamed endpoint of a process that is not the run's
+HOSTILE_NAMED = r" from node (/hostile|_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_) \(gid "
+
+
+def named(topic: str, text: str) -> bool:
+    """Whether text names the hostile publisher of topic (a Foreign's description)."""
+    return re.search(re.escape(topic) + HOSTILE_NAMED, text) is not None
+
+
 def hostile_run(procs, tmp_path, topic, force_z, start, end, duration, env=None):
     hostile = procs.start([sys.executable, HOSTILE, topic, force_z, start, end], env=env or procs.env)
     bag = tmp_path / "bag"
@@ -102,7 +113,7 @@ def test_a_forged_robot_command_that_wins_the_race_is_held_by_the_robots_guard_a
     """Finding 1: −500 N commands answered at once to each pose for t in [0.3, 0.6) s."""
     result, bag, hostile = hostile_run(procs, tmp_path, topics.WRENCH_COMMAND, -500.0, 0.3, 0.6, "1.0")
     assert result.returncode == 4, result.stderr
-    assert "foreign publisher(s) on the suite's topics: /d2m2/wrench_command from node /hostile (gid " in result.stderr
+    assert named("foreign publisher(s) on the suite's topics: " + topics.WRENCH_COMMAND, result.stderr)
     recorded = read_topics(bag, {topics.CONTACT_WRENCH, topics.WRENCH_COMMAND, "/diagnostics"})
     fe = np.array([m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]])
     assert fe.max() <= HARD_LIMIT
@@ -111,7 +122,7 @@ def test_a_forged_robot_command_that_wins_the_race_is_held_by_the_robots_guard_a
     last = values(plant_statuses(recorded)[-1])
     assert int(last["commands clipped"]) > 0  # the plant took forged ones for their periods: the hostile won
     assert "ROBOT GUARD STOP" in last["guard"]
-    assert any("/hostile" in v and "gid" in v for k, v in last.items() if k.startswith("foreign publisher"))
+    assert any(named(topics.WRENCH_COMMAND, v) for k, v in last.items() if k.startswith("foreign publisher"))
     hostile.terminate()
     assert int(hostile.communicate(timeout=10)[0].split()[-1]) > 0
 
@@ -121,14 +132,13 @@ def test_a_forged_filtered_force_stops_the_controller_naming_the_publisher(procs
     """Finding 4: a filtered force of 0.5 N for t in [0.2, 0.8) s, a hop ahead of force_filter."""
     result, bag, _ = hostile_run(procs, tmp_path, topics.WRENCH_FILTERED, 0.5, 0.2, 0.8, "1.0")
     assert result.returncode == 4, result.stderr
-    assert "/force_sensor/wrench_filtered from node /hostile (gid " in result.stderr
+    assert named(topics.WRENCH_FILTERED, result.stderr)
     recorded = read_topics(bag, {topics.CONTACT_WRENCH, topics.WRENCH_FILTERED, "/diagnostics"})
     assert max(m.wrench.force.z for _, m in recorded[topics.CONTACT_WRENCH]) <= HARD_LIMIT
     assert [m.wrench.force.z for _, m in recorded[topics.WRENCH_FILTERED]].count(0.5) > 0
     stops = [s.message for _, m in recorded["/diagnostics"] for s in m.status
              if s.name == topics.CONTROLLER and s.level == s.ERROR]
-    assert stops and "SAFE STOP" in stops[-1] and "foreign publisher on /force_sensor/wrench_filtered from node " \
-        "/hostile" in stops[-1]
+    assert stops and "SAFE STOP" in stops[-1] and named(topics.WRENCH_FILTERED, stops[-1].split("SAFE STOP")[1])
 
 
 # A Fast DDS profile that sends the process's ROS discovery data to a partition no one reads: the

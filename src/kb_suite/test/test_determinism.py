@@ -1,8 +1,9 @@
 """Same seed, same recorded values: across runs of the node pipeline, and with the in-process engine.
 
 The nodes and the engine call the same kernels on the same operands (float64 messages carry every
-bit), so on one machine their values are equal to the last bit: compared exactly, never within a
-tolerance."""
+bit), so on one machine their values are equal to the last bit: compared exactly. The one exception
+is the harmonic tissue estimator, whose capture times the nodes compute from other operands
+(within HARMONIC_GAP_N)."""
 import numpy as np
 import pytest
 
@@ -75,6 +76,10 @@ def test_the_composed_process_gives_the_same_bag_as_the_in_process_engine(procs,
         assert [data for _, data in a] == [data for _, data in b], topic
 
 
+# N, the harmonic mode's nodes against the engine (see the case below): 7.2e-14 N apart over these 600
+# periods here; 1e-9 N leaves four orders of magnitude for another CPU, far below the 1e-3 N the world
+# itself moves the force by (asserted below)
+HARMONIC_GAP_N = 1e-9
 WORLD = {"tissue_sim": "    model: hunt_crossley\n    tracking_rate: 100.0\n    tracking_noise: 1.0e-4\n"
                        "    tracking_delay: 0.005\n",
          "d2m2_plant": "    command_delay: 1\n", "force_reference": "    profile: steps\n"}
@@ -99,7 +104,12 @@ def test_nodes_and_engine_agree_in_a_world_beyond_the_papers(procs, tmp_path, mo
     assert plan.values["adaptive_force_controller"]["tissue_filter_mode"] == mode
     trace = engine.run(plan.values, DURATION)
     pipeline = forces(tmp_path / "nodes", "/tissue/contact_wrench")
-    assert np.array_equal(pipeline, trace.f_e) and np.max(pipeline) > 0.1
+    if mode == "harmonic":  # its capture times: the tracker's stamp in the engine, the held report's
+        # period less estimator_latency in the nodes: equal in exact arithmetic, not always to the last
+        # bit, and the harmonic filter's phase carries a last-bit difference on through the loop
+        assert np.max(np.abs(pipeline - trace.f_e)) <= HARMONIC_GAP_N and np.max(pipeline) > 0.1
+    else:
+        assert np.array_equal(pipeline, trace.f_e) and np.max(pipeline) > 0.1
     default = engine.run(make_plan("paper", duration=DURATION).values, DURATION)
     assert np.max(np.abs(trace.f_e - default.f_e)) > 1e-3  # the world reached the loop
     tracked = read_topics(tmp_path / "nodes", {topics.TRACKER_POSE})[topics.TRACKER_POSE]
