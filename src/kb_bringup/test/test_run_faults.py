@@ -327,8 +327,12 @@ def test_realtime_reports_its_late_periods_and_fails_above_the_limit(procs, tmp_
     # 10 kHz: no Python loop of 17 messages per period keeps a 0.1 ms pace; in one process the
     # commands are never late by stamp (the chain runs between two ticks), the ticks themselves are.
     # The verdict is printed even with --quiet; more than --late-limit late is a failure (exit 5).
-    result = procs.run("kb_run", "--engine", "composed", "--realtime", "--rate", "10000", "--duration", "0.05",
-                       "--bag", tmp_path / "bag", "--quiet", "--late-limit", "0.01")
+    # The controller's stale-input limit raised: 5 periods are 0.5 ms at 10 kHz, and its safe stop
+    # (exit 3, which comes before the pace's verdict) latched first on a loaded machine.
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text((CONFIG / "paper.yaml").read_text().replace("    k: 0.5\n", "    k: 0.5\n    stale_periods: 10000\n", 1))
+    result = procs.run("kb_run", "--scenario", scenario, "--engine", "composed", "--realtime", "--rate", "10000",
+                       "--duration", "0.05", "--bag", tmp_path / "bag", "--quiet", "--late-limit", "0.01")
     assert result.returncode == 5, result.stderr
     match = re.search(LATE.format(500), result.stdout)
     assert match, result.stdout
