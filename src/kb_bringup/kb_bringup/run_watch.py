@@ -10,7 +10,6 @@ from kb_common.stamps import NS
 from kb_common.topics import CLOCK, PUBLISHES, SUBSCRIBES, loop_topics, publisher_of
 
 CATCH_UP_S = 5.0  # s wall the recorder may take at a stop to receive what was published (catch_up)
-QUIET_S = 0.5  # s wall with nothing new on any topic: what the nodes published has arrived (catch_up)
 
 
 def lost(recorder, step: int) -> dict:
@@ -63,19 +62,10 @@ def catch_up(recorder, step: int, say):
     """Before the nodes stop (a signal, a failure): let the recorder receive what they have
     published. Reliable DDS on a starved machine delivers a topic seconds late after a gap
     (found in CI: a topic hundreds of periods short of the rest), and ending its publisher
-    first would lose it. The recorder may also be behind on every topic alike (by up to the loop's
-    window), so it waits until no topic lags and nothing new has come for QUIET_S. A topic still
-    short after CATCH_UP_S is named through say()."""
-    deadline = now = time.monotonic()
-    deadline += CATCH_UP_S
-    seen, still_since = dict(recorder.last_ns), now
-    while now < deadline:
-        if recorder.last_ns != seen:
-            seen, still_since = dict(recorder.last_ns), now
-        elif not lagging(recorder, step) and now - still_since >= QUIET_S:
-            break
+    first would lose it. A topic still short after CATCH_UP_S is named through say()."""
+    deadline = time.monotonic() + CATCH_UP_S
+    while lagging(recorder, step) and time.monotonic() < deadline:
         time.sleep(0.05)
-        now = time.monotonic()
     short = lagging(recorder, step)
     if short:
         ends = ", ".join(f"{t} (t = {recorder.last_ns.get(t, -1) / NS:.3f} s)" for t in short)
