@@ -42,9 +42,9 @@ def without_wall(rows) -> list:
 def assert_same_study(got, want):
     """The same runs, draws and outcomes; each figure within ROW_RTOL: how the runs are cut into
     blocks depends on --jobs, and a block of fewer than study.MIN_BATCH runs goes run by run."""
-    assert [r["run"] for r in sorted(got, key=lambda r: int(r["run"]))] == [r["run"] for r in
-                                                                            sorted(want, key=lambda r: int(r["run"]))]
-    for a, b in zip(without_wall(got), without_wall(want)):
+    got, want = without_wall(got), without_wall(want)  # sorted by run
+    assert [r[0] for r in got] == [r[0] for r in want]
+    for a, b in zip(got, want):
         for x, y in zip(a, b):
             assert x == y or float(x) == pytest.approx(float(y), rel=ROW_RTOL, abs=0.0), (a, b)
 
